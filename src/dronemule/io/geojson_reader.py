@@ -1,0 +1,332 @@
+"""Read sensor positions in WGS84 degrees: GeoJSON (RFC 7946) points, or a lat/lon CSV.
+
+Both readers return a :class:`GeoSensors`. Every problem in the file is an
+:class:`~dronemule.errors.InputError` naming the file, the feature (GeoJSON, 0-based index
+in ``features``) or row (CSV, 1-based data row, the header being row 0) and the field;
+nothing else escapes.
+
+GeoJSON: a ``FeatureCollection`` of ``Point`` features ``[lon, lat(, alt)]`` (the optional
+third value, height above the ellipsoid, is ignored). Properties, all optional:
+``id`` (string or integer; else the Feature's own ``id`` member; else the feature index),
+``range_m`` (communication range in metres, >= 0) and ``data_bits`` (>= 0). Other properties
+are kept in ``extra``. A ``crs`` member is accepted only if it names CRS84/WGS84 (RFC 7946
+removed it; anything else would mean the coordinates are not longitude/latitude).
+
+CSV: a header with ``lat`` and ``lon`` (also ``latitude``, ``longitude``, ``lng``), optional
+``id``, ``range_m``, ``data_bits``, case-insensitive; other columns go to ``extra`` as
+strings. Empty ``range_m``/``data_bits`` cells mean "absent" (NaN).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["GeoSensors", "read_geojson", "read_latlon_csv", "read_sensors"]
+
+_CRS84_NAMES = {
+    "urn:ogc:def:crs:ogc:1.3:crs84", "urn:ogc:def:crs:ogc::crs84", "crs84", "ogc:crs84",
+    "epsg:4326", "urn:ogc:def:crs:epsg::4326", "urn:ogc:def:crs:epsg:6.6:4326",
+    "http://www.opengis.net/def/crs/ogc/1.3/crs84",
+    "http://www.opengis.net/def/crs/epsg/0/4326",
+}
+
+
+def _frozen(a: Any) -> np.ndarray:
+    arr = np.array(a, dtype=np.float64)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class GeoSensors:
+    """Sensors in WGS84 degrees, in file order.
+
+    ``range_m`` and ``data_bits`` hold NaN where the file gives none; ``extra`` has one
+    read-only mapping of the remaining properties (or CSV columns) per sensor.
+    """
+
+    ids: tuple[str, ...]
+    lat: np.ndarray
+    lon: np.ndarray
+    range_m: np.ndarray
+    data_bits: np.ndarray
+    extra: tuple[Mapping[str, Any], ...]
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        n = len(self.ids)
+        for name in ("lat", "lon", "range_m", "data_bits"):
+            arr = _frozen(getattr(self, name))
+            if arr.shape != (n,):
+                raise InputError(f"{name} has shape {arr.shape}, expected ({n},)", field=name)
+            object.__setattr__(self, name, arr)
+        extra = tuple(MappingProxyType(dict(e)) for e in self.extra) if self.extra else \
+            tuple(MappingProxyType({}) for _ in range(n))
+        if len(extra) != n:
+            raise InputError(f"got {len(extra)} property sets for {n} sensors", field="extra")
+        object.__setattr__(self, "ids", tuple(str(i) for i in self.ids))
+        object.__setattr__(self, "extra", extra)
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    @property
+    def n(self) -> int:
+        """Number of sensors."""
+        return len(self.ids)
+
+    def __repr__(self) -> str:
+        return f"GeoSensors(n={self.n}, source={self.source!r})"
+
+
+def _err(msg: str, file: str, index: int | None = None, field: str | None = None,
+         what: str = "feature") -> InputError:
+    text = f"{what} {index}: {msg}" if index is not None else msg
+    e = InputError(text, file=file, field=field)
+    e.row = index
+    return e
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _read_text(path: str | PathLike[str]) -> tuple[str, str]:
+    name = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise InputError("no such file", file=name) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, not a file", file=name) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror or exc}", file=name) from None
+    try:
+        return name, data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text (byte {exc.start})", file=name) from None
+
+
+def _reject_constant(token: str) -> Any:
+    raise ValueError(f"{token} is not valid JSON")
+
+
+def _check_crs(crs: Any, name: str) -> None:
+    if crs is None:
+        return
+    props = crs.get("properties") if isinstance(crs, dict) else None
+    cname = props.get("name") if isinstance(props, dict) else None
+    if not (isinstance(cname, str) and cname.strip().lower() in _CRS84_NAMES):
+        raise _err(f"unsupported 'crs' member {json.dumps(crs)[:80]}: RFC 7946 GeoJSON is "
+                   f"always WGS84 longitude/latitude; reproject the file to EPSG:4326", name,
+                   field="crs")
+
+
+def _number(v: Any, name: str, i: int, field: str, *, minimum: float | None = None) -> float:
+    if v is None:
+        return float("nan")
+    if not _is_number(v):
+        raise _err(f"must be a number, got {json.dumps(v)[:40]}", name, i, field)
+    x = float(v)
+    if not math.isfinite(x):
+        raise _err(f"must be finite, got {x}", name, i, field)
+    if minimum is not None and x < minimum:
+        raise _err(f"must be >= {minimum:g}, got {x:g}", name, i, field)
+    return x
+
+
+def _check_lat_lon(lat: float, lon: float, name: str, i: int, what: str) -> None:
+    if not -90.0 <= lat <= 90.0:
+        hint = " (coordinates swapped? GeoJSON is [lon, lat])" if what == "feature" and \
+            -90 <= lon <= 90 else ""
+        raise _err(f"latitude {lat:g} outside [-90, 90]{hint}", name, i, "lat", what)
+    if not -180.0 <= lon <= 180.0:
+        raise _err(f"longitude {lon:g} outside [-180, 180]", name, i, "lon", what)
+
+
+def _sensor_id(v: Any, name: str, i: int, what: str) -> str:
+    if isinstance(v, str):
+        if not v.strip():
+            raise _err("empty id", name, i, "id", what)
+        return v.strip()
+    if isinstance(v, int) and not isinstance(v, bool):
+        return str(v)
+    raise _err(f"id must be a string or an integer, got {json.dumps(v)[:40]}", name, i,
+               "id", what)
+
+
+def _check_unique(ids: list[str], name: str, what: str, offset: int = 0) -> None:
+    seen: dict[str, int] = {}
+    for i, s in enumerate(ids):
+        if s in seen:
+            raise _err(f"duplicate id '{s}' (also {what} {seen[s] + offset})", name, i + offset,
+                       "id", what)
+        seen[s] = i
+
+
+def read_geojson(path: str | PathLike[str]) -> GeoSensors:
+    """Read a GeoJSON FeatureCollection of Point features (see the module docstring)."""
+    name, text = _read_text(path)
+    try:
+        doc = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}",
+                         file=name) from None
+    except (ValueError, RecursionError) as exc:
+        raise InputError(f"invalid JSON: {exc}", file=name) from None
+    if not isinstance(doc, dict):
+        raise InputError(f"expected a GeoJSON FeatureCollection object, got a JSON "
+                         f"{type(doc).__name__}", file=name, field="type")
+    if doc.get("type") != "FeatureCollection":
+        raise InputError(f"expected a GeoJSON FeatureCollection, got type "
+                         f"{json.dumps(doc.get('type'))[:40]}", file=name, field="type")
+    _check_crs(doc.get("crs"), name)
+    feats = doc.get("features")
+    if not isinstance(feats, list):
+        raise InputError("'features' must be a list", file=name, field="features")
+    if not feats:
+        raise InputError("the FeatureCollection has no features (no sensors)", file=name,
+                         field="features")
+    ids: list[str] = []
+    lat, lon, rng, bits = [], [], [], []
+    extra: list[dict[str, Any]] = []
+    for i, f in enumerate(feats):
+        if not isinstance(f, dict) or f.get("type") != "Feature":
+            raise _err("not a GeoJSON Feature object", name, i, "type")
+        if "geometry" not in f:
+            raise _err("missing 'geometry'", name, i, "geometry")
+        g = f["geometry"]
+        if not isinstance(g, dict):
+            raise _err("geometry is null or not an object; a Point is needed", name, i,
+                       "geometry")
+        if g.get("type") != "Point":
+            raise _err(f"geometry type {json.dumps(g.get('type'))[:30]} is not Point", name, i,
+                       "geometry")
+        c = g.get("coordinates")
+        if not isinstance(c, list) or not 2 <= len(c) <= 3:
+            raise _err("Point coordinates must be [lon, lat] or [lon, lat, alt]", name, i,
+                       "coordinates")
+        for k, v in enumerate(c[:2]):
+            if not _is_number(v) or not math.isfinite(float(v)):
+                raise _err(f"coordinate {k} ({'lon' if k == 0 else 'lat'}) must be a finite "
+                           f"number, got {json.dumps(v)[:30]}", name, i, "coordinates")
+        x, y = float(c[0]), float(c[1])
+        _check_lat_lon(y, x, name, i, "feature")
+        props = f.get("properties")
+        if props is None:
+            props = {}
+        if not isinstance(props, dict):
+            raise _err("properties must be an object or null", name, i, "properties")
+        if props.get("id") is not None:
+            sid = _sensor_id(props["id"], name, i, "feature")
+        elif f.get("id") is not None:
+            sid = _sensor_id(f["id"], name, i, "feature")
+        else:
+            sid = str(i)
+        ids.append(sid)
+        lat.append(y)
+        lon.append(x)
+        rng.append(_number(props.get("range_m"), name, i, "range_m", minimum=0.0))
+        bits.append(_number(props.get("data_bits"), name, i, "data_bits", minimum=0.0))
+        extra.append({k: v for k, v in props.items() if k not in ("id", "range_m", "data_bits")})
+    _check_unique(ids, name, "feature")
+    return GeoSensors(tuple(ids), lat, lon, rng, bits, tuple(extra), source=name)
+
+
+_ALIASES = {
+    "lat": "lat", "latitude": "lat",
+    "lon": "lon", "lng": "lon", "long": "lon", "longitude": "lon",
+    "id": "id", "range_m": "range_m", "data_bits": "data_bits",
+}
+
+
+def _csv_number(cell: str, name: str, row: int, field: str, *, required: bool,
+                minimum: float | None = None) -> float:
+    s = cell.strip()
+    if not s:
+        if required:
+            raise _err("missing value", name, row, field, "row")
+        return float("nan")
+    try:
+        x = float(s)
+    except ValueError:
+        raise _err(f"not a number: {s[:40]!r}", name, row, field, "row") from None
+    if not math.isfinite(x):
+        raise _err(f"must be finite, got {s[:40]!r}", name, row, field, "row")
+    if minimum is not None and x < minimum:
+        raise _err(f"must be >= {minimum:g}, got {x:g}", name, row, field, "row")
+    return x
+
+
+def read_latlon_csv(path: str | PathLike[str]) -> GeoSensors:
+    """Read a CSV with ``lat``, ``lon`` and optional ``id``, ``range_m``, ``data_bits``."""
+    name, text = _read_text(path)
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise InputError(f"malformed CSV: {exc}", file=name) from None
+    rows = [(k, r) for k, r in enumerate(rows) if any(c.strip() for c in r)]
+    if not rows:
+        raise InputError("empty file: expected a header with lat and lon columns", file=name)
+    header = [h.strip().lower() for h in rows[0][1]]
+    cols: dict[str, int] = {}
+    for j, h in enumerate(header):
+        key = _ALIASES.get(h)
+        if key is None:
+            continue
+        if key in cols:
+            raise _err(f"two columns for '{key}' ('{rows[0][1][cols[key]].strip()}' and "
+                       f"'{rows[0][1][j].strip()}')", name, 0, key, "row")
+        cols[key] = j
+    for need in ("lat", "lon"):
+        if need not in cols:
+            raise _err(f"no '{need}' column in the header {rows[0][1]}", name, 0, need, "row")
+    others = [(j, h.strip()) for j, h in enumerate(rows[0][1]) if j not in cols.values()]
+    data = rows[1:]
+    if not data:
+        raise InputError("no data rows (no sensors)", file=name)
+    ids: list[str] = []
+    lat, lon, rng, bits = [], [], [], []
+    extra: list[dict[str, Any]] = []
+    for r, (_, cells) in enumerate(data, start=1):
+        if len(cells) != len(header):
+            raise _err(f"has {len(cells)} fields, the header has {len(header)}", name, r,
+                       None, "row")
+        y = _csv_number(cells[cols["lat"]], name, r, "lat", required=True)
+        x = _csv_number(cells[cols["lon"]], name, r, "lon", required=True)
+        _check_lat_lon(y, x, name, r, "row")
+        if "id" in cols:
+            sid = cells[cols["id"]].strip()
+            if not sid:
+                raise _err("empty id", name, r, "id", "row")
+        else:
+            sid = str(r - 1)
+        ids.append(sid)
+        lat.append(y)
+        lon.append(x)
+        rng.append(_csv_number(cells[cols["range_m"]], name, r, "range_m", required=False,
+                               minimum=0.0) if "range_m" in cols else float("nan"))
+        bits.append(_csv_number(cells[cols["data_bits"]], name, r, "data_bits", required=False,
+                                minimum=0.0) if "data_bits" in cols else float("nan"))
+        extra.append({h: cells[j] for j, h in others})
+    _check_unique(ids, name, "row", offset=1)
+    return GeoSensors(tuple(ids), lat, lon, rng, bits, tuple(extra), source=name)
+
+
+def read_sensors(path: str | PathLike[str]) -> GeoSensors:
+    """Dispatch on the suffix: ``.csv`` -> :func:`read_latlon_csv`, else :func:`read_geojson`."""
+    if Path(path).suffix.lower() in (".csv", ".txt"):
+        return read_latlon_csv(path)
+    return read_geojson(path)
