@@ -1,0 +1,423 @@
+"""Iterated local search with ruin-and-recreate on the turning sequence (the ``best`` planner).
+
+Outline
+-------
+1. Preprocess: drop the disks served at start/end and the disks that contain another disk.
+2. Start: a TSP tour of the disk centres (Hilbert curve + 2-opt + Or-opt), points moved to the
+   exact reflection points (Gauss-Seidel), non-turning waypoints dropped, missed disks
+   inserted; and, if given, the caller's ``initial_order`` with its exact points.
+3. Iterate: ruin (a string, a spatial cluster or random waypoints; or a random 2-opt),
+   recreate by cheapest insertion at exact reflection points, then local search (2-opt and
+   Or-opt on the current points, single-waypoint relocation at reflection points, point
+   re-optimisation, dropping of redundant waypoints); late-acceptance hill climbing; return
+   to the best after a stall.
+4. Finish: exact point re-solve of the best sequence, strict feasibility check of all disks.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..problem import Problem
+from . import localsearch as ls
+from .construct import essential_disks, hilbert_order, knn_lists
+from .coverage import build_grid, uncovered_disks
+from .geometry import path_length, polyline_length, reflection_point
+
+
+@dataclass(frozen=True)
+class SearchParams:
+    """Tuning knobs of :func:`search` (defaults chosen on the development instances)."""
+
+    neighbours: int = 12          # k of the nearest-neighbour lists (2-opt, Or-opt, insertion)
+    full_insertion_max: int = 400  # scan every segment for an insertion up to this many waypoints
+    max_ruin: int = 12            # largest number of waypoints removed by one perturbation
+    ruin_fraction: float = 0.25   # ... and at most this fraction of the waypoints
+    lahc_length: int = 100        # late-acceptance history length
+    restart_after: int = 3000     # iterations without a new best before going back to the best
+    sweeps: int = 60              # Gauss-Seidel sweeps per point re-optimisation
+    local_sweeps: int = 20        # sweeps after one insertion
+    ls_rounds: int = 4            # local-search rounds per iteration
+    drop_max: int = 3000          # exact redundancy test only up to this many waypoints
+    final_sweeps: int = 20000     # sweeps of the final point re-optimisation
+    exact_every: int = 0          # exact SOCP re-solve of a new best every this many iterations (0: only at the end)
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    waypoints: np.ndarray
+    order: np.ndarray
+    length: float
+    iterations: int
+    seconds: float
+    history: list = field(default_factory=list)
+    interrupted: bool = False
+
+
+def _time_left(stop) -> float:
+    rem = getattr(stop, "remaining", None)
+    if rem is None:
+        return math.inf
+    try:
+        return float(rem())
+    except Exception:  # pragma: no cover - foreign criterion
+        return math.inf
+
+
+def _start_clock(stop) -> None:
+    """Start the clock of time-based criteria now, so that setup counts against the limit."""
+    if getattr(stop, "start", 0.0) is None and hasattr(stop, "seconds"):
+        try:
+            stop.start = time.perf_counter()
+        except Exception:  # pragma: no cover - frozen foreign criterion
+            pass
+    for c in getattr(stop, "criteria", ()) or ():
+        _start_clock(c)
+
+
+class _State:
+    """A solution in the fixed-capacity array layout of :mod:`localsearch`."""
+
+    __slots__ = ("P", "seq", "pos", "m")
+
+    def __init__(self, cap: int, k: int, start: np.ndarray, end: np.ndarray):
+        self.P = np.zeros((cap + 2, 2))
+        self.seq = np.full(cap + 2, -1, np.int64)
+        self.pos = np.full(max(k, 1), -1, np.int64)
+        self.m = 0
+        self.P[0] = start
+        self.P[1] = end
+
+    def copy_from(self, o: "_State") -> None:
+        m = o.m
+        self.P[: m + 2] = o.P[: m + 2]
+        self.seq[: m + 2] = o.seq[: m + 2]
+        self.pos[:] = o.pos
+        self.m = m
+
+    def length(self) -> float:
+        return float(path_length(self.P, self.m))
+
+
+def _solve_points_exact():
+    try:
+        from ..points_exact import solve_points  # type: ignore
+    except Exception:
+        return None
+    return solve_points
+
+
+class _Ctx:
+    def __init__(self, problem: Problem, params: SearchParams):
+        self.params = params
+        self.start = np.asarray(problem.start, float)
+        self.end = np.asarray(problem.end, float)
+        self.all_c = np.ascontiguousarray(problem.centers, float).reshape(-1, 2)
+        self.all_r = np.ascontiguousarray(problem.radii, float)
+        self.E = essential_disks(self.all_c, self.all_r, self.start, self.end)
+        self.ce = np.ascontiguousarray(self.all_c[self.E])
+        self.re = np.ascontiguousarray(self.all_r[self.E])
+        self.K = int(self.E.size)
+        self.grid = build_grid(self.ce, self.re)
+        self.knn = knn_lists(self.ce, params.neighbours) if self.K else np.zeros((0, 0), np.int64)
+        self.mark = np.zeros(max(self.K, 1), np.int64)
+        self.stamp = np.zeros(1, np.int64)
+        self.flags = np.zeros(self.K + 2, np.bool_)
+        pts = np.vstack([self.ce, self.start[None], self.end[None]]) if self.K else np.vstack([self.start, self.end])
+        scale = float(np.ptp(pts, axis=0).max()) if pts.shape[0] > 1 else 1.0
+        self.scale = max(scale, float(self.re.max()) if self.K else 0.0, 1e-12)
+        self.tol = 1e-10 * self.scale
+        self.eps = 1e-10 * self.scale
+
+    def g(self):
+        g = self.grid
+        return g.x0, g.y0, g.cs, g.nx, g.ny, g.start, g.items
+
+    def repair(self, s: _State, order_mode: int = 0) -> bool:
+        p = self.params
+        s.m, ok = ls.repair(s.P, s.seq, s.pos, s.m, self.ce, self.re, *self.g(), self.mark,
+                            self.stamp, self.knn, p.full_insertion_max, self.tol, p.local_sweeps,
+                            order_mode, 50)
+        return bool(ok)
+
+    def improve(self, s: _State, rounds: int, order_mode: int = 0) -> bool:
+        p = self.params
+        s.m, ok = ls.improve(s.P, s.seq, s.pos, s.m, self.ce, self.re, *self.g(), self.mark,
+                             self.stamp, self.knn, p.full_insertion_max, self.tol, self.eps,
+                             p.sweeps, p.local_sweeps, order_mode, rounds, p.drop_max)
+        return bool(ok)
+
+    def step(self, s: _State, seed: int, mode: int, strength: int, order_mode: int):
+        p = self.params
+        m, ok, L = ls.step(s.P, s.seq, s.pos, s.m, self.ce, self.re, *self.g(), self.mark,
+                           self.stamp, self.knn, p.full_insertion_max, self.tol, self.eps,
+                           p.sweeps, p.local_sweeps, p.ls_rounds, p.drop_max, seed, mode,
+                           strength, order_mode, self.flags)
+        s.m = int(m)
+        return bool(ok), float(L)
+
+    def feasible(self, s: _State) -> bool:
+        self.stamp[0] += 1
+        from .coverage import find_uncovered
+        unc = find_uncovered(s.P, s.m, self.ce, self.re, *self.g(), self.mark, self.stamp[0])
+        return unc.size == 0
+
+    def load_order(self, s: _State, order_ess: np.ndarray, sweeps: int) -> None:
+        m = int(order_ess.size)
+        s.m = m
+        s.P[0] = self.start
+        s.P[1: m + 1] = self.ce[order_ess]
+        s.P[m + 1] = self.end
+        s.seq[1: m + 1] = order_ess
+        s.seq[0] = -1
+        s.seq[m + 1] = -1
+        ls.set_pos(s.seq, m, s.pos)
+        ls.reopt(s.P, s.seq, m, self.ce, self.re, 1, m, self.tol, sweeps)
+        s.m = int(ls.drop_collinear(s.P, s.seq, s.pos, s.m, self.ce, self.re, self.eps))
+
+
+def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
+    """Order of the essential disks: Hilbert curve, then 2-opt/Or-opt on the centres."""
+    K = ctx.K
+    order = hilbert_order(ctx.ce)
+    s = _State(K, K, ctx.start, ctx.end)
+    m = K
+    s.m = m
+    s.P[1: m + 1] = ctx.ce[order]
+    s.P[m + 1] = ctx.end
+    s.seq[1: m + 1] = order
+    ls.set_pos(s.seq, m, s.pos)
+    # the Hilbert order is a cycle: rotate it to start next to the depot
+    if ctx.K > 2:
+        L = s.length()
+        d = np.hypot(*(ctx.ce[order] - ctx.start).T)
+        k0 = int(np.argmin(d))
+        rot = np.concatenate([order[k0:], order[:k0]])
+        s2 = _State(K, K, ctx.start, ctx.end)
+        s2.m = m
+        s2.P[1: m + 1] = ctx.ce[rot]
+        s2.P[m + 1] = ctx.end
+        s2.seq[1: m + 1] = rot
+        ls.set_pos(s2.seq, m, s2.pos)
+        if s2.length() < L:
+            s = s2
+    zero = np.zeros(K)
+    chunk = 20000
+    for _ in range(10000):
+        if _time_left(stop) < 0.5 * getattr(stop, "seconds", math.inf):
+            break
+        mv = ls.two_opt(s.P, s.seq, s.pos, s.m, ctx.knn, ctx.eps, chunk)
+        mv += ls.or_opt(s.P, s.seq, s.pos, s.m, ctx.knn, ctx.eps, 3)
+        if K <= 20000:
+            s.m, mv2 = ls.relocate(s.P, s.seq, s.pos, s.m, ctx.ce, zero, ctx.knn,
+                                   ctx.params.full_insertion_max, ctx.eps)
+            mv += mv2
+        if mv == 0:
+            break
+    return s.seq[1: s.m + 1].copy()
+
+
+def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
+    """Re-optimise all points of s (Gauss-Seidel to convergence, SOCP if available)."""
+    if s.m == 0:
+        return
+    ls.reopt(s.P, s.seq, s.m, ctx.ce, ctx.re, 1, s.m, 1e-14 * ctx.scale, sweeps)
+    sp = _solve_points_exact()
+    if sp is None:
+        return
+    try:
+        seq = s.seq[1: s.m + 1]
+        pts, _ = sp(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=s.P[1: s.m + 1].copy())
+        pts = np.asarray(pts, float).reshape(-1, 2)
+    except Exception:
+        return
+    if pts.shape != (s.m, 2) or not np.all(np.isfinite(pts)):
+        return
+    t = _State(s.P.shape[0] - 2, ctx.K, ctx.start, ctx.end)
+    t.copy_from(s)
+    # keep the SOCP points inside their disks
+    v = pts - ctx.ce[seq]
+    nv = np.hypot(v[:, 0], v[:, 1])
+    r = ctx.re[seq]
+    out = nv > r
+    if out.any():
+        pts[out] = ctx.ce[seq][out] + v[out] * (r[out] / nv[out] * (1 - 1e-13))[:, None]
+    t.P[1: s.m + 1] = pts
+    ls.reopt(t.P, t.seq, t.m, ctx.ce, ctx.re, 1, t.m, 1e-14 * ctx.scale, 50)
+    if t.length() < s.length() and ctx.feasible(t):
+        s.copy_from(t)
+
+
+def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray, order: np.ndarray):
+    """Pull waypoints into their disks, verify every disk, repair if needed."""
+    c = ctx.all_c
+    r = ctx.all_r
+    w = np.array(waypoints, dtype=float).reshape(-1, 2)
+    o = np.asarray(order, dtype=np.int64).reshape(-1)
+    for _ in range(100):
+        if w.shape[0]:
+            v = w - c[o]
+            nv = np.hypot(v[:, 0], v[:, 1])
+            out = nv > r[o]
+            if out.any():
+                f = np.where(nv[out] > 0, r[o][out] / np.where(nv[out] > 0, nv[out], 1.0), 0.0)
+                w[out] = c[o][out] + v[out] * (f * (1 - 1e-12))[:, None]
+        path = np.vstack([problem.start[None], w, problem.end[None]])
+        miss = uncovered_disks(path, c, r, rel=1e-9)
+        if miss.size == 0:
+            return w, o
+        # insert each missed disk at its best segment (exact reflection point, slightly inside)
+        for d in miss:
+            path = np.vstack([problem.start[None], w, problem.end[None]])
+            best = (math.inf, 0, None)
+            for j in range(path.shape[0] - 1):
+                x, y = reflection_point(path[j, 0], path[j, 1], path[j + 1, 0], path[j + 1, 1],
+                                        c[d, 0], c[d, 1], r[d] * (1 - 1e-9))
+                cost = (math.hypot(x - path[j, 0], y - path[j, 1])
+                        + math.hypot(path[j + 1, 0] - x, path[j + 1, 1] - y))
+                cost -= math.hypot(*(path[j + 1] - path[j]))
+                if cost < best[0]:
+                    best = (cost, j, (x, y))
+            j = best[1]
+            w = np.insert(w, j, np.asarray(best[2]), axis=0)
+            o = np.insert(o, j, d)
+    # last resort: fly over every centre (always feasible)
+    o = np.arange(c.shape[0], dtype=np.int64)
+    return c.copy(), o
+
+
+def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] | None = None,
+           progress: Callable[[float, float, int], None] | None = None,
+           params: SearchParams = SearchParams()) -> SearchResult:
+    """Shortest path start -> ... -> end that comes within radii[n] of every centre n.
+
+    Anytime: runs until ``stop(best_length)`` says so (the clock of a time-based criterion is
+    started here, so setup counts), Ctrl-C returns the best so far with ``interrupted=True``.
+    """
+    t0 = time.perf_counter()
+    _start_clock(stop)
+    history: list = []
+    interrupted = False
+    it = 0
+    ctx = _Ctx(problem, params)
+    K = ctx.K
+    rng = np.random.RandomState(seed)
+    best = _State(K, K, ctx.start, ctx.end)
+    cur = _State(K, K, ctx.start, ctx.end)
+    cand = _State(K, K, ctx.start, ctx.end)
+    init_wp = None  # (waypoints, original order, length) of the caller's order
+    try:
+        if initial_order is not None and len(initial_order):
+            init_wp = _initial_from_order(problem, ctx, initial_order)
+        if K > 0:
+            order = _centre_tour(ctx, stop)
+            best.m = 0
+            ctx.load_order(best, order, params.sweeps * 4)
+            ctx.repair(best)
+            ctx.improve(best, 8)
+            if init_wp is not None:
+                wp, o, _ = init_wp
+                # the same order in essential indices, as a second start
+                inv = np.full(ctx.all_c.shape[0], -1, np.int64)
+                inv[ctx.E] = np.arange(K)
+                oe = inv[o]
+                keep = oe >= 0
+                _, first = np.unique(oe[keep], return_index=True)
+                oe = oe[keep][np.sort(first)]
+                alt = _State(K, K, ctx.start, ctx.end)
+                if oe.size:
+                    ctx.load_order(alt, oe, params.sweeps * 4)
+                    ctx.repair(alt)
+                    ctx.improve(alt, 8)
+                    if ctx.feasible(alt) and alt.length() < best.length():
+                        best.copy_from(alt)
+            if not ctx.feasible(best):
+                ctx.repair(best)
+        cur.copy_from(best)
+        best_len = best.length() if K else float(np.hypot(*(ctx.end - ctx.start)))
+        cur_len = best_len
+        history.append((time.perf_counter() - t0, best_len))
+        lahc = np.full(max(1, params.lahc_length), cur_len)
+        last_best_it = 0
+        last_prog = time.perf_counter()
+        while K > 0 and not stop(best_len):
+            it += 1
+            cand.copy_from(cur)
+            m = cand.m
+            strength = max(1, min(params.max_ruin, int(params.ruin_fraction * m) + 1))
+            mode = int(rng.randint(0, 4))
+            order_mode = int(rng.randint(0, 2))
+            ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)), mode, strength, order_mode)
+            if ok:
+                v = it % lahc.size
+                if L < cur_len - ctx.eps or L <= lahc[v]:
+                    cur.copy_from(cand)
+                    cur_len = L
+                if cur_len < lahc[v]:
+                    lahc[v] = cur_len
+                if L < best_len - ctx.eps:
+                    best.copy_from(cand)
+                    best_len = L
+                    last_best_it = it
+                    history.append((time.perf_counter() - t0, best_len))
+                    if params.exact_every and it % params.exact_every == 0:
+                        _exact_polish(ctx, best, params.final_sweeps // 10)
+                        best_len = best.length()
+            if it - last_best_it > params.restart_after:
+                cur.copy_from(best)
+                cur_len = best_len
+                lahc[:] = best_len
+                last_best_it = it
+            if progress is not None and time.perf_counter() - last_prog >= 1.0:
+                last_prog = time.perf_counter()
+                progress(last_prog - t0, best_len, it)
+    except KeyboardInterrupt:
+        interrupted = True
+    try:
+        if K > 0 and best.m > 0:
+            _exact_polish(ctx, best, params.final_sweeps)
+    except KeyboardInterrupt:
+        interrupted = True
+    wp = best.P[1: best.m + 1].copy()
+    order = ctx.E[best.seq[1: best.m + 1]] if best.m else np.zeros(0, np.int64)
+    wp, order = _finalise(problem, ctx, wp, order)
+    length = polyline_length(np.vstack([problem.start[None], wp, problem.end[None]]))
+    if init_wp is not None and init_wp[2] < length:
+        wp, order = _finalise(problem, ctx, init_wp[0], init_wp[1])
+        length = polyline_length(np.vstack([problem.start[None], wp, problem.end[None]]))
+    secs = time.perf_counter() - t0
+    if not history or history[-1][1] != length:
+        history.append((secs, length))
+    return SearchResult(waypoints=wp, order=np.asarray(order, np.int64), length=float(length),
+                        iterations=it, seconds=secs, history=history, interrupted=interrupted)
+
+
+def _initial_from_order(problem: Problem, ctx: _Ctx, initial_order):
+    """Exact points for the caller's order through all its disks (a guaranteed incumbent)."""
+    o = np.asarray(list(initial_order), dtype=np.int64)
+    c = ctx.all_c[o]
+    r = ctx.all_r[o]
+    m = o.size
+    P = np.vstack([ctx.start[None], c, ctx.end[None]])
+    seq = np.full(m + 2, -1, np.int64)
+    seq[1: m + 1] = np.arange(m)
+    ls.reopt(P, seq, m, c, r, 1, m, 1e-14 * ctx.scale, ctx.params.final_sweeps)
+    sp = _solve_points_exact()
+    if sp is not None:
+        try:
+            pts, _ = sp(ctx.start, ctx.end, c, r, x0=P[1: m + 1].copy())
+            pts = np.asarray(pts, float).reshape(-1, 2)
+            Q = P.copy()
+            Q[1: m + 1] = pts
+            if np.all(np.isfinite(pts)) and polyline_length(Q[: m + 2]) < polyline_length(P[: m + 2]):
+                P = Q
+        except Exception:
+            pass
+    wp, oo = _finalise(problem, ctx, P[1: m + 1], o)
+    L = polyline_length(np.vstack([problem.start[None], wp, problem.end[None]]))
+    return wp, oo, L

@@ -1,0 +1,207 @@
+"""Tests of the route search (``best`` planner): feasibility, lengths, determinism, edge cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dronemule.problem import Problem
+from dronemule.search import SearchParams, SearchResult, search
+from dronemule.stop import MaxIterations, MaxRuntime
+
+
+def _seg_dist(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distances of the points c (N, 2) to the segment ab (plain numpy, independent of the package)."""
+    ab = b - a
+    l2 = float(ab @ ab)
+    if l2 == 0.0:
+        return np.hypot(*(c - a).T)
+    t = np.clip(((c - a) @ ab) / l2, 0.0, 1.0)
+    q = a + t[:, None] * ab
+    return np.hypot(*(c - q).T)
+
+
+def _check(problem: Problem, res: SearchResult) -> None:
+    """Independent feasibility and length check."""
+    assert isinstance(res, SearchResult)
+    w = np.asarray(res.waypoints, float).reshape(-1, 2)
+    assert len(res.order) == w.shape[0]
+    path = np.vstack([problem.start, w, problem.end])
+    if problem.n:
+        dmin = np.full(problem.n, np.inf)
+        for j in range(path.shape[0] - 1):
+            dmin = np.minimum(dmin, _seg_dist(path[j], path[j + 1], problem.centers))
+        r = problem.radii
+        bad = np.flatnonzero(dmin > r * (1 + 1e-9))
+        assert bad.size == 0, f"disks missed: {bad[:10]} by {(dmin - r)[bad[:10]]}"
+        # each waypoint lies in the disk it is attributed to
+        o = np.asarray(res.order, int)
+        if o.size:
+            dw = np.hypot(*(w - problem.centers[o]).T)
+            assert np.all(dw <= r[o] * (1 + 1e-9))
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum())
+    assert res.length == pytest.approx(length, rel=1e-12, abs=1e-12)
+    assert res.seconds >= 0 and res.iterations >= 0
+    assert res.history and all(len(h) == 2 for h in res.history)
+
+
+def _random_problem(n: int, seed: int, closed: bool = True, rmin=0.5, rmax=3.0, box=30.0):
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(0, box, (n, 2))
+    r = rng.uniform(rmin, rmax, n)
+    if closed:
+        return Problem.from_points(c, r, start=(box / 2, box / 2))
+    return Problem.from_points(c, r, start=(0.0, 0.0), end=(box, box * 0.3), closed=False)
+
+
+@pytest.mark.parametrize("seed,closed", [(1, True), (2, False), (3, True), (4, False)])
+def test_random_feasible_and_length(seed, closed):
+    p = _random_problem(25 + 5 * seed, seed, closed=closed)
+    res = search(p, MaxIterations(40), seed=seed)
+    _check(p, res)
+    # a real improvement over flying to every centre in input order
+    naive = np.vstack([p.start, p.centers, p.end])
+    assert res.length < np.hypot(*np.diff(naive, axis=0).T).sum()
+
+
+def test_determinism():
+    p = _random_problem(30, 7)
+    a = search(p, MaxIterations(60), seed=5)
+    b = search(p, MaxIterations(60), seed=5)
+    assert a.length == b.length
+    assert np.array_equal(a.order, b.order)
+    assert np.array_equal(a.waypoints, b.waypoints)
+    assert a.iterations == b.iterations == 60
+
+
+def _exact_points_length(p: Problem, order) -> float:
+    cp = pytest.importorskip("cvxpy")
+    o = np.asarray(order, int)
+    u = cp.Variable((o.size, 2))
+    pts = [p.start] + [u[i] for i in range(o.size)] + [p.end]
+    obj = sum(cp.norm(pts[i + 1] - pts[i]) for i in range(len(pts) - 1))
+    cons = [cp.norm(u[i] - p.centers[o[i]]) <= p.radii[o[i]] for i in range(o.size)]
+    prob = cp.Problem(cp.Minimize(obj), cons)
+    prob.solve(solver=cp.CLARABEL)
+    return float(prob.value)
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_never_longer_than_initial_order(closed):
+    p = _random_problem(20, 11, closed=closed)
+    order = np.arange(p.n)  # deliberately poor: input order
+    exact = _exact_points_length(p, order)
+    res = search(p, MaxIterations(0), seed=0, initial_order=order)
+    _check(p, res)
+    assert res.length <= exact * (1 + 1e-7)
+    # a good order (nearest neighbour from the start): the search must not lose it either
+    left = list(range(p.n))
+    nn, cur = [], p.start
+    while left:
+        k = min(left, key=lambda i: np.hypot(*(p.centers[i] - cur)))
+        nn.append(k)
+        left.remove(k)
+        cur = p.centers[k]
+    exact = _exact_points_length(p, nn)
+    res = search(p, MaxIterations(20), seed=1, initial_order=nn)
+    _check(p, res)
+    assert res.length <= exact * (1 + 1e-7)
+
+
+def test_start_end_inside_disks_and_zero_radii():
+    rng = np.random.default_rng(3)
+    c = rng.uniform(0, 20, (20, 2))
+    r = rng.uniform(0.5, 2.0, 20)
+    r[:5] = 0.0  # fly over these sensors
+    c[5] = (1.0, 1.0)
+    r[5] = 3.0   # contains the start
+    c[6] = (19.0, 18.0)
+    r[6] = 2.5   # contains the end
+    p = Problem.from_points(c, r, start=(0.5, 0.5), end=(19.5, 19.0), closed=False)
+    res = search(p, MaxIterations(30), seed=0)
+    _check(p, res)
+    w = np.asarray(res.waypoints)
+    for k in range(5):
+        assert np.min(_seg_dist_path(p, w, c[k])) <= 1e-9
+
+
+def _seg_dist_path(p, w, c):
+    path = np.vstack([p.start, w, p.end])
+    return [float(_seg_dist(path[j], path[j + 1], c[None])[0]) for j in range(len(path) - 1)]
+
+
+def test_identical_sensors_and_nested_disks():
+    c = np.array([[5.0, 5.0]] * 4 + [[10.0, 0.0]] * 3 + [[0.0, 10.0], [0.2, 10.1]])
+    r = np.array([1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 3.0, 0.5])
+    p = Problem.from_points(c, r, start=(0.0, 0.0))
+    res = search(p, MaxIterations(20), seed=0)
+    _check(p, res)
+
+
+def test_heavy_overlap_nearly_straight():
+    # all disks contain the point (5, 0.5); start and end on the x-axis: the straight line
+    # through y = 0.5 is not needed, the path only has to touch the common region
+    rng = np.random.default_rng(0)
+    n = 40
+    ang = rng.uniform(0, 2 * np.pi, n)
+    rad = rng.uniform(1.0, 3.0, n)
+    common = np.array([5.0, 2.0])
+    c = common + (rad * rng.uniform(0.3, 0.95, n))[:, None] * np.c_[np.cos(ang), np.sin(ang)]
+    p = Problem.from_points(c, rad, start=(0.0, 0.0), end=(10.0, 0.0), closed=False)
+    res = search(p, MaxIterations(30), seed=0)
+    _check(p, res)
+    # going through the common point costs at most this
+    via = np.hypot(*common) + np.hypot(*(np.array([10.0, 0.0]) - common))
+    assert res.length <= via + 1e-9
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_tiny(n):
+    c = np.array([[3.0, 4.0], [6.0, -1.0]])[:n]
+    p = Problem.from_points(c, [1.0] * n, start=(0.0, 0.0))
+    res = search(p, MaxIterations(10), seed=0)
+    _check(p, res)
+    if n == 1:
+        # exact: out to the disk and back
+        assert res.length == pytest.approx(2 * (5.0 - 1.0), rel=1e-9)
+    q = Problem.from_points(c, [1.0] * n, start=(0.0, 0.0), end=(8.0, 0.0), closed=False)
+    _check(q, search(q, MaxIterations(10), seed=0))
+
+
+def test_no_sensors_and_all_served_at_start():
+    p = Problem.from_points(np.zeros((0, 2)), [], start=(0.0, 0.0), end=(3.0, 4.0), closed=False)
+    res = search(p, MaxIterations(5))
+    _check(p, res)
+    assert res.length == pytest.approx(5.0)
+    q = Problem.from_points([[0.5, 0.0], [0.0, 0.5]], [1.0, 1.0], start=(0.0, 0.0))
+    res = search(q, MaxIterations(5))
+    _check(q, res)
+    assert res.length == 0.0
+
+
+def test_time_limit_and_progress():
+    p = _random_problem(40, 21)
+    calls = []
+    res = search(p, MaxRuntime(1.5), seed=0, progress=lambda t, L, i: calls.append((t, L, i)),
+                 params=SearchParams(neighbours=8))
+    _check(p, res)
+    assert res.seconds < 1.5 * 1.1 + 0.5
+    assert all(b[1] <= a[1] for a, b in zip(res.history, res.history[1:]))
+
+
+def test_keyboard_interrupt_returns_best():
+    p = _random_problem(30, 5)
+
+    class Interrupt:
+        def __init__(self):
+            self.k = 0
+
+        def __call__(self, best):
+            self.k += 1
+            if self.k > 5:
+                raise KeyboardInterrupt
+            return False
+
+    res = search(p, Interrupt(), seed=0)
+    assert res.interrupted
+    _check(p, res)
