@@ -92,6 +92,8 @@ def test_ranges_respected_geodesically():
         x, y = p.to_xy(lat, lon)
         r = p.planar_radius(ground_r)
         assert np.all(r <= ground_r)
+        slant = p.planar_slant_range(np.sqrt(ground_r**2 + 30.0**2), 30.0)  # at 30 m altitude
+        np.testing.assert_allclose(np.sqrt(slant**2 - 30.0**2), r, rtol=1e-12)
         order = np.argsort(x)  # a simple sweep; each vertex on its sensor's planar circle
         ang = rng.uniform(0, 2 * np.pi, lat.size)
         px, py = x[order] + r[order] * np.cos(ang), y[order] + r[order] * np.sin(ang)

@@ -275,6 +275,21 @@ class LocalProjection:
         """
         return np.asarray(ground_radius_m, dtype=np.float64) * min(1.0, self.min_scale)
 
+    def planar_slant_range(self, range_m: Any, altitude_m: float = 0.0) -> Any:
+        """The slant range to plan with so that the planar horizontal radius is conservative.
+
+        A sensor with slant range ``r`` heard at altitude ``h`` has the ground radius
+        ``sqrt(r^2 - h^2)``; the returned ``r'`` gives the planar radius
+        ``sqrt(r'^2 - h^2) = planar_radius(sqrt(r^2 - h^2))`` (``r' <= r``; ``r`` when
+        ``r <= h``).
+        """
+        r = np.asarray(range_m, dtype=np.float64)
+        h2 = float(altitude_m) ** 2
+        ground2 = np.maximum(r * r - h2, 0.0)
+        k = min(1.0, self.min_scale)
+        out = np.where(r * r > h2, np.sqrt(k * k * ground2 + h2), r)
+        return float(out) if out.ndim == 0 else out
+
     def __repr__(self) -> str:
         return (f"LocalProjection(crs={self.crs!r}, kind={self.kind!r}, "
                 f"centre=({self.centre_lat:.6f}, {self.centre_lon:.6f}), "

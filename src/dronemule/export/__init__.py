@@ -1,0 +1,110 @@
+"""Export a planned :class:`~dronemule.export.mission.Mission` to ground-control formats.
+
+``FORMATS`` maps each format name to an :class:`ExportFormat` (file suffix, ``render`` to
+bytes, ``write`` to a path). :func:`parse_export_list` reads a ``--export`` value and
+:func:`export_all` writes the chosen files. Every file is written atomically (temporary file
+in the same directory, then ``os.replace``); all formats are rendered before the first file
+is written, and nothing temporary is left behind on error.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Callable, Iterable, NamedTuple
+
+from ..errors import InputError
+from . import csv_writer, geojson_writer, kml, qgc_plan, wpl
+from ._atomic import remove_quietly, write_temp
+from .mission import Mission, MissionSensor
+
+__all__ = ["ExportFormat", "FORMATS", "Mission", "MissionSensor", "parse_export_list",
+           "export_all"]
+
+
+class ExportFormat(NamedTuple):
+    name: str
+    suffix: str
+    render: Callable[[Mission], bytes]
+    write: Callable[[Mission, "str | Path"], Path]
+    description: str
+
+
+FORMATS: dict[str, ExportFormat] = {
+    "plan": ExportFormat("plan", qgc_plan.SUFFIX, qgc_plan.render, qgc_plan.write,
+                         "QGroundControl .plan (JSON)"),
+    "waypoints": ExportFormat("waypoints", wpl.SUFFIX, wpl.render, wpl.write,
+                              "Mission Planner / QGC WPL 110 text"),
+    "kml": ExportFormat("kml", kml.SUFFIX, kml.render, kml.write, "KML 2.2 (Google Earth)"),
+    "geojson": ExportFormat("geojson", geojson_writer.SUFFIX, geojson_writer.render,
+                            geojson_writer.write, "GeoJSON (RFC 7946)"),
+    "csv": ExportFormat("csv", csv_writer.SUFFIX, csv_writer.render, csv_writer.write,
+                        "CSV, one row per waypoint"),
+}
+
+_ALIASES = {"wpl": "waypoints", "qgc": "plan", "json": "geojson"}
+
+
+def parse_export_list(spec: str | Iterable[str]) -> list[str]:
+    """``"plan,kml"`` -> ``["plan", "kml"]``; ``"all"`` -> every format, in FORMATS order.
+
+    Case and blanks are ignored, duplicates dropped, aliases ``wpl`` (waypoints), ``qgc``
+    (plan) and ``json`` (geojson) accepted; an unknown or empty list is an InputError.
+    """
+    parts = spec.split(",") if isinstance(spec, str) else list(spec)
+    names: list[str] = []
+    for raw in parts:
+        p = str(raw).strip().lower()
+        if not p:
+            continue
+        if p == "all":
+            names.extend(FORMATS)
+            continue
+        p = _ALIASES.get(p, p)
+        if p not in FORMATS:
+            raise InputError(f"unknown export format '{str(raw).strip()}'; choose from "
+                             f"{', '.join(FORMATS)} or all", field="export")
+        names.append(p)
+    if not names:
+        raise InputError(f"no export format given; choose from {', '.join(FORMATS)} or all",
+                         field="export")
+    return list(dict.fromkeys(names))
+
+
+def export_all(mission: Mission, outdir: str | os.PathLike[str],
+               formats: str | Iterable[str] = "all", *, stem: str = "mission") -> list[Path]:
+    """Write ``<outdir>/<stem><suffix>`` for each format; return the paths written.
+
+    ``outdir`` is created if missing. Every format is rendered first, then each file goes
+    to a temporary file beside its target and is renamed over it; on any error the
+    temporary files are removed (files already renamed into place stay, complete).
+    """
+    names = parse_export_list(formats)
+    if not stem or "/" in stem or os.sep in stem or stem in (".", ".."):
+        raise InputError(f"bad output file stem {stem!r}", field="stem")
+    out = Path(outdir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create output directory: {exc.strerror or exc}",
+                         file=str(out)) from None
+    if not out.is_dir():
+        raise InputError("output path is not a directory", file=str(out))
+    data = [(out / f"{stem}{FORMATS[n].suffix}", FORMATS[n].render(mission)) for n in names]
+    temps: list[tuple[str, Path]] = []
+    try:
+        for target, blob in data:
+            temps.append((write_temp(target, blob), target))
+        done: list[Path] = []
+        for tmp, target in temps:
+            try:
+                os.replace(tmp, target)
+            except OSError as exc:
+                raise InputError(f"cannot write: {exc.strerror or exc}",
+                                 file=str(target)) from None
+            done.append(target)
+        return done
+    finally:
+        for tmp, _ in temps:
+            if os.path.exists(tmp):
+                remove_quietly(tmp)

@@ -1,0 +1,38 @@
+"""CSV export: one row per path point, in flight order.
+
+Columns: ``seq`` (0 = take-off), ``role`` (takeoff / waypoint / land / return), ``lat``,
+``lon`` (WGS84, 8 decimals), ``alt_rel_home_m`` (flight altitude above home), ``x``, ``y``
+(planning CRS metres), ``sensors`` (ids served there, separated by ``;``), ``cum_dist_m``
+(WGS84 geodesic distance flown from the start). Comma-separated, LF line ends, UTF-8.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from ._atomic import atomic_write_bytes
+from .mission import Mission
+
+__all__ = ["SUFFIX", "COLUMNS", "render", "write"]
+
+SUFFIX = ".csv"
+COLUMNS = ("seq", "role", "lat", "lon", "alt_rel_home_m", "x", "y", "sensors", "cum_dist_m")
+
+
+def render(m: Mission) -> bytes:
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    cum = m.cumulative_distance_m()
+    roles = m.roles
+    for i in range(m.n):
+        w.writerow([i, roles[i], f"{m.lat[i]:.8f}", f"{m.lon[i]:.8f}", f"{m.altitude_m:g}",
+                    f"{m.x[i]:.3f}", f"{m.y[i]:.3f}", ";".join(m.serves[i]), f"{cum[i]:.3f}"])
+    return buf.getvalue().encode("utf-8")
+
+
+def write(m: Mission, path: str | Path) -> Path:
+    """Write the ``.csv`` file atomically."""
+    return atomic_write_bytes(path, render(m))

@@ -1,0 +1,69 @@
+"""GeoJSON (RFC 7946) export: the path, the waypoints and the sensors as Features.
+
+* one ``LineString`` Feature, ``kind: "path"``, all path points in flight order;
+* one ``Point`` Feature per path point, ``kind: "waypoint"``, with ``seq``, ``role``
+  (takeoff / waypoint / land / return), ``sensors`` (ids served there), ``alt_rel_home_m``,
+  ``x``/``y`` in the planning CRS and ``cum_dist_m``;
+* one ``Point`` Feature per sensor, ``kind: "sensor"``, with ``id``, ``range_m`` and
+  ``served_by`` (the seq of its waypoint, or null).
+
+Positions are 2D ``[lon, lat]`` in WGS84 degrees (8 decimals): the mission altitude is above
+home, not above the ellipsoid, so it lives in ``properties``. No ``crs`` member.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from ._atomic import atomic_write_bytes
+from .mission import Mission
+
+__all__ = ["SUFFIX", "render", "write", "to_dict"]
+
+SUFFIX = ".geojson"
+
+
+def _pos(lon: float, lat: float) -> list[float]:
+    return [round(float(lon), 8), round(float(lat), 8)]
+
+
+def _feature(geom: dict[str, Any], props: dict[str, Any], fid: str) -> dict[str, Any]:
+    return {"type": "Feature", "id": fid, "geometry": geom, "properties": props}
+
+
+def to_dict(m: Mission) -> dict[str, Any]:
+    cum = m.cumulative_distance_m()
+    roles = m.roles
+    feats = [_feature(
+        {"type": "LineString", "coordinates": [_pos(lo, la) for la, lo in zip(m.lat, m.lon)]},
+        {"kind": "path", "name": m.name, "method": m.method, "closed": m.closed,
+         "length_m": round(float(cum[-1]), 3), "alt_rel_home_m": m.altitude_m,
+         "home_amsl_m": m.home_amsl_m, "cruise_speed_mps": m.cruise_speed_mps,
+         "planning_crs": m.crs, "n_points": m.n},
+        "path")]
+    for i in range(m.n):
+        feats.append(_feature(
+            {"type": "Point", "coordinates": _pos(m.lon[i], m.lat[i])},
+            {"kind": "waypoint", "seq": i, "role": roles[i], "sensors": list(m.serves[i]),
+             "alt_rel_home_m": m.altitude_m, "x": round(float(m.x[i]), 4),
+             "y": round(float(m.y[i]), 4), "cum_dist_m": round(float(cum[i]), 3)},
+            f"wp-{i}"))
+    for s in m.sensors:
+        feats.append(_feature(
+            {"type": "Point", "coordinates": _pos(s.lon, s.lat)},
+            {"kind": "sensor", "id": s.id, "range_m": s.range_m, "served_by": m.served_by(s.id),
+             "x": round(s.x, 4), "y": round(s.y, 4)},
+            f"sensor-{s.id}"))
+    return {"type": "FeatureCollection", "features": feats}
+
+
+def render(m: Mission) -> bytes:
+    return (json.dumps(to_dict(m), indent=1, allow_nan=False, ensure_ascii=False) + "\n"
+            ).encode("utf-8")
+
+
+def write(m: Mission, path: str | Path) -> Path:
+    """Write the ``.geojson`` file atomically."""
+    return atomic_write_bytes(path, render(m))

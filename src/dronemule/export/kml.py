@@ -1,0 +1,142 @@
+"""KML 2.2 export (Google Earth, most GIS), valid against the OGC schema fastkml ships.
+
+A Document with a Folder ``Flight path`` (one Placemark with the path LineString), a Folder
+``Waypoints`` (one Point Placemark per path point, in flight order, with the sensors it serves)
+and a Folder ``Sensors`` (one Point Placemark per sensor, clamped to the ground).
+
+Altitudes: path and waypoints use ``altitudeMode`` ``absolute`` (above mean sea level) with
+altitude = ``home_amsl_m`` + ``altitude_m`` (the mission flies at a constant height above home,
+so this is right whatever the terrain; with the default home AMSL 0 it is only right for home
+at sea level, as the Document's description says). Element ids are valid ``xs:ID`` values.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from lxml import etree
+
+from ._atomic import atomic_write_bytes
+from .mission import Mission
+
+__all__ = ["SUFFIX", "KML_NS", "render", "write", "xml_id"]
+
+SUFFIX = ".kml"
+KML_NS = "http://www.opengis.net/kml/2.2"
+_K = "{%s}" % KML_NS
+
+
+def xml_id(prefix: str, raw: str, used: set[str]) -> str:
+    """A unique xs:ID (an NCName) made of ``prefix`` and ``raw``."""
+    body = re.sub(r"[^A-Za-z0-9._-]", "_", str(raw))
+    base = f"{prefix}-{body}" if body else prefix
+    cand, k = base, 2
+    while cand in used:
+        cand, k = f"{base}-{k}", k + 1
+    used.add(cand)
+    return cand
+
+
+def _el(parent: etree._Element, tag: str, text: str | None = None, **attrs: str
+        ) -> etree._Element:
+    e = etree.SubElement(parent, _K + tag, **attrs)
+    if text is not None:
+        e.text = text
+    return e
+
+
+def _coord(lon: float, lat: float, alt: float | None = None) -> str:
+    if alt is None:
+        return f"{lon:.8f},{lat:.8f}"
+    return f"{lon:.8f},{lat:.8f},{alt:.3f}"
+
+
+def _data(parent: etree._Element, pairs: list[tuple[str, str]]) -> None:
+    ext = _el(parent, "ExtendedData")
+    for k, v in pairs:
+        d = _el(ext, "Data", name=k)
+        _el(d, "value", v)
+
+
+def _style(doc: etree._Element, sid: str, colour: str, *, line_width: float | None = None,
+           scale: float | None = None) -> None:
+    st = _el(doc, "Style", id=sid)
+    if scale is not None:
+        ic = _el(st, "IconStyle")
+        _el(ic, "color", colour)
+        _el(ic, "scale", f"{scale:g}")
+    if line_width is not None:
+        ls = _el(st, "LineStyle")
+        _el(ls, "color", colour)
+        _el(ls, "width", f"{line_width:g}")
+
+
+def build(m: Mission) -> etree._Element:
+    """The KML document as an lxml element tree root."""
+    used: set[str] = set()
+    root = etree.Element(_K + "kml", nsmap={None: KML_NS})
+    doc = _el(root, "Document", id=xml_id("mission", "", used))
+    _el(doc, "name", m.name)
+    amsl = m.altitude_amsl_m
+    _el(doc, "description",
+        f"dronemule {'closed tour' if m.closed else 'open path'}, {m.n} path points, "
+        f"{len(m.sensors)} sensors, method {m.method or 'n/a'}. Altitudes are absolute (AMSL): "
+        f"home {m.home_amsl_m:g} m AMSL + {m.altitude_m:g} m above home = {amsl:g} m. "
+        f"Cruise speed {m.cruise_speed_mps:g} m/s. Planning CRS {m.crs or 'n/a'}.")
+    _style(doc, "style-path", "ff00aaff", line_width=3)
+    _style(doc, "style-waypoint", "ff00ffff", scale=0.8)
+    _style(doc, "style-sensor", "ff0000ff", scale=0.6)
+
+    folder = _el(doc, "Folder", id=xml_id("folder", "path", used))
+    _el(folder, "name", "Flight path")
+    pm = _el(folder, "Placemark", id=xml_id("path", "", used))
+    _el(pm, "name", "Flight path")
+    _el(pm, "styleUrl", "#style-path")
+    _data(pm, [("length_m", f"{float(m.cumulative_distance_m()[-1]):.3f}"),
+               ("closed", "true" if m.closed else "false"),
+               ("alt_rel_home_m", f"{m.altitude_m:g}")])
+    ls = _el(pm, "LineString")
+    _el(ls, "tessellate", "0")
+    _el(ls, "altitudeMode", "absolute")
+    _el(ls, "coordinates", " ".join(_coord(lo, la, amsl) for la, lo in zip(m.lat, m.lon)))
+
+    folder = _el(doc, "Folder", id=xml_id("folder", "waypoints", used))
+    _el(folder, "name", "Waypoints")
+    roles = m.roles
+    for i in range(m.n):
+        pm = _el(folder, "Placemark", id=xml_id("wp", str(i), used))
+        served = m.serves[i]
+        _el(pm, "name", f"{i} {roles[i]}")
+        _el(pm, "description", "serves: " + (", ".join(served) if served else "none"))
+        _el(pm, "styleUrl", "#style-waypoint")
+        _data(pm, [("seq", str(i)), ("role", roles[i]), ("sensors", ";".join(served)),
+                   ("alt_rel_home_m", f"{m.altitude_m:g}")])
+        pt = _el(pm, "Point")
+        _el(pt, "altitudeMode", "absolute")
+        _el(pt, "coordinates", _coord(float(m.lon[i]), float(m.lat[i]), amsl))
+
+    folder = _el(doc, "Folder", id=xml_id("folder", "sensors", used))
+    _el(folder, "name", "Sensors")
+    for s in m.sensors:
+        pm = _el(folder, "Placemark", id=xml_id("sensor", s.id, used))
+        _el(pm, "name", s.id)
+        by = m.served_by(s.id)
+        _el(pm, "description", f"range {s.range_m:g} m; "
+            + (f"served at path point {by}" if by is not None else "not served"))
+        _el(pm, "styleUrl", "#style-sensor")
+        _data(pm, [("id", s.id), ("range_m", f"{s.range_m:g}"),
+                   ("served_by", "" if by is None else str(by))])
+        pt = _el(pm, "Point")
+        _el(pt, "altitudeMode", "clampToGround")
+        _el(pt, "coordinates", _coord(s.lon, s.lat))
+    return root
+
+
+def render(m: Mission) -> bytes:
+    return etree.tostring(build(m), xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+def write(m: Mission, path: str | Path) -> Path:
+    """Write the ``.kml`` file atomically."""
+    return atomic_write_bytes(path, render(m))

@@ -1,0 +1,401 @@
+"""The flight mission every exporter writes: a planned path in metres and in WGS84 degrees.
+
+A :class:`Mission` is the path in flight order (``start`` first, ``end`` last; a closed tour
+ends with its start again), the sensors, and which path point serves which sensor. How the
+exporters turn it into vehicle commands:
+
+* path point 0 (the start) is the home / take-off position: ``NAV_TAKEOFF`` to ``altitude_m``
+  above it, then ``DO_CHANGE_SPEED`` to ``cruise_speed_mps``;
+* path points 1 .. n-2 are ``NAV_WAYPOINT`` at ``altitude_m`` above home;
+* the last point is ``NAV_LAND`` (open path) or ``NAV_RETURN_TO_LAUNCH`` (closed tour, the
+  point being the start again).
+
+Sensor attribution (:meth:`Mission.from_plan`): a sensor whose plan entry says ``segment``
+``k`` (first within range on the leg ``path[k] -> path[k+1]``) is served by whichever of the
+two ends of that leg is nearer to the sensor (ties: ``path[k+1]``), so a waypoint lists the
+sensors heard best from there. Without a segment, the leg nearest ``served_at`` (or the
+sensor) is used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["MissionSensor", "Mission", "ROLE_TAKEOFF", "ROLE_WAYPOINT", "ROLE_LAND",
+           "ROLE_RETURN"]
+
+ROLE_TAKEOFF, ROLE_WAYPOINT, ROLE_LAND, ROLE_RETURN = "takeoff", "waypoint", "land", "return"
+
+#: Points closer than this (metres in the plane) are the same point.
+_SAME_M = 1e-6
+#: Points closer than this (degrees) are the same point.
+_SAME_DEG = 1e-9
+
+
+def _ro(a: Any, name: str) -> np.ndarray:
+    try:
+        arr = np.array(a, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be numbers", field=name) from None
+    arr.setflags(write=False)
+    return arr
+
+
+def _finite(v: Any, name: str) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {v!r}", field=name) from None
+    if not math.isfinite(x):
+        raise InputError(f"{name} must be finite, got {x}", field=name)
+    return x
+
+
+@dataclass(frozen=True)
+class MissionSensor:
+    """One sensor: id, planar position (CRS metres), WGS84 position, slant range (metres)."""
+
+    id: str
+    x: float
+    y: float
+    lat: float
+    lon: float
+    range_m: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "id", str(self.id))
+        for name in ("x", "y", "lat", "lon"):
+            object.__setattr__(self, name, _finite(getattr(self, name), f"sensor {self.id} {name}"))
+        r = float(self.range_m)
+        if math.isnan(r) or r < 0 or math.isinf(r):
+            raise InputError(f"sensor {self.id}: range must be a finite number >= 0, got {r}",
+                             field="range_m")
+        object.__setattr__(self, "range_m", r)
+        if not (-90 <= self.lat <= 90 and -180 <= self.lon <= 180):
+            raise InputError(f"sensor {self.id}: position ({self.lat}, {self.lon}) is not a "
+                             f"WGS84 latitude/longitude", field="lat")
+
+
+@dataclass(frozen=True, eq=False)
+class Mission:
+    """A flight path with the sensors it serves, ready for export.
+
+    Parameters
+    ----------
+    x, y : arrays (n,)
+        Path points in the planning plane (metres, ``crs``), in flight order.
+    lat, lon : arrays (n,)
+        The same points in WGS84 degrees.
+    serves : n tuples of sensor ids
+        Sensors served at each path point (may be empty).
+    sensors : tuple of MissionSensor
+    altitude_m : float
+        Flight altitude above the take-off point (home), > 0.
+    home_amsl_m : float
+        Height of home above mean sea level (``.plan``/WPL home, KML absolute altitudes).
+    cruise_speed_mps : float
+        Horizontal speed, > 0.
+    closed : bool
+        Closed tour: the path returns to its start (appended if missing) and ends with RTL.
+    crs : str
+        The planning plane's CRS (``LocalProjection.crs``).
+    firmware_type, vehicle_type : int
+        MAV_AUTOPILOT (3 ArduPilot, 12 PX4, 0 generic) and MAV_TYPE (2 quadrotor) for ``.plan``.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    serves: tuple[tuple[str, ...], ...]
+    sensors: tuple[MissionSensor, ...]
+    altitude_m: float
+    home_amsl_m: float = 0.0
+    cruise_speed_mps: float = 10.0
+    closed: bool = False
+    crs: str = ""
+    name: str = "dronemule mission"
+    method: str = ""
+    firmware_type: int = 3
+    vehicle_type: int = 2
+    _served_by: Mapping[str, int] = field(default_factory=dict, init=False, repr=False,
+                                          compare=False)
+
+    def __post_init__(self) -> None:
+        x, y = _ro(self.x, "x"), _ro(self.y, "y")
+        lat, lon = _ro(self.lat, "lat"), _ro(self.lon, "lon")
+        n = x.size
+        if not (y.size == lat.size == lon.size == n):
+            raise InputError(f"path arrays differ in length: x {n}, y {y.size}, lat {lat.size}, "
+                             f"lon {lon.size}", field="path")
+        if n == 0:
+            raise InputError("empty path", field="path")
+        serves = tuple(tuple(str(s) for s in ids) for ids in self.serves)
+        if len(serves) != n:
+            raise InputError(f"serves has {len(serves)} entries for {n} path points",
+                             field="serves")
+        for arr, nm in ((x, "x"), (y, "y"), (lat, "lat"), (lon, "lon")):
+            bad = np.flatnonzero(~np.isfinite(arr))
+            if bad.size:
+                raise InputError(f"path point {int(bad[0])}: {nm} is not finite", field=nm)
+        bad = np.flatnonzero((np.abs(lat) > 90) | (np.abs(lon) > 180))
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(f"path point {i}: ({lat[i]}, {lon[i]}) is not a WGS84 "
+                             f"latitude/longitude", field="lat")
+        closed = bool(self.closed)
+        if closed and (n == 1 or abs(lat[-1] - lat[0]) > _SAME_DEG
+                       or abs(lon[-1] - lon[0]) > _SAME_DEG):
+            x, y = np.append(x, x[0]), np.append(y, y[0])
+            lat, lon = np.append(lat, lat[0]), np.append(lon, lon[0])
+            serves = serves + ((),)
+            for a in (x, y, lat, lon):
+                a.setflags(write=False)
+        if x.size < 2:
+            raise InputError("an open path needs at least a start and an end point", field="path")
+        sensors = tuple(self.sensors)
+        by_id: dict[str, MissionSensor] = {}
+        for s in sensors:
+            if not isinstance(s, MissionSensor):
+                raise InputError(f"sensors must be MissionSensor, got {type(s).__name__}",
+                                 field="sensors")
+            if s.id in by_id:
+                raise InputError(f"duplicate sensor id '{s.id}'", field="id")
+            by_id[s.id] = s
+        served_by: dict[str, int] = {}
+        for i, ids in enumerate(serves):
+            for sid in ids:
+                if sid not in by_id:
+                    raise InputError(f"path point {i} serves unknown sensor '{sid}'",
+                                     field="serves")
+                if sid in served_by:
+                    raise InputError(f"sensor '{sid}' is attributed to path points "
+                                     f"{served_by[sid]} and {i}", field="serves")
+                served_by[sid] = i
+        alt = _finite(self.altitude_m, "altitude_m")
+        if alt <= 0:
+            raise InputError(f"flight altitude above take-off must be > 0 m, got {alt:g}",
+                             field="altitude_m")
+        speed = _finite(self.cruise_speed_mps, "cruise_speed_mps")
+        if speed <= 0:
+            raise InputError(f"cruise speed must be > 0 m/s, got {speed:g}",
+                             field="cruise_speed_mps")
+        for k, v in (("x", x), ("y", y), ("lat", lat), ("lon", lon)):
+            object.__setattr__(self, k, v)
+        object.__setattr__(self, "serves", serves)
+        object.__setattr__(self, "sensors", sensors)
+        object.__setattr__(self, "closed", closed)
+        object.__setattr__(self, "altitude_m", alt)
+        object.__setattr__(self, "home_amsl_m", _finite(self.home_amsl_m, "home_amsl_m"))
+        object.__setattr__(self, "cruise_speed_mps", speed)
+        object.__setattr__(self, "firmware_type", int(self.firmware_type))
+        object.__setattr__(self, "vehicle_type", int(self.vehicle_type))
+        object.__setattr__(self, "crs", str(self.crs))
+        object.__setattr__(self, "_served_by", served_by)
+
+    # ------------------------------------------------------------------ derived values
+    @property
+    def n(self) -> int:
+        """Number of path points (take-off, waypoints and the final land / return point)."""
+        return int(self.x.size)
+
+    @property
+    def roles(self) -> tuple[str, ...]:
+        """``takeoff``, ``waypoint`` ..., then ``land`` (open) or ``return`` (closed)."""
+        last = ROLE_RETURN if self.closed else ROLE_LAND
+        return (ROLE_TAKEOFF,) + (ROLE_WAYPOINT,) * (self.n - 2) + (last,)
+
+    @property
+    def home_lat(self) -> float:
+        return float(self.lat[0])
+
+    @property
+    def home_lon(self) -> float:
+        return float(self.lon[0])
+
+    @property
+    def altitude_amsl_m(self) -> float:
+        """Flight altitude above mean sea level (home AMSL + altitude above home)."""
+        return self.home_amsl_m + self.altitude_m
+
+    def served_by(self, sensor_id: str) -> int | None:
+        """Index of the path point serving this sensor, or None."""
+        return self._served_by.get(str(sensor_id))
+
+    def planar_length_m(self) -> float:
+        """Path length in the planning plane."""
+        return float(np.hypot(np.diff(self.x), np.diff(self.y)).sum())
+
+    def cumulative_distance_m(self) -> np.ndarray:
+        """WGS84 geodesic distance flown from the start to each path point."""
+        from ..geo import GEOD
+
+        if self.n < 2:
+            return np.zeros(self.n)
+        _, _, d = GEOD.inv(self.lon[:-1], self.lat[:-1], self.lon[1:], self.lat[1:])
+        return np.concatenate([[0.0], np.cumsum(np.asarray(d, float))])
+
+    def __repr__(self) -> str:
+        return (f"Mission(n={self.n}, closed={self.closed}, sensors={len(self.sensors)}, "
+                f"altitude_m={self.altitude_m}, crs={self.crs!r})")
+
+    # ------------------------------------------------------------------ from plan.json
+    @classmethod
+    def from_plan(cls, plan: Mapping[str, Any], projection: Any, *,
+                  altitude_m: float | None = None, home_amsl_m: float = 0.0,
+                  cruise_speed_mps: float | None = None, name: str | None = None,
+                  firmware_type: int = 3, vehicle_type: int = 2) -> "Mission":
+        """Build a mission from dronemule's plan.json dict and the plan's LocalProjection.
+
+        ``altitude_m`` and ``cruise_speed_mps`` default to the plan's ``parameters``
+        (``altitude_m``/``altitude``, ``cruise_speed_mps``/``speed_mps``/``speed``); the speed
+        falls back to 10 m/s, a missing altitude is an error. ``path`` is completed with
+        ``start`` / ``end`` if it does not begin / finish there (segment numbers shift along).
+        """
+        if not isinstance(plan, Mapping):
+            raise InputError("plan must be a JSON object", field="plan")
+        params = plan.get("parameters") or {}
+        if not isinstance(params, Mapping):
+            raise InputError("'parameters' must be an object", field="parameters")
+        if altitude_m is None:
+            altitude_m = _first(params, ("altitude_m", "altitude"))
+            if altitude_m is None:
+                raise InputError("the plan gives no flight altitude; pass altitude_m",
+                                 field="altitude_m")
+        if cruise_speed_mps is None:
+            cruise_speed_mps = _first(params, ("cruise_speed_mps", "speed_mps", "speed"))
+            if cruise_speed_mps is None:
+                cruise_speed_mps = 10.0
+        closed = bool(plan.get("closed", False))
+        path = _points(plan.get("path"), "path")
+        start = _point(plan.get("start"), "start") if plan.get("start") is not None else None
+        end = _point(plan.get("end"), "end") if plan.get("end") is not None else None
+        if closed and start is None and path.shape[0]:
+            start = path[0]
+        if start is None and path.shape[0] == 0:
+            raise InputError("the plan has neither a path nor a start", field="path")
+        shift = 0
+        if start is not None and (path.shape[0] == 0 or not _same(path[0], start)):
+            path = np.vstack([start[None, :], path])
+            shift = 1
+        if not closed and end is not None and not _same(path[-1], end):
+            path = np.vstack([path, end[None, :]])
+        if closed and not (path.shape[0] > 1 and _same(path[-1], path[0])):
+            path = np.vstack([path, path[:1]])
+        lat, lon = projection.to_latlon(path[:, 0], path[:, 1])
+        lat, lon = np.atleast_1d(np.asarray(lat, float)), np.atleast_1d(np.asarray(lon, float))
+        if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon))):
+            raise InputError("the path does not map to valid latitude/longitude in "
+                             f"{getattr(projection, 'crs', projection)}", field="path")
+
+        raw = plan.get("sensors") or []
+        if not isinstance(raw, Sequence) or isinstance(raw, (str, bytes)):
+            raise InputError("'sensors' must be a list", field="sensors")
+        n = path.shape[0]
+        serves: list[list[str]] = [[] for _ in range(n)]
+        sensors: list[MissionSensor] = []
+        for j, s in enumerate(raw):
+            if not isinstance(s, Mapping):
+                raise InputError(f"sensor {j} is not an object", field="sensors")
+            sid = str(s.get("id", j))
+            sx = _finite(s.get("x"), f"sensors[{j}].x")
+            sy = _finite(s.get("y"), f"sensors[{j}].y")
+            if s.get("lat") is not None and s.get("lon") is not None:
+                slat = _finite(s["lat"], f"sensors[{j}].lat")
+                slon = _finite(s["lon"], f"sensors[{j}].lon")
+            else:
+                slat, slon = (float(v) for v in projection.to_latlon(sx, sy))
+            r = s.get("range_m")
+            rng = _finite(r, f"sensors[{j}].range_m") if r is not None else 0.0
+            sensors.append(MissionSensor(sid, sx, sy, slat, slon, rng))
+            k = _leg(s, j, path, shift, np.array([sx, sy]))
+            if k is None:
+                continue
+            a, b = path[k], path[k + 1]
+            c = np.array([sx, sy])
+            serves[k if np.hypot(*(a - c)) < np.hypot(*(b - c)) else k + 1].append(sid)
+        return cls(path[:, 0], path[:, 1], lat, lon, tuple(tuple(v) for v in serves),
+                   tuple(sensors), altitude_m=altitude_m, home_amsl_m=home_amsl_m,
+                   cruise_speed_mps=cruise_speed_mps, closed=closed,
+                   crs=str(getattr(projection, "crs", "")),
+                   name=name or f"dronemule {plan.get('method', 'mission')}",
+                   method=str(plan.get("method", "")), firmware_type=firmware_type,
+                   vehicle_type=vehicle_type)
+
+
+def _first(params: Mapping[str, Any], keys: tuple[str, ...]) -> Any:
+    for k in keys:
+        if params.get(k) is not None:
+            return params[k]
+    return None
+
+
+def _point(v: Any, name: str) -> np.ndarray:
+    try:
+        p = np.asarray(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"'{name}' must be [x, y]", field=name) from None
+    if p.shape != (2,) or not np.all(np.isfinite(p)):
+        raise InputError(f"'{name}' must be [x, y] with finite numbers, got {v!r}", field=name)
+    return p
+
+
+def _points(v: Any, name: str) -> np.ndarray:
+    if v is None:
+        return np.zeros((0, 2))
+    try:
+        p = np.asarray(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"'{name}' must be a list of [x, y]", field=name) from None
+    if p.size == 0:
+        return np.zeros((0, 2))
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise InputError(f"'{name}' must be a list of [x, y], got shape {p.shape}", field=name)
+    bad = np.flatnonzero(~np.all(np.isfinite(p), axis=1))
+    if bad.size:
+        raise InputError(f"'{name}' point {int(bad[0])} is not finite", field=name)
+    return p
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    return bool(np.hypot(*(a - b)) <= _SAME_M)
+
+
+def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances from p to the segments a[i]-b[i]."""
+    ab = b - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    t = np.where(L2 > 0, np.einsum("ij,ij->i", p - a, ab) / np.where(L2 > 0, L2, 1), 0.0)
+    q = a + np.clip(t, 0, 1)[:, None] * ab
+    return np.hypot(*(p - q).T)
+
+
+def _leg(s: Mapping[str, Any], j: int, path: np.ndarray, shift: int,
+         centre: np.ndarray) -> int | None:
+    """Index k of the leg path[k] -> path[k+1] that serves sensor j, or None."""
+    nlegs = path.shape[0] - 1
+    if nlegs < 1:
+        return None
+    seg = s.get("segment")
+    if seg is not None:
+        if isinstance(seg, bool) or not isinstance(seg, (int, np.integer, float)) or \
+                not float(seg).is_integer():
+            raise InputError(f"sensor {s.get('id', j)}: segment must be an integer, got {seg!r}",
+                             field=f"sensors[{j}].segment")
+        k = int(seg)
+        if k < 0:
+            return None  # not served
+        k += shift
+        if k >= nlegs:
+            raise InputError(f"sensor {s.get('id', j)}: segment {int(seg)} is not a leg of the "
+                             f"path ({nlegs - shift} legs)", field=f"sensors[{j}].segment")
+        return k
+    at = s.get("served_at")
+    p = _point(at, f"sensors[{j}].served_at") if at is not None else centre
+    return int(np.argmin(_seg_dist(p, path[:-1], path[1:])))

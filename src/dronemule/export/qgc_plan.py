@@ -1,0 +1,102 @@
+"""QGroundControl ``.plan`` (JSON) export.
+
+Items: ``NAV_TAKEOFF`` (22) at the start, ``DO_CHANGE_SPEED`` (178, ground speed) to the cruise
+speed, one ``NAV_WAYPOINT`` (16) per intermediate path point, then ``NAV_LAND`` (21) at the
+end of an open path or ``NAV_RETURN_TO_LAUNCH`` (20) for a closed tour. Positions are in frame
+3 (``GLOBAL_RELATIVE_ALT``, AltitudeMode 1: altitude above home); commands without a position
+use frame 2. Home is only ``plannedHomePosition`` ``[lat, lon, AMSL]``, never an item. Every
+item has exactly 7 params (``null`` = NaN, e.g. yaw "auto"), ``doJumpId`` runs 1..n, and
+``geoFence`` / ``rallyPoints`` are present (empty), as QGC and MAVSDK require.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from ._atomic import atomic_write_bytes
+from .mission import Mission
+
+__all__ = ["SUFFIX", "render", "write", "items"]
+
+SUFFIX = ".plan"
+
+CMD_WAYPOINT, CMD_RTL, CMD_LAND, CMD_TAKEOFF, CMD_CHANGE_SPEED = 16, 20, 21, 22, 178
+FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_RELATIVE_ALT = 0, 2, 3
+SPEED_TYPE_GROUND = 1
+_DEG = 8  # decimals for degrees (~1 mm)
+_ALT = 3
+
+
+def _num(v: float, nd: int) -> float | int:
+    r = round(float(v), nd)
+    return int(r) if r.is_integer() and abs(r) < 2**53 else r
+
+
+def _positioned(cmd: int, jump: int, p1_4: list[Any], lat: float, lon: float,
+                alt: float) -> dict[str, Any]:
+    a = _num(alt, _ALT)
+    return {
+        "AMSLAltAboveTerrain": None,
+        "Altitude": a,
+        "AltitudeMode": 1,
+        "autoContinue": True,
+        "command": cmd,
+        "doJumpId": jump,
+        "frame": FRAME_GLOBAL_RELATIVE_ALT,
+        "params": p1_4 + [_num(lat, _DEG), _num(lon, _DEG), a],
+        "type": "SimpleItem",
+    }
+
+
+def _plain(cmd: int, jump: int, params: list[Any]) -> dict[str, Any]:
+    assert len(params) == 7
+    return {"autoContinue": True, "command": cmd, "doJumpId": jump, "frame": FRAME_MISSION,
+            "params": params, "type": "SimpleItem"}
+
+
+def items(m: Mission) -> list[dict[str, Any]]:
+    """The mission items, in order, as QGC SimpleItems."""
+    out: list[dict[str, Any]] = []
+    alt = m.altitude_m
+    out.append(_positioned(CMD_TAKEOFF, 1, [0, 0, 0, None], m.lat[0], m.lon[0], alt))
+    out.append(_plain(CMD_CHANGE_SPEED, 2,
+                      [SPEED_TYPE_GROUND, _num(m.cruise_speed_mps, 3), -1, 0, 0, 0, 0]))
+    for i in range(1, m.n - 1):
+        out.append(_positioned(CMD_WAYPOINT, len(out) + 1, [0, 0, 0, None], m.lat[i], m.lon[i],
+                               alt))
+    if m.closed:
+        out.append(_plain(CMD_RTL, len(out) + 1, [0, 0, 0, 0, 0, 0, 0]))
+    else:
+        out.append(_positioned(CMD_LAND, len(out) + 1, [0, 0, 0, None], m.lat[-1], m.lon[-1],
+                               0.0))
+    return out
+
+
+def render(m: Mission) -> bytes:
+    speed = _num(m.cruise_speed_mps, 3)
+    doc = {
+        "fileType": "Plan",
+        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "groundStation": "dronemule",
+        "mission": {
+            "cruiseSpeed": speed,
+            "firmwareType": m.firmware_type,
+            "globalPlanAltitudeMode": 1,
+            "hoverSpeed": speed,
+            "items": items(m),
+            "plannedHomePosition": [_num(m.home_lat, _DEG), _num(m.home_lon, _DEG),
+                                    _num(m.home_amsl_m, _ALT)],
+            "vehicleType": m.vehicle_type,
+            "version": 2,
+        },
+        "rallyPoints": {"points": [], "version": 2},
+        "version": 1,
+    }
+    return (json.dumps(doc, indent=4, allow_nan=False) + "\n").encode("utf-8")
+
+
+def write(m: Mission, path: str | Path) -> Path:
+    """Write the ``.plan`` file atomically."""
+    return atomic_write_bytes(path, render(m))

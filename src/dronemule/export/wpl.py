@@ -1,0 +1,62 @@
+"""Mission Planner / QGC text waypoint file (``QGC WPL 110``, ``.waypoints``).
+
+Row 0 is home (command 16, frame 0, current 1, altitude AMSL). Then ``NAV_TAKEOFF`` (22) to the
+flight altitude, ``DO_CHANGE_SPEED`` (178, frame 2) to the cruise speed, one ``NAV_WAYPOINT``
+(16) per intermediate path point, and ``NAV_LAND`` (21) at the end of an open path or
+``NAV_RETURN_TO_LAUNCH`` (20) for a closed tour; positions in frame 3 (above home), commands
+without a position in frame 2 (MISSION), as in the ``.plan``. Twelve
+TAB-separated fields per row, LF line ends, 8 decimals for degrees; yaw is written 0 (as
+Mission Planner does: the autopilot's yaw behaviour applies). No comment lines.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ._atomic import atomic_write_bytes
+from .mission import Mission
+from .qgc_plan import (CMD_CHANGE_SPEED, CMD_LAND, CMD_RTL, CMD_TAKEOFF, CMD_WAYPOINT,
+                       FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION, SPEED_TYPE_GROUND)
+
+__all__ = ["SUFFIX", "HEADER", "render", "write"]
+
+SUFFIX = ".waypoints"
+HEADER = "QGC WPL 110"
+
+
+def _p(v: float) -> str:
+    s = f"{float(v):.6f}".rstrip("0").rstrip(".")
+    return "0" if s in ("-0", "") else s
+
+
+def _row(i: int, current: int, frame: int, cmd: int, p: tuple[float, float, float, float],
+         lat: float, lon: float, alt: float) -> str:
+    fields = [str(i), str(current), str(frame), str(cmd), *(_p(v) for v in p),
+              f"{lat:.8f}", f"{lon:.8f}", f"{alt:.6f}", "1"]
+    return "\t".join(fields)
+
+
+def rows(m: Mission) -> list[str]:
+    out = [_row(0, 1, FRAME_GLOBAL, CMD_WAYPOINT, (0, 0, 0, 0), m.home_lat, m.home_lon,
+                m.home_amsl_m)]
+    rel = FRAME_GLOBAL_RELATIVE_ALT
+    out.append(_row(1, 0, rel, CMD_TAKEOFF, (0, 0, 0, 0), m.lat[0], m.lon[0], m.altitude_m))
+    out.append(_row(2, 0, FRAME_MISSION, CMD_CHANGE_SPEED,
+                    (SPEED_TYPE_GROUND, m.cruise_speed_mps, -1, 0), 0.0, 0.0, 0.0))
+    for i in range(1, m.n - 1):
+        out.append(_row(len(out), 0, rel, CMD_WAYPOINT, (0, 0, 0, 0), m.lat[i], m.lon[i],
+                        m.altitude_m))
+    if m.closed:
+        out.append(_row(len(out), 0, FRAME_MISSION, CMD_RTL, (0, 0, 0, 0), 0.0, 0.0, 0.0))
+    else:
+        out.append(_row(len(out), 0, rel, CMD_LAND, (0, 0, 0, 0), m.lat[-1], m.lon[-1], 0.0))
+    return out
+
+
+def render(m: Mission) -> bytes:
+    return ("\n".join([HEADER, *rows(m)]) + "\n").encode("ascii")
+
+
+def write(m: Mission, path: str | Path) -> Path:
+    """Write the ``.waypoints`` file atomically."""
+    return atomic_write_bytes(path, render(m))
