@@ -58,7 +58,11 @@ def test_crs84_member_accepted(tmp_path):
 BAD_GEOJSON = [
     ("{not json", "invalid JSON at line 1", None),
     ('{"type": "FeatureCollection", "features": [{"type": "Feature", "geometry": '
-     '{"type": "Point", "coordinates": [NaN, 1]}, "properties": {}}]}', "invalid JSON", None),
+     '{"type": "Point", "coordinates": [NaN, 1]}, "properties": {}}]}',
+     "feature 0: coordinate 0 \\(lon\\) must be a finite number, got NaN", "coordinates"),
+    ('{"type": "FeatureCollection", "features": [{"type": "Feature", "geometry": '
+     '{"type": "Point", "coordinates": [1, 2]}, "properties": {"range_m": Infinity}}]}',
+     "feature 0: must be finite", "range_m"),
     ([1, 2], "FeatureCollection", "type"),
     ({"type": "Feature", "geometry": None, "properties": {}}, "FeatureCollection", "type"),
     ({"type": "FeatureCollection"}, "'features' must be a list", "features"),

@@ -119,10 +119,6 @@ def _read_text(path: str | PathLike[str]) -> tuple[str, str]:
         raise InputError(f"not UTF-8 text (byte {exc.start})", file=name) from None
 
 
-def _reject_constant(token: str) -> Any:
-    raise ValueError(f"{token} is not valid JSON")
-
-
 def _check_crs(crs: Any, name: str) -> None:
     if crs is None:
         return
@@ -180,7 +176,9 @@ def read_geojson(path: str | PathLike[str]) -> GeoSensors:
     """Read a GeoJSON FeatureCollection of Point features (see the module docstring)."""
     name, text = _read_text(path)
     try:
-        doc = json.loads(text, parse_constant=_reject_constant)
+        # NaN / Infinity tokens (not JSON, but Python writes them) are parsed, then refused
+        # by the per-field checks, which can name the feature and the field.
+        doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}",
                          file=name) from None
