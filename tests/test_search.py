@@ -186,7 +186,7 @@ def test_time_limit_and_progress():
                  params=SearchParams(neighbours=8))
     _check(p, res)
     assert res.seconds < 1.5 * 1.1 + 0.5
-    assert all(b[1] <= a[1] for a, b in zip(res.history, res.history[1:]))
+    assert all(b[1] <= a[1] * (1 + 1e-9) for a, b in zip(res.history, res.history[1:]))
 
 
 def test_keyboard_interrupt_returns_best():

@@ -45,6 +45,7 @@ class SearchParams:
     ls_rounds: int = 4            # local-search rounds per iteration
     drop_max: int = 3000          # exact redundancy test only up to this many waypoints
     final_sweeps: int = 20000     # sweeps of the final point re-optimisation
+    point_tol: float = 1e-7       # Gauss-Seidel stops when no point moves more (x scale)
     exact_every: int = 0          # exact SOCP re-solve of a new best every this many iterations (0: only at the end)
 
 
@@ -131,7 +132,7 @@ class _Ctx:
         pts = np.vstack([self.ce, self.start[None], self.end[None]]) if self.K else np.vstack([self.start, self.end])
         scale = float(np.ptp(pts, axis=0).max()) if pts.shape[0] > 1 else 1.0
         self.scale = max(scale, float(self.re.max()) if self.K else 0.0, 1e-12)
-        self.tol = 1e-10 * self.scale
+        self.tol = params.point_tol * self.scale
         self.eps = 1e-10 * self.scale
 
     def g(self):
@@ -222,33 +223,31 @@ def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
     return s.seq[1: s.m + 1].copy()
 
 
-def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
-    """Re-optimise all points of s (Gauss-Seidel to convergence, SOCP if available)."""
+def _exact_polish(ctx: _Ctx, s: _State, sweeps: int, stop=None) -> None:
+    """Re-optimise all points of s (Gauss-Seidel to convergence, then the exact SOCP if
+    available); keep the result only if it is shorter and still serves every disk."""
     if s.m == 0:
         return
-    ls.reopt(s.P, s.seq, s.m, ctx.ce, ctx.re, 1, s.m, 1e-14 * ctx.scale, sweeps)
-    sp = _solve_points_exact()
-    if sp is None:
-        return
-    try:
-        seq = s.seq[1: s.m + 1]
-        pts, _ = sp(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=s.P[1: s.m + 1].copy())
-        pts = np.asarray(pts, float).reshape(-1, 2)
-    except Exception:
-        return
-    if pts.shape != (s.m, 2) or not np.all(np.isfinite(pts)):
-        return
-    t = _State(s.P.shape[0] - 2, ctx.K, ctx.start, ctx.end)
+    cap = s.P.shape[0] - 2
+    t = _State(cap, ctx.K, ctx.start, ctx.end)
     t.copy_from(s)
-    # keep the SOCP points inside their disks
-    v = pts - ctx.ce[seq]
-    nv = np.hypot(v[:, 0], v[:, 1])
-    r = ctx.re[seq]
-    out = nv > r
-    if out.any():
-        pts[out] = ctx.ce[seq][out] + v[out] * (r[out] / nv[out] * (1 - 1e-13))[:, None]
-    t.P[1: s.m + 1] = pts
-    ls.reopt(t.P, t.seq, t.m, ctx.ce, ctx.re, 1, t.m, 1e-14 * ctx.scale, 50)
+    ls.reopt(t.P, t.seq, t.m, ctx.ce, ctx.re, 1, t.m, 1e-13 * ctx.scale, sweeps)
+    sp = _solve_points_exact()
+    if sp is not None and (stop is None or _time_left(stop) > 0.02 * getattr(stop, "seconds", 0.0)):
+        try:
+            seq = t.seq[1: t.m + 1]
+            pts, _ = sp(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=t.P[1: t.m + 1].copy())
+            pts = np.asarray(pts, float).reshape(-1, 2)
+            if pts.shape == (t.m, 2) and np.all(np.isfinite(pts)):
+                u = _State(cap, ctx.K, ctx.start, ctx.end)
+                u.copy_from(t)
+                u.P[1: u.m + 1] = pts
+                if u.length() < t.length():
+                    t.copy_from(u)
+        except Exception:
+            pass
+    if not ctx.feasible(t):
+        ctx.repair(t)
     if t.length() < s.length() and ctx.feasible(t):
         s.copy_from(t)
 
@@ -307,6 +306,7 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
     ctx = _Ctx(problem, params)
     K = ctx.K
     rng = np.random.RandomState(seed)
+    ls.seed_rng(int(rng.randint(0, 2**31 - 1)))
     best = _State(K, K, ctx.start, ctx.end)
     cur = _State(K, K, ctx.start, ctx.end)
     cand = _State(K, K, ctx.start, ctx.end)
@@ -380,7 +380,7 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
         interrupted = True
     try:
         if K > 0 and best.m > 0:
-            _exact_polish(ctx, best, params.final_sweeps)
+            _exact_polish(ctx, best, params.final_sweeps, stop)
     except KeyboardInterrupt:
         interrupted = True
     wp = best.P[1: best.m + 1].copy()

@@ -18,6 +18,12 @@ from .geometry import dist, path_length, reflection_point, seg_covers
 
 
 @njit(cache=True)
+def seed_rng(seed):
+    """Seed numba's own random generator (separate from numpy's)."""
+    np.random.seed(seed)
+
+
+@njit(cache=True)
 def set_pos(seq, m, pos):
     pos[:] = -1
     for i in range(1, m + 1):
@@ -93,36 +99,59 @@ def reverse(P, seq, pos, lo, hi):
 def reopt(P, seq, m, ce, re, lo, hi, tol, max_sweeps):
     """Gauss-Seidel: move each waypoint to the reflection point between its neighbours.
 
-    Starts on positions lo..hi and follows the moves outwards; stops when no point moves
-    more than tol or after max_sweeps sweeps. Returns the number of sweeps done.
+    The first sweep visits positions lo..hi; later sweeps only the neighbours of points that
+    moved more than tol. Stops when nothing moves or after max_sweeps sweeps.
+    Returns the number of point updates.
     """
     if m <= 0:
         return 0
     lo = max(1, lo)
     hi = min(m, hi)
+    cur = np.zeros(m + 2, np.bool_)
+    nxt = np.zeros(m + 2, np.bool_)
+    cur[lo: hi + 1] = True
     sw = 0
+    work = 0
     while sw < max_sweeps and lo <= hi:
         nlo = m + 1
         nhi = 0
         for k in range(lo, hi + 1):
             i = k if sw % 2 == 0 else lo + hi - k
+            if not cur[i]:
+                continue
+            cur[i] = False
             d = seq[i]
             x, y = reflection_point(P[i - 1, 0], P[i - 1, 1], P[i + 1, 0], P[i + 1, 1],
                                     ce[d, 0], ce[d, 1], re[d])
+            work += 1
             mv = abs(x - P[i, 0]) + abs(y - P[i, 1])
             P[i, 0] = x
             P[i, 1] = y
             if mv > tol:
-                if i < nlo:
-                    nlo = i
-                if i > nhi:
-                    nhi = i
+                a = max(1, i - 1)
+                b = min(m, i + 1)
+                for q in range(a, b + 1):
+                    nxt[q] = True
+                if a < nlo:
+                    nlo = a
+                if b > nhi:
+                    nhi = b
         sw += 1
         if nhi == 0:
             break
-        lo = max(1, nlo - 1)
-        hi = min(m, nhi + 1)
-    return sw
+        t = cur
+        cur = nxt
+        nxt = t
+        lo = nlo
+        hi = nhi
+    return work
+
+
+@njit(cache=True, inline="always")
+def _ins_bound(P, j, cx, cy, r):
+    """Lower bound of the insertion cost of disk (c, r) into segment j."""
+    return (max(0.0, dist(P[j, 0], P[j, 1], cx, cy) - r) + max(0.0, dist(P[j + 1, 0], P[j + 1, 1], cx, cy) - r)
+            - dist(P[j, 0], P[j, 1], P[j + 1, 0], P[j + 1, 1]))
 
 
 @njit(cache=True)
@@ -147,6 +176,8 @@ def best_insertion(d, P, seq, pos, m, ce, re, knn, full_max, skip_lo, skip_hi):
         for j in range(m + 1):
             if skip_lo <= j <= skip_hi:
                 continue
+            if _ins_bound(P, j, cx, cy, r) >= bc:
+                continue
             c, x, y = _ins_cost(P, j, cx, cy, r)
             if c < bc:
                 bc, bj, bx, by = c, j, x, y
@@ -167,6 +198,8 @@ def best_insertion(d, P, seq, pos, m, ce, re, knn, full_max, skip_lo, skip_hi):
         for j in range(j0, j1 + 1):
             if skip_lo <= j <= skip_hi:
                 continue
+            if _ins_bound(P, j, cx, cy, r) >= bc:
+                continue
             c, x, y = _ins_cost(P, j, cx, cy, r)
             if c < bc:
                 bc, bj, bx, by = c, j, x, y
@@ -175,6 +208,8 @@ def best_insertion(d, P, seq, pos, m, ce, re, knn, full_max, skip_lo, skip_hi):
         if bj < 0 or m + 1 <= 8 * full_max:
             for j in range(m + 1):
                 if skip_lo <= j <= skip_hi:
+                    continue
+                if _ins_bound(P, j, cx, cy, r) >= bc:
                     continue
                 c, x, y = _ins_cost(P, j, cx, cy, r)
                 if c < bc:
