@@ -1,0 +1,755 @@
+"""Exact collection points for a fixed visiting order (the inner problem of the close-enough TSP).
+
+Given the order in which the UAV visits the sensors, the best place to meet each sensor's
+communication disk is the solution of the convex problem
+
+.. math::
+
+    \\min_{u_1..u_M} \\|a-u_1\\| + \\sum_{i=1}^{M-1} \\|u_i-u_{i+1}\\| + \\|u_M-b\\|
+    \\quad \\text{s.t.} \\quad \\|u_i-c_i\\| \\le r_i ,
+
+a second-order cone program (SOCP). :func:`solve_points` solves it with a log-barrier
+interior-point method whose Newton systems are banded (bandwidth 4), so that one iteration costs
+O(M); a final sweep of exact one-point "reflection" moves (:func:`reflection_point`) polishes the
+result without ever lengthening it.
+
+Method
+------
+Variables are ordered ``(t_0, v_1, t_1, v_2, ..., v_M, t_M)`` where ``v_i = u_i - c_i`` is the
+offset of waypoint ``i`` from its disk centre and ``t_j`` bounds the length of segment ``j``
+(``t_j >= ||u_{j+1} - u_j||``, with ``u_0 = a`` and ``u_{M+1} = b``). The barrier problem
+
+.. math::
+
+    \\min \\; \\tau \\sum_j t_j - \\sum_j \\log(t_j^2 - \\|d_j\\|^2) - \\sum_i \\log(r_i^2 - \\|v_i\\|^2)
+
+is self-concordant with parameter ``nu = 3M + 2``; each of its Newton systems is a symmetric
+positive definite band matrix of half-bandwidth 4 solved by :func:`scipy.linalg.solveh_banded`.
+The path parameter ``tau`` grows geometrically until ``nu / tau`` (a bound on the gap to the
+optimum) is below ``tol`` times the length. Disks of radius 0 (or numerically 0) pin their
+waypoint at the centre and split the problem into independent pieces.
+
+The scalar kernels (:func:`reflection_point`, :func:`reflection_points`) and the barrier
+evaluations are compiled with numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .errors import InputError
+
+__all__ = ["solve_points", "path_length", "reflection_point", "reflection_points"]
+
+# A disk whose radius is below this fraction of the instance's size pins its point at the centre.
+_PIN_REL = 1e-13
+# Floor (relative to the instance's size) of the length used to turn ``tol`` into a gap target.
+_LEN_FLOOR = 1e-2
+
+
+# --------------------------------------------------------------------------------------------
+# Scalar kernels: the best point of one disk between two fixed points
+# --------------------------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def _inside(x: float, y: float, cx: float, cy: float, r: float) -> tuple[float, float]:
+    """Shrink ``(x, y)`` towards ``(cx, cy)`` until it lies in the closed disk (in floats).
+
+    The test keeps a margin of two ulps, so that any implementation of ``hypot`` (numba's,
+    CPython's, numpy's) finds the result inside the disk.
+    """
+    ex = x - cx
+    ey = y - cy
+    n = math.hypot(ex, ey)
+    rr = r * (1.0 - 2.0 ** -51)
+    if n <= rr:
+        return x, y
+    if r <= 0.0 or n == 0.0:
+        return cx, cy
+    f = rr / n
+    shrink = 2.0 ** -52
+    for _ in range(52):
+        nx = cx + ex * f
+        ny = cy + ey * f
+        if math.hypot(nx - cx, ny - cy) <= rr:
+            return nx, ny
+        f *= 1.0 - shrink
+        shrink *= 2.0
+    return cx, cy
+
+
+@njit(cache=True, nogil=True)
+def _reflect(px: float, py: float, qx: float, qy: float,
+             cx: float, cy: float, r: float) -> tuple[float, float]:
+    """Point of the disk ``(c, r)`` minimising ``|p - x| + |x - q|`` (see reflection_point)."""
+    if not r > 0.0:
+        return cx, cy
+    dx = qx - px
+    dy = qy - py
+    l2 = dx * dx + dy * dy
+    s = 0.0
+    if l2 > 0.0:
+        s = ((cx - px) * dx + (cy - py) * dy) / l2
+        if s < 0.0:
+            s = 0.0
+        elif s > 1.0:
+            s = 1.0
+    zx = px + s * dx
+    zy = py + s * dy
+    if math.hypot(zx - cx, zy - cy) <= r:
+        # the segment meets the disk: its point closest to the centre is optimal
+        return _inside(zx, zy, cx, cy, r)
+    # Both p and q lie outside the disk; the optimum is on the arc between their projections.
+    ppx = px - cx
+    ppy = py - cy
+    qqx = qx - cx
+    qqy = qy - cy
+    tp = math.atan2(ppy, ppx)
+    tq = math.atan2(qqy, qqx)
+    delta = tq - tp
+    if delta > math.pi:
+        delta -= 2.0 * math.pi
+    elif delta < -math.pi:
+        delta += 2.0 * math.pi
+    if delta < 0.0:
+        lo = tq
+        hi = tq - delta
+    else:
+        lo = tp
+        hi = tp + delta
+    if hi - lo <= 1e-15:
+        th = tp
+        return _inside(cx + r * math.cos(th), cy + r * math.sin(th), cx, cy, r)
+    # start at the direction of the segment's point closest to the centre (inside the bracket)
+    th = math.atan2(zy - cy, zx - cx)
+    while th < lo:
+        th += 2.0 * math.pi
+    while th > hi:
+        th -= 2.0 * math.pi
+    if not (lo < th < hi):
+        th = 0.5 * (lo + hi)
+    for _ in range(100):
+        ct = math.cos(th)
+        st = math.sin(th)
+        ux = r * ct
+        uy = r * st
+        ax = ux - ppx
+        ay = uy - ppy
+        bx = ux - qqx
+        by = uy - qqy
+        na = math.hypot(ax, ay)
+        nb = math.hypot(bx, by)
+        if na == 0.0 or nb == 0.0:
+            break  # x coincides with p or q (which is then on the circle): optimal
+        # d/dth |x - p| = r (x - p) . e_perp / |x - p| with e_perp = (-sin, cos)
+        ea = (-st * ax + ct * ay) / na
+        eb = (-st * bx + ct * by) / nb
+        h = r * (ea + eb)
+        # second derivative: (r^2 - r (x-p).e - (r ea)^2) / |x-p|, (x-p).e = r - p.e
+        hp = (r * (ct * ppx + st * ppy) - r * r * ea * ea) / na \
+            + (r * (ct * qqx + st * qqy) - r * r * eb * eb) / nb
+        if h < 0.0:
+            lo = th
+        elif h > 0.0:
+            hi = th
+        else:
+            break
+        if hi - lo <= 4e-16 * (1.0 + abs(th)):
+            break
+        nt = th - h / hp if hp > 0.0 else 0.5 * (lo + hi)
+        if not (lo < nt < hi):
+            nt = 0.5 * (lo + hi)
+        if abs(nt - th) <= 1e-15 * (1.0 + abs(th)):
+            th = nt
+            break
+        th = nt
+    return _inside(cx + r * math.cos(th), cy + r * math.sin(th), cx, cy, r)
+
+
+@njit(cache=True, nogil=True)
+def _reflect_many(p: np.ndarray, q: np.ndarray, c: np.ndarray, r: np.ndarray,
+                  out: np.ndarray, cost: np.ndarray) -> None:
+    for k in range(r.shape[0]):
+        x, y = _reflect(p[k, 0], p[k, 1], q[k, 0], q[k, 1], c[k, 0], c[k, 1], r[k])
+        out[k, 0] = x
+        out[k, 1] = y
+        cost[k] = math.hypot(p[k, 0] - x, p[k, 1] - y) + math.hypot(x - q[k, 0], y - q[k, 1])
+
+
+def reflection_point(p: np.ndarray, q: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
+    """Point of the closed disk ``(c, r)`` minimising ``||p - x|| + ||x - q||``.
+
+    If the segment ``pq`` meets the disk, the answer is the point of the segment closest to
+    ``c`` (the detour is zero); otherwise it is the boundary point satisfying the reflection
+    law, found by a safeguarded Newton iteration on the angle, bracketed by the angles of the
+    projections of ``p`` and ``q``.
+
+    Parameters
+    ----------
+    p, q : array_like, shape (2,)
+        The fixed neighbours (previous and next waypoints).
+    c : array_like, shape (2,)
+        Disk centre.
+    r : float
+        Disk radius (``>= 0``; 0 returns ``c``).
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        The optimal point, with ``||x - c|| <= r`` exactly in floating point.
+    """
+    x, y = _reflect(float(p[0]), float(p[1]), float(q[0]), float(q[1]),
+                    float(c[0]), float(c[1]), float(r))
+    return np.array([x, y])
+
+
+def reflection_points(p: np.ndarray, q: np.ndarray, centers: np.ndarray,
+                      radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorised :func:`reflection_point` with broadcasting.
+
+    Parameters
+    ----------
+    p, q : array_like, shape (K, 2) or (2,)
+        Previous and next points.
+    centers : array_like, shape (K, 2) or (2,)
+        Disk centres.
+    radii : array_like, shape (K,) or scalar
+        Disk radii (``>= 0``).
+
+    Returns
+    -------
+    points : numpy.ndarray, shape (K, 2)
+        Optimal point of each disk.
+    lengths : numpy.ndarray, shape (K,)
+        ``||p - x|| + ||x - q||`` at those points (subtract ``||p - q||`` for the detour).
+    """
+    p = np.atleast_2d(np.asarray(p, dtype=np.float64))
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    c = np.atleast_2d(np.asarray(centers, dtype=np.float64))
+    r = np.atleast_1d(np.asarray(radii, dtype=np.float64))
+    k = max(p.shape[0], q.shape[0], c.shape[0], r.shape[0])
+    p = np.ascontiguousarray(np.broadcast_to(p, (k, 2)))
+    q = np.ascontiguousarray(np.broadcast_to(q, (k, 2)))
+    c = np.ascontiguousarray(np.broadcast_to(c, (k, 2)))
+    r = np.ascontiguousarray(np.broadcast_to(r, (k,)))
+    out = np.empty((k, 2))
+    cost = np.empty(k)
+    _reflect_many(p, q, c, r, out, cost)
+    return out, cost
+
+
+# --------------------------------------------------------------------------------------------
+# Path helpers
+# --------------------------------------------------------------------------------------------
+
+def path_length(a: np.ndarray, b: np.ndarray, points: np.ndarray) -> float:
+    """Length of the polyline ``a -> points[0] -> ... -> points[-1] -> b``.
+
+    Parameters
+    ----------
+    a, b : array_like, shape (2,)
+        Start and end (equal for a closed tour).
+    points : array_like, shape (M, 2)
+        Waypoints in visiting order (``M`` may be 0).
+
+    Returns
+    -------
+    float
+        Euclidean length of the polyline.
+    """
+    a = np.asarray(a, dtype=np.float64).reshape(1, 2)
+    b = np.asarray(b, dtype=np.float64).reshape(1, 2)
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    w = np.concatenate([a, pts, b])
+    d = np.diff(w, axis=0)
+    return float(np.sum(np.hypot(d[:, 0], d[:, 1])))
+
+
+@njit(cache=True, nogil=True)
+def _clip_all(u: np.ndarray, c: np.ndarray, r: np.ndarray) -> None:
+    for i in range(r.shape[0]):
+        x, y = _inside(u[i, 0], u[i, 1], c[i, 0], c[i, 1], r[i])
+        u[i, 0] = x
+        u[i, 1] = y
+
+
+@njit(cache=True, nogil=True)
+def _sweep(a: np.ndarray, b: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.ndarray,
+           forward: bool) -> None:
+    """One Gauss-Seidel pass of exact single-point moves; never lengthens the path."""
+    m = r.shape[0]
+    for k in range(m):
+        i = k if forward else m - 1 - k
+        if i == 0:
+            px, py = a[0], a[1]
+        else:
+            px, py = u[i - 1, 0], u[i - 1, 1]
+        if i == m - 1:
+            qx, qy = b[0], b[1]
+        else:
+            qx, qy = u[i + 1, 0], u[i + 1, 1]
+        x, y = _reflect(px, py, qx, qy, c[i, 0], c[i, 1], r[i])
+        old = math.hypot(px - u[i, 0], py - u[i, 1]) + math.hypot(u[i, 0] - qx, u[i, 1] - qy)
+        new = math.hypot(px - x, py - y) + math.hypot(x - qx, y - qy)
+        if new <= old:
+            u[i, 0] = x
+            u[i, 1] = y
+
+
+# --------------------------------------------------------------------------------------------
+# Barrier kernels. The waypoints are u_i = c_i + v_i, x = (v_1x, v_1y, ..., v_Mx, v_My), and
+# D[j] = c_{j+1} - c_j (c_0 = a, c_{M+1} = b), so segment j is d_j = D[j] + v_{j+1} - v_j with
+# v_0 = v_{M+1} = 0. The length variable t_j of the SOCP is minimised out analytically: for a
+# fixed d the cone term  tau t - log(t^2 - |d|^2)  is smallest at t = eps + sqrt(eps^2 + |d|^2)
+# (eps = 1/tau), which leaves the smooth segment term  h(d) = tau t - log(2 t eps)  and the same
+# central path as the SOCP, without its ill-conditioning near t = |d|.
+# --------------------------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def _seg(x: np.ndarray, dd: np.ndarray, j: int, m: int) -> tuple[float, float]:
+    sx = dd[j, 0]
+    sy = dd[j, 1]
+    if j >= 1:
+        sx -= x[2 * j - 2]
+        sy -= x[2 * j - 1]
+    if j < m:
+        sx += x[2 * j]
+        sy += x[2 * j + 1]
+    return sx, sy
+
+
+@njit(cache=True, nogil=True)
+def _badd(ab: np.ndarray, i: int, j: int, v: float) -> None:
+    if i > j:
+        i, j = j, i
+    ab[j + 4, 4 + i - j] += v
+
+
+@njit(cache=True, nogil=True)
+def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float, ell: np.ndarray,
+               g: np.ndarray, ab: np.ndarray) -> bool:
+    """Gradient ``g`` of the barrier and its primal-dual Hessian ``ab`` (see :func:`_band_solve`).
+
+    The disk terms use the multiplier estimates ``ell`` (``ell_i = 1 / q_i`` gives the exact
+    Hessian of the barrier, ``q_i = r_i^2 - |v_i|^2``): their curvature along the boundary is
+    ``2 ell_i`` instead of ``2 / q_i``, so that a waypoint close to its circle can still slide
+    along it. Returns False if a waypoint is not strictly inside its disk.
+    """
+    m = r2.shape[0]
+    eps = 1.0 / tau
+    g[:] = 0.0
+    ab[:, :] = 0.0
+    for k in range(4):
+        ab[k, 4] = 1.0
+    for j in range(m + 1):
+        sx, sy = _seg(x, dd, j, m)
+        nn = math.hypot(sx, sy)
+        s = math.hypot(eps, nn)
+        t = eps + s
+        tan = tau / t            # gradient factor and curvature across the segment
+        rad = 1.0 / (t * s)      # curvature along the segment
+        gx = tan * sx
+        gy = tan * sy
+        if nn > 0.0:
+            ux = sx / nn
+            uy = sy / nn
+            hxx = tan * uy * uy + rad * ux * ux
+            hyy = tan * ux * ux + rad * uy * uy
+            hxy = (rad - tan) * ux * uy
+        else:
+            hxx = tan
+            hyy = tan
+            hxy = 0.0
+        p = 2 * j - 2
+        q = 2 * j
+        if j >= 1:
+            g[p] -= gx
+            g[p + 1] -= gy
+            _badd(ab, p, p, hxx)
+            _badd(ab, p, p + 1, hxy)
+            _badd(ab, p + 1, p + 1, hyy)
+        if j < m:
+            g[q] += gx
+            g[q + 1] += gy
+            _badd(ab, q, q, hxx)
+            _badd(ab, q, q + 1, hxy)
+            _badd(ab, q + 1, q + 1, hyy)
+            if j >= 1:
+                _badd(ab, p, q, -hxx)
+                _badd(ab, p, q + 1, -hxy)
+                _badd(ab, p + 1, q, -hxy)
+                _badd(ab, p + 1, q + 1, -hyy)
+    for i in range(m):
+        p = 2 * i
+        vx = x[p]
+        vy = x[p + 1]
+        qd = r2[i] - vx * vx - vy * vy
+        if not qd > 0.0:
+            return False
+        inv = 1.0 / qd
+        li = ell[i]
+        k = 4.0 * li * inv
+        g[p] += 2.0 * vx * inv
+        g[p + 1] += 2.0 * vy * inv
+        _badd(ab, p, p, k * vx * vx + 2.0 * li)
+        _badd(ab, p, p + 1, k * vx * vy)
+        _badd(ab, p + 1, p + 1, k * vy * vy + 2.0 * li)
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _primal_ell(x: np.ndarray, r2: np.ndarray, ell: np.ndarray) -> None:
+    """Multipliers of the pure barrier, ``ell_i = 1 / q_i``."""
+    for i in range(r2.shape[0]):
+        ell[i] = 1.0 / (r2[i] - x[2 * i] * x[2 * i] - x[2 * i + 1] * x[2 * i + 1])
+
+
+@njit(cache=True, nogil=True)
+def _first_root(qa: float, qb: float, qc: float) -> float:
+    """Smallest positive root of ``qa a^2 + qb a + qc`` (``qc > 0``), or inf."""
+    best = np.inf
+    if qa == 0.0:
+        if qb < 0.0:
+            best = -qc / qb
+        return best
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0.0:
+        return best
+    sq = math.sqrt(disc)
+    qq = -0.5 * (qb + sq) if qb >= 0.0 else -0.5 * (qb - sq)
+    if qq != 0.0:
+        r1 = qq / qa
+        r2 = qc / qq
+        if r1 > 0.0 and r1 < best:
+            best = r1
+        if r2 > 0.0 and r2 < best:
+            best = r2
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _max_step(x: np.ndarray, dx: np.ndarray, r2: np.ndarray) -> float:
+    """Largest step along ``dx`` keeping every waypoint in its disk."""
+    amax = np.inf
+    for i in range(r2.shape[0]):
+        p = 2 * i
+        vx = x[p]
+        vy = x[p + 1]
+        ex = dx[p]
+        ey = dx[p + 1]
+        qd = r2[i] - vx * vx - vy * vy
+        a = _first_root(-(ex * ex + ey * ey), -2.0 * (vx * ex + vy * ey), qd)
+        if a < amax:
+            amax = a
+    return amax
+
+
+@njit(cache=True, nogil=True)
+def _dphi(x: np.ndarray, dx: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
+          alpha: float) -> float:
+    """``phi(x + alpha dx) - phi(x)`` computed without cancellation (inf if infeasible)."""
+    m = r2.shape[0]
+    eps = 1.0 / tau
+    lin = 0.0
+    logs = 0.0
+    for j in range(m + 1):
+        sx, sy = _seg(x, dd, j, m)
+        ex = 0.0
+        ey = 0.0
+        if j >= 1:
+            ex -= dx[2 * j - 2]
+            ey -= dx[2 * j - 1]
+        if j < m:
+            ex += dx[2 * j]
+            ey += dx[2 * j + 1]
+        s0 = math.hypot(eps, math.hypot(sx, sy))
+        s1 = math.hypot(eps, math.hypot(sx + alpha * ex, sy + alpha * ey))
+        dn2 = alpha * (2.0 * (sx * ex + sy * ey) + alpha * (ex * ex + ey * ey))
+        dt = dn2 / (s0 + s1)
+        lin += dt
+        logs += math.log1p(dt / (eps + s0))
+    for i in range(m):
+        p = 2 * i
+        vx = x[p]
+        vy = x[p + 1]
+        ex = dx[p]
+        ey = dx[p + 1]
+        qd = r2[i] - vx * vx - vy * vy
+        dq = -alpha * (2.0 * (vx * ex + vy * ey) + alpha * (ex * ex + ey * ey))
+        ratio = dq / qd
+        if not ratio > -1.0:
+            return np.inf
+        logs += math.log1p(ratio)
+    return tau * lin - logs
+
+
+@njit(cache=True, nogil=True)
+def _length(x: np.ndarray, dd: np.ndarray, m: int) -> float:
+    tot = 0.0
+    for j in range(m + 1):
+        sx, sy = _seg(x, dd, j, m)
+        tot += math.hypot(sx, sy)
+    return tot
+
+
+@njit(cache=True, nogil=True)
+def _band_solve(ab: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> int:
+    """Solve ``A out = rhs`` for an SPD band matrix of half-bandwidth 4 (Cholesky, in place).
+
+    ``ab`` has shape ``(n + 4, 5)``: row ``j + 4`` holds column ``j`` of the upper band,
+    ``ab[j + 4, 4 + i - j] = A[i, j]`` for ``j - 4 <= i <= j``; rows 0..3 are an identity pad
+    (``ab[k] = (0, 0, 0, 0, 1)``) so that every loop has a fixed trip count. ``ab`` is
+    overwritten by the factor ``U`` (``A = U^T U``). A pivot that is not safely positive
+    (round-off at the end of the barrier path) is replaced by a huge value, which freezes that
+    direction (the usual interior-point safeguard). Returns the number of such pivots.
+    """
+    n = ab.shape[0] - 4
+    bad = 0
+    inv = np.empty(n + 4)
+    for k in range(4):
+        inv[k] = 1.0
+    for j in range(4, n + 4):
+        for l in range(4):
+            i = j - 4 + l
+            s = ab[j, l]
+            for k in range(l):
+                s -= ab[i, 4 + k - l] * ab[j, k]
+            ab[j, l] = s * inv[i]
+        s = ab[j, 4]
+        d0 = s
+        for k in range(4):
+            s -= ab[j, k] * ab[j, k]
+        if not s > 1e-30 * abs(d0) or not s > 0.0:
+            s = 1e128
+            bad += 1
+        p = math.sqrt(s)
+        ab[j, 4] = p
+        inv[j] = 1.0 / p
+    y = np.zeros(n + 4)
+    for j in range(4, n + 4):
+        s = rhs[j - 4]
+        for k in range(4):
+            s -= ab[j, k] * y[j - 4 + k]
+        y[j] = s * inv[j]
+    for j in range(n + 3, 3, -1):
+        yj = y[j] * inv[j]
+        y[j] = yj
+        for k in range(4):
+            y[j - 4 + k] -= ab[j, k] * yj
+    for j in range(n):
+        out[j] = y[j + 4]
+    return bad
+
+
+@njit(cache=True, nogil=True)
+def _move(x: np.ndarray, dx: np.ndarray, r2: np.ndarray, alpha: float) -> bool:
+    """``x += alpha dx`` if every point stays strictly inside its disk in floating point."""
+    m = r2.shape[0]
+    for i in range(m):
+        vx = x[2 * i] + alpha * dx[2 * i]
+        vy = x[2 * i + 1] + alpha * dx[2 * i + 1]
+        if not r2[i] - vx * vx - vy * vy > 0.0:
+            return False
+    for k in range(2 * m):
+        x[k] += alpha * dx[k]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, floor: float,
+                  tau0: float, max_newton: int, stats: np.ndarray) -> int:
+    """Log-barrier path following from the strictly feasible ``x`` (updated in place).
+
+    Damped Newton on the self-concordant barrier for each ``tau`` (backtracking on the exact
+    barrier difference, never below the step ``1/(1+lambda)`` that self-concordance guarantees),
+    then ``tau *= 50`` until ``nu / tau <= tol * length``. Returns the number of Newton
+    iterations (negative if the path was left early because of round-off; ``x`` is then still
+    strictly feasible and near-optimal).
+    """
+    m = r2.shape[0]
+    n = 2 * m
+    nu = 3.0 * m + 2.0
+    g = np.empty(n)
+    ab = np.empty((n + 4, 5))
+    dx = np.empty(n)
+    ell = np.empty(m)
+    tau = tau0
+    mu = 50.0
+    newton = 0
+    while newton < max_newton:
+        prev = np.inf
+        for _ in range(60):
+            newton += 1
+            _primal_ell(x, r2, ell)
+            if not _grad_hess(x, dd, r2, tau, ell, g, ab):
+                return -newton
+            for k in range(n):
+                g[k] = -g[k]
+            stats[0] += _band_solve(ab, g, dx)
+            lam2 = np.dot(g, dx)
+            if not (lam2 >= 0.0) or not np.isfinite(lam2):
+                return -newton
+            alpha = min(1.0, 0.99 * _max_step(x, dx, r2))
+            damped = min(1.0 / (1.0 + math.sqrt(lam2)), alpha)
+            while alpha > damped and _dphi(x, dx, dd, r2, tau, alpha) > -0.01 * alpha * lam2:
+                alpha *= 0.5
+            if alpha < damped:
+                alpha = damped
+            while not _move(x, dx, r2, alpha):
+                alpha *= 0.5
+                if alpha <= 1e-16:
+                    return -newton
+            # centred enough, or at the round-off floor (no quadratic decrease any more)
+            if lam2 <= 1e-2 or (lam2 < 1e-1 and lam2 > 0.25 * prev) or newton >= max_newton:
+                break
+            prev = lam2
+        stats[1] += 1
+        if stats[1] < stats.shape[0] - 4:
+            stats[int(stats[1]) + 3] = newton
+        if nu / tau <= tol * max(_length(x, dd, m), floor):
+            break
+        tau *= mu
+    stats[2] = tau
+    return newton
+
+
+def _barrier(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.ndarray,
+             tol: float, max_newton: int = 500) -> np.ndarray:
+    """Barrier method on a scaled instance with every radius > 0; returns the waypoints."""
+    m = r.shape[0]
+    cc = np.concatenate([a[None, :], c, b[None, :]])
+    dd = np.ascontiguousarray(np.diff(cc, axis=0))
+    r2 = r * r
+    # strictly interior start: the warm start pulled towards the centres
+    v = u0 - c
+    nv = np.hypot(v[:, 0], v[:, 1])
+    v *= np.minimum(1.0, 0.9 * r / np.maximum(nv, 1e-300))[:, None]
+    x = np.ascontiguousarray(v.reshape(-1))
+    nu = 3.0 * m + 2.0
+    tau0 = nu / max(_length(x, dd, m), _LEN_FLOOR)
+    stats = np.zeros(24)
+    _barrier.last_newton = _barrier_core(x, dd, r2, tol, _LEN_FLOOR, tau0, max_newton,  # type: ignore[attr-defined]
+                                         stats)
+    _barrier.stats = stats  # type: ignore[attr-defined]
+    return c + x.reshape(m, 2)
+
+
+def _solve_free(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray,
+                u0: np.ndarray, tol: float) -> np.ndarray:
+    """Solve one piece (all radii > 0): scale, run the barrier, polish, unscale."""
+    pts = np.concatenate([a[None, :], b[None, :], c])
+    shift = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    scale = float(max(np.ptp(pts, axis=0).max(), r.max(), 1e-300))
+    sa = (a - shift) / scale
+    sb = (b - shift) / scale
+    sc = (c - shift) / scale
+    sr = r / scale
+    su0 = (u0 - shift) / scale
+    u = _barrier(sa, sb, sc, sr, su0, tol)
+    u = shift + scale * u
+    return u
+
+
+def _as_points(arr: np.ndarray, name: str) -> np.ndarray:
+    a = np.asarray(arr, dtype=np.float64).reshape(-1)
+    if a.shape != (2,) or not np.all(np.isfinite(a)):
+        raise InputError(f"{name} must be a finite point (x, y)")
+    return a
+
+
+def solve_points(a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                 x0: np.ndarray | None = None, tol: float = 1e-9) -> tuple[np.ndarray, float]:
+    """Optimal waypoints of a fixed visiting order of disks (exact SOCP solution).
+
+    Solves ``min ||a-u_1|| + sum_i ||u_i-u_{i+1}|| + ||u_M-b||`` subject to
+    ``||u_i - c_i|| <= r_i`` with a banded log-barrier interior-point method (O(M) work per
+    Newton iteration), followed by exact single-point polishing moves.
+
+    Parameters
+    ----------
+    a, b : array_like, shape (2,)
+        Fixed start and end (equal for a closed tour from a depot).
+    centers : array_like, shape (M, 2)
+        Disk centres in visiting order; ``M`` may be 0.
+    radii : array_like, shape (M,)
+        Disk radii, ``>= 0`` (0 pins the waypoint at the centre).
+    x0 : array_like, shape (M, 2), optional
+        Warm start (may be infeasible). The result is never longer than its projection onto
+        the disks, nor than the path through the centres.
+    tol : float
+        Relative optimality tolerance on the length (the barrier stops when its gap bound is
+        below ``tol`` times the length).
+
+    Returns
+    -------
+    points : numpy.ndarray, shape (M, 2)
+        Waypoints, each with ``||u_i - c_i|| <= r_i`` exactly (clipped in floating point).
+    length : float
+        Length of the path through ``points``, recomputed from them.
+
+    Raises
+    ------
+    InputError
+        On badly shaped or non-finite input or a negative radius.
+    """
+    a = _as_points(a, "a")
+    b = _as_points(b, "b")
+    c = np.asarray(centers, dtype=np.float64)
+    if c.size == 0:
+        c = c.reshape(0, 2)
+    if c.ndim != 2 or c.shape[1] != 2:
+        raise InputError(f"centers must have shape (M, 2), got {c.shape}")
+    m = c.shape[0]
+    r = np.asarray(radii, dtype=np.float64).reshape(-1)
+    if r.shape == (1,) and m != 1:
+        r = np.full(m, r[0])
+    if r.shape != (m,):
+        raise InputError(f"radii must have shape ({m},), got {r.shape}")
+    if not (np.all(np.isfinite(c)) and np.all(np.isfinite(r))):
+        raise InputError("centers and radii must be finite")
+    if np.any(r < 0):
+        raise InputError("radii must be >= 0")
+    if not (tol > 0):
+        raise InputError("tol must be > 0")
+    c = np.ascontiguousarray(c)
+    r = np.ascontiguousarray(r)
+    if m == 0:
+        return np.zeros((0, 2)), path_length(a, b, c)
+    start = c.copy()
+    warm = None
+    if x0 is not None:
+        w = np.asarray(x0, dtype=np.float64)
+        if w.shape != (m, 2):
+            raise InputError(f"x0 must have shape ({m}, 2), got {w.shape}")
+        if np.all(np.isfinite(w)):
+            warm = np.ascontiguousarray(w.copy())
+            _clip_all(warm, c, r)
+            start = warm.copy()
+    pts = np.concatenate([a[None, :], b[None, :], c])
+    size = float(max(np.ptp(pts, axis=0).max(), r.max()))
+    pinned = r <= _PIN_REL * size
+    u = c.copy()
+    free = np.flatnonzero(~pinned)
+    if free.size:
+        # split at pinned disks into independent pieces
+        cuts = np.flatnonzero(np.diff(free) != 1) + 1
+        for piece in np.split(free, cuts):
+            i0, i1 = int(piece[0]), int(piece[-1])
+            pa = a if i0 == 0 else c[i0 - 1]
+            pb = b if i1 == m - 1 else c[i1 + 1]
+            u[i0:i1 + 1] = _solve_free(pa, pb, c[i0:i1 + 1], r[i0:i1 + 1],
+                                       start[i0:i1 + 1], tol)
+    _clip_all(u, c, r)
+    _sweep(a, b, u, c, r, True)
+    _sweep(a, b, u, c, r, False)
+    _clip_all(u, c, r)
+    length = path_length(a, b, u)
+    for cand in (c, warm):
+        if cand is not None:
+            lc = path_length(a, b, cand)
+            if lc < length:
+                u, length = cand.copy(), lc
+    return u, length
