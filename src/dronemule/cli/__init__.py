@@ -1,0 +1,80 @@
+"""Command-line interface: a thin layer over the public API.
+
+Every sub-command lives in its own module with ``register(subparsers)``. Errors are one
+``error: ...`` line on stderr with exit code 2 (bad input or usage) or 3 (no solution).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import time
+
+from ..errors import DronemuleError
+
+#: process start, so that time limits can count the whole process
+T_PROCESS = time.perf_counter()
+
+_COMMANDS = ("plan", "demo", "cetsp", "range", "reproduce")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error as one ``error:`` line (exit 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        sys.stderr.write(f"error: {self.prog}: {message} (see --help)\n")
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``dronemule`` parser with every available sub-command."""
+    from .. import __version__
+
+    parser = _Parser(prog="dronemule", description="Plan UAV data-collection flights over IoT "
+                     "sensors with communication ranges (close-enough TSP).")
+    parser.add_argument("--version", action="version", version=f"dronemule {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in _COMMANDS:
+        try:
+            mod = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:  # a command whose module is not there yet
+            if exc.name and exc.name.endswith(f"cli.{name}"):
+                continue
+            raise
+        mod.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``dronemule`` console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help(sys.stderr)
+            return 2
+        return int(args.func(args) or 0)
+    except DronemuleError as exc:
+        msg = " ".join(str(exc).split())
+        sys.stderr.write(f"error: {msg}\n")
+        return exc.exit_code
+    except KeyboardInterrupt:
+        sys.stderr.write("error: interrupted\n")
+        return 130
+    except BrokenPipeError:
+        return 1
+    except (MemoryError, OSError) as exc:
+        sys.stderr.write(f"error: {type(exc).__name__}: {' '.join(str(exc).split())}\n")
+        return 1
+    except Exception as exc:  # noqa: BLE001 - one line, never a traceback, unless debugging
+        if os.environ.get("DRONEMULE_DEBUG"):
+            raise
+        sys.stderr.write(f"error: internal error ({type(exc).__name__}: "
+                         f"{' '.join(str(exc).split())}); rerun with DRONEMULE_DEBUG=1\n")
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

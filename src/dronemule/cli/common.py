@@ -1,0 +1,111 @@
+"""Options and output shared by the sub-commands (points, deployment loading, plan output)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+
+
+def parse_point(text: str | None, name: str) -> tuple[float, float] | None:
+    """``"X,Y"`` (or ``"LAT,LON"``) to a pair of finite floats; None stays None."""
+    if text is None:
+        return None
+    parts = [t.strip() for t in str(text).split(",")]
+    if len(parts) != 2:
+        raise InputError(f"--{name}: expected two numbers 'A,B', got {text!r}", field=name)
+    try:
+        a, b = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise InputError(f"--{name}: expected two numbers 'A,B', got {text!r}",
+                         field=name) from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise InputError(f"--{name}: coordinates must be finite, got {text!r}", field=name)
+    return a, b
+
+
+def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) -> None:
+    """Options that describe the deployment: sensors file, range, altitude, start, end."""
+    p.add_argument("sensors", metavar="SENSORS",
+                   help="sensors: CSV (id,x,y[,range_m] or id,lat,lon), GeoJSON or .cetsp")
+    if need_range:
+        p.add_argument("--range", type=float, default=None, metavar="M",
+                       help="communication range in metres (a range_m column overrides it)")
+    p.add_argument("--altitude", type=float, default=0.0, metavar="M",
+                   help="UAV altitude above the sensors / take-off point (default 0)")
+    p.add_argument("--start", default=None, metavar="X,Y",
+                   help="take-off point: X,Y metres, or LAT,LON for geographic input")
+    p.add_argument("--end", default=None, metavar="X,Y",
+                   help="landing point (omitted: back to the start, a closed tour)")
+    p.add_argument("--closed", action="store_true", help="closed tour that ends at the start")
+    p.add_argument("--crs", default=None, metavar="EPSG:XXXX",
+                   help="projected CRS for geographic input (default: UTM zone of the centre)")
+
+
+def load_from_args(args: argparse.Namespace, range_m: float | None = None):
+    """Build the :class:`~dronemule.io.deployment.Deployment` the options describe."""
+    from ..io.deployment import load_deployment
+
+    r = getattr(args, "range", None) if range_m is None else range_m
+    return load_deployment(args.sensors, range_m=r, altitude=args.altitude,
+                           start=parse_point(args.start, "start"),
+                           end=parse_point(args.end, "end"), closed=args.closed, crs=args.crs)
+
+
+def positive(name: str, value: float | int | None, *, allow_zero: bool = False) -> None:
+    """Reject a non-finite or non-positive option value."""
+    if value is None:
+        return
+    ok = math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        raise InputError(f"--{name} must be a finite number {'>=' if allow_zero else '>'} 0, "
+                         f"got {value}", field=name)
+
+
+def warn(msg: str) -> None:
+    """One ``warning:`` line on stderr."""
+    sys.stderr.write(f"warning: {msg}\n")
+
+
+def prepare_output_dir(path: str | Path) -> Path:
+    """Create the output folder (or fail with a clear error before any work is done)."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a folder", file=str(out), field="output")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the output folder: {exc.strerror}",
+                         file=str(out), field="output") from None
+    return out
+
+
+def plan_document(result: Any, dep: Any, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``plan.json`` for a result, with lat/lon and the CRS for geographic input."""
+    doc = result.to_dict()
+    doc["parameters"].update({"input": dep.source, **(extra or {})})
+    if dep.geographic:
+        proj = dep.projection
+        doc["crs"] = proj.crs
+        path = np.asarray(result.path)
+        lat, lon = proj.to_latlon(path[:, 0], path[:, 1])
+        doc["path_latlon"] = [[float(a), float(b)] for a, b in zip(np.atleast_1d(lat),
+                                                                   np.atleast_1d(lon))]
+        slat, slon = proj.to_latlon(result.problem.start[0], result.problem.start[1])
+        elat, elon = proj.to_latlon(result.problem.end[0], result.problem.end[1])
+        doc["start_latlon"] = [float(slat), float(slon)]
+        doc["end_latlon"] = [float(elat), float(elon)]
+        for i, s in enumerate(doc["sensors"]):
+            s["lat"], s["lon"] = float(dep.lat[i]), float(dep.lon[i])
+            s["range_m"] = float(dep.given_ranges[i])
+            s["planning_range_m"] = float(result.problem.ranges[i])
+            if s["served_at"] is not None:
+                a, b = proj.to_latlon(*s["served_at"])
+                s["served_at_latlon"] = [float(a), float(b)]
+    return doc

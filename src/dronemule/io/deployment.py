@@ -1,0 +1,151 @@
+"""Load a deployment from any supported file into a :class:`~dronemule.problem.Problem`.
+
+Formats: metric CSV (``id,x,y[,range_m]``), geographic CSV (``id,lat,lon``), GeoJSON
+FeatureCollection of Points, and Mennell ``.cetsp`` (its depot is start and end). With
+geographic input the points are projected to a local metric CRS and the projection is kept
+so that the plan can be transformed back.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import InputError
+from ..problem import Problem
+from .cetsp import read_cetsp
+from .sensors_csv import csv_kind, read_metric_csv
+
+
+@dataclass(frozen=True, eq=False)
+class Deployment:
+    """A problem plus what is needed to report it: the projection and sensors' lat/lon."""
+
+    problem: Problem
+    projection: object | None = None
+    lat: np.ndarray | None = None
+    lon: np.ndarray | None = None
+    source: str = ""
+    geographic: bool = False
+    #: the ranges as given (the problem's ranges may be shrunk for projection scale)
+    given_ranges: np.ndarray | None = None
+
+
+def _file_kind(path: Path) -> str:
+    suf = path.suffix.lower()
+    if suf == ".cetsp":
+        return "cetsp"
+    if suf in (".geojson", ".json"):
+        return "geojson"
+    if suf in (".csv", ".txt"):
+        return csv_kind(path)
+    raise InputError(f"unknown file type '{suf or '(none)'}': expected .csv, .geojson, .json "
+                     "or .cetsp", file=str(path))
+
+
+def _ranges(given: np.ndarray, default: float | None, ids: Sequence[str], src: str) -> np.ndarray:
+    r = np.asarray(given, float).copy()
+    miss = np.isnan(r)
+    if np.any(miss):
+        if default is None:
+            i = int(np.flatnonzero(miss)[0])
+            raise InputError(f"sensor '{ids[i]}' has no range: give --range or a range_m value",
+                             file=src, row=i + 1, field="range_m")
+        r[miss] = default
+    return r
+
+
+def load_deployment(path: str | Path, *, range_m: float | None = None, altitude: float = 0.0,
+                    start: Sequence[float] | None = None, end: Sequence[float] | None = None,
+                    closed: bool = False, crs: str | None = None) -> Deployment:
+    """Read a sensors file and build the problem.
+
+    Parameters
+    ----------
+    range_m : float, optional
+        Range of the sensors without a ``range_m`` of their own (``.cetsp`` radii win).
+    start, end : (x, y) metres, or (lat, lon) degrees for geographic input
+        ``end`` omitted or ``closed`` gives a closed tour; a ``.cetsp`` file's depot is used
+        when ``start`` is omitted.
+    crs : str, optional
+        Projected CRS for geographic input (default: UTM zone of the deployment's centre).
+    """
+    p = Path(path)
+    if range_m is not None and not (np.isfinite(range_m) and range_m >= 0):
+        raise InputError(f"--range must be a finite number >= 0, got {range_m}", field="range")
+    if not (np.isfinite(altitude) and altitude >= 0):
+        raise InputError(f"--altitude must be a finite number >= 0, got {altitude}",
+                         field="altitude")
+    if not p.is_file():
+        raise InputError("no such file", file=str(p))
+    kind = _file_kind(p)
+    if closed and end is not None and start is not None and tuple(end) != tuple(start):
+        raise InputError("--closed with an --end different from --start", field="end")
+    if kind == "cetsp":
+        pr = read_cetsp(p)
+        s = pr.start if start is None else np.asarray(start, float)
+        is_closed = closed or end is None or tuple(end) == tuple(s)
+        prob = Problem(pr.centers, pr.ranges if range_m is None else
+                       np.full(pr.n, float(range_m)), s, None if is_closed else end,
+                       closed=is_closed, altitude=altitude, ids=pr.ids)
+        _check_altitude(prob.ranges, altitude, prob.ids, str(p))
+        return Deployment(prob, source=str(p), given_ranges=prob.ranges)
+    if start is None:
+        raise InputError("--start is required for this input", field="start")
+    is_closed = closed or end is None or tuple(end) == tuple(start)
+    if kind == "metric":
+        ms = read_metric_csv(p)
+        r = _ranges(ms.range_m, range_m, ms.ids, str(p))
+        _check_altitude(r, altitude, ms.ids, str(p))
+        prob = Problem(ms.xy, r, np.asarray(start, float),
+                       None if is_closed else np.asarray(end, float), closed=is_closed,
+                       altitude=altitude, ids=ms.ids)
+        return Deployment(prob, source=str(p), given_ranges=r)
+    from ..geo import LocalProjection
+    from .geojson_reader import read_geojson, read_latlon_csv
+
+    gs = read_geojson(p) if kind == "geojson" else read_latlon_csv(p)
+    _check_latlon(start, "start")
+    if not is_closed:
+        _check_latlon(end, "end")
+    r = _ranges(gs.range_m, range_m, gs.ids, str(p))
+    _check_altitude(r, altitude, gs.ids, str(p))
+    lat = np.asarray(gs.lat, float)
+    lon = np.asarray(gs.lon, float)
+    pts_lat = np.concatenate([lat, [start[0]], [] if is_closed else [end[0]]])
+    pts_lon = np.concatenate([lon, [start[1]], [] if is_closed else [end[1]]])
+    proj = LocalProjection.for_points(pts_lat, pts_lon, crs=crs)
+    x, y = proj.to_xy(lat, lon)
+    sx, sy = proj.to_xy(start[0], start[1])
+    e = None
+    if not is_closed:
+        ex, ey = proj.to_xy(end[0], end[1])
+        e = np.array([ex, ey], float)
+    r_plan = np.asarray(proj.planar_slant_range(r, altitude), float)
+    prob = Problem(np.column_stack([x, y]), r_plan, np.array([sx, sy], float), e,
+                   closed=is_closed, altitude=altitude, ids=gs.ids)
+    return Deployment(prob, projection=proj, lat=lat, lon=lon, source=str(p), geographic=True,
+                      given_ranges=r)
+
+
+def _check_altitude(r: np.ndarray, h: float, ids: Sequence[str], src: str) -> None:
+    bad = np.flatnonzero(np.asarray(r) < h)
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(f"sensor '{ids[i]}': altitude {h:g} m exceeds its range {r[i]:g} m, "
+                         "so the UAV can never hear it", file=src, row=i + 1, field="range_m")
+
+
+def _check_latlon(pt: Sequence[float] | None, name: str) -> None:
+    if pt is None:
+        raise InputError(f"--{name} is required", field=name)
+    lat, lon = pt
+    if not -90.0 <= lat <= 90.0:
+        raise InputError(f"--{name}: latitude {lat} outside [-90, 90] (give LAT,LON)",
+                         field=name)
+    if not -180.0 <= lon <= 180.0:
+        raise InputError(f"--{name}: longitude {lon} outside [-180, 180] (give LAT,LON)",
+                         field=name)

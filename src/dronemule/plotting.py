@@ -1,0 +1,86 @@
+"""Map of a plan (``plan.png``): regions, sensors, waypoints, path, start and end.
+
+Kept apart from solving; uses matplotlib's Agg canvas directly (no pyplot global state).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import EllipseCollection
+from matplotlib.figure import Figure
+
+from .io.atomic import atomic_write
+from .solution import Result
+
+
+def _nice_length(span: float) -> float:
+    raw = span / 5.0
+    if raw <= 0:
+        return 1.0
+    e = 10 ** np.floor(np.log10(raw))
+    for m in (1, 2, 5, 10):
+        if m * e >= raw:
+            return float(m * e)
+    return float(10 * e)
+
+
+def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
+              geographic: bool = False, dpi: int = 130) -> Path:
+    """Draw the plan and write it as a PNG (atomically).
+
+    With ``geographic`` the axes are metres of the local projection and the map gets a scale
+    bar and a north arrow (grid north of the projection).
+    """
+    pr = result.problem
+    fig = Figure(figsize=(7.5, 7.0))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    c, r = pr.centers, pr.radii
+    served = result.segment >= 0
+    if pr.n:
+        d = 2 * r
+        ax.add_collection(EllipseCollection(d, d, np.zeros(pr.n), units="xy", offsets=c,
+                                            offset_transform=ax.transData,
+                                            facecolors=(0.3, 0.6, 1.0, 0.12),
+                                            edgecolors=(0.2, 0.4, 0.9, 0.6), linewidths=0.6))
+        ms = 9 if pr.n <= 200 else 2
+        ax.scatter(c[served, 0], c[served, 1], s=ms, c="tab:blue", zorder=3, label="sensor")
+        if np.any(~served):
+            ax.scatter(c[~served, 0], c[~served, 1], s=ms * 2, c="red", marker="x", zorder=4,
+                       label="not reached")
+    p = result.path
+    ax.plot(p[:, 0], p[:, 1], "-", color="tab:orange", lw=1.4, zorder=5, label="flight path")
+    if len(p) > 2:
+        ax.scatter(p[1:-1, 0], p[1:-1, 1], s=14 if len(p) < 500 else 2, c="tab:orange",
+                   edgecolors="k", linewidths=0.4, zorder=6, label="waypoint")
+    ax.scatter([pr.start[0]], [pr.start[1]], marker="^", s=90, c="tab:green", edgecolors="k",
+               zorder=7, label="start")
+    if not pr.closed:
+        ax.scatter([pr.end[0]], [pr.end[1]], marker="s", s=70, c="tab:red", edgecolors="k",
+                   zorder=7, label="end")
+    pts = np.vstack([c - r[:, None], c + r[:, None], p]) if pr.n else p
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.04 * max(float((hi - lo).max()), 1.0)
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)" if not geographic else "easting (m)")
+    ax.set_ylabel("y (m)" if not geographic else "northing (m)")
+    ax.set_title(title or f"{result.method}: {result.length:,.1f} m, {pr.n} sensors")
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    ax.grid(True, lw=0.3, alpha=0.5)
+    if geographic:
+        span = float(hi[0] - lo[0])
+        L = _nice_length(span)
+        x0, y0 = lo[0] + pad * 0.5, lo[1] - pad * 0.5
+        ax.plot([x0, x0 + L], [y0, y0], "-k", lw=3, zorder=8)
+        label = f"{L / 1000:g} km" if L >= 1000 else f"{L:g} m"
+        ax.text(x0 + L / 2, y0 + pad * 0.25, label, ha="center", va="bottom", fontsize=8)
+        ax.annotate("N", xy=(0.05, 0.95), xytext=(0.05, 0.85), xycoords="axes fraction",
+                    ha="center", va="center", fontsize=11, fontweight="bold",
+                    arrowprops=dict(arrowstyle="-|>", color="k", lw=1.5))
+    fig.tight_layout()
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"))
