@@ -1,0 +1,148 @@
+"""``dronemule optimize-range``: the communication range r* that minimises the weighted
+energy of UAV and sensors (paper, section V), with the curve, its plot and the plan at r*."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..errors import InfeasibleError
+
+
+def register(sub: Any) -> None:
+    """Add the ``optimize-range`` sub-command."""
+    p = sub.add_parser("optimize-range", help="find the energy-optimal communication range r*",
+                       description="Sweep the sensors' common range r, plan the flight at each "
+                       "(warm-started so D(r) never rises), and minimise C(r) = lambda E_s + "
+                       "E_uav over [r_uav*, r_s*].")
+    from .common import add_deployment_args
+
+    add_deployment_args(p, need_range=False)
+    p.add_argument("--snr-db", type=float, default=None, metavar="S",
+                   help="target SNR in dB (default 6)")
+    p.add_argument("--weight", "--lambda", dest="weight", type=float, default=None,
+                   metavar="LAMBDA", help="weight of the sensors' energy (default 1e6)")
+    p.add_argument("--sensor-term", choices=("per_sensor", "sum"), default=None,
+                   help="cost counts one sensor's energy (per_sensor, the paper's equation) or "
+                        "the sum over the N sensors")
+    p.add_argument("--data-bits", type=float, default=None, metavar="B",
+                   help="bits per sensor upload (default 4e5)")
+    p.add_argument("--eta", type=float, default=None, help="path-loss exponent (default 2.5)")
+    p.add_argument("--bandwidth", type=float, default=None, metavar="HZ",
+                   help="signal bandwidth W in Hz (default 125e3)")
+    p.add_argument("--p-max-dbm", type=float, default=None, help="sensor max power (18.5 dBm)")
+    p.add_argument("--e-max", type=float, default=None, metavar="J",
+                   help="UAV battery energy E_max (default 213444 J)")
+    p.add_argument("--d-max", type=float, default=None, metavar="M",
+                   help="UAV range D_max for c = E_max / D_max (default 30000 m)")
+    p.add_argument("--uav-model", choices=("linear", "rotary"), default=None,
+                   help="UAV energy: linear c D - c0 (default) or rotary-wing propulsion")
+    p.add_argument("--speed-kmh", type=float, default=None, help="UAV speed (default 60 km/h)")
+    p.add_argument("--scenario", default=None, metavar="FILE.toml",
+                   help="TOML with [radio], [uav], [cost] tables; options above override it")
+    p.add_argument("--method", choices=("paper", "exact", "best"), default="best")
+    p.add_argument("--candidates", "-K", type=int, default=16, metavar="K")
+    p.add_argument("--iterations", type=int, default=300, metavar="N",
+                   help="route-search iterations per range for --method best (default 300; "
+                        "deterministic)")
+    p.add_argument("--grid", type=int, default=41, metavar="N", help="coarse grid size (41)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--output", "-o", required=True, metavar="DIR")
+    p.set_defaults(func=run)
+
+
+def _scenario(args: argparse.Namespace):
+    from ..energy import CostParams, RadioParams, Scenario, UavParams, load_scenario
+
+    sc = load_scenario(args.scenario) if args.scenario else Scenario()
+    radio = sc.radio.to_dict()
+    uav = sc.uav.to_dict()
+    cost = sc.cost.to_dict()
+    for key, val in (("snr_target_db", args.snr_db), ("bits", args.data_bits),
+                     ("eta", args.eta), ("bandwidth_hz", args.bandwidth),
+                     ("p_max_dbm", args.p_max_dbm)):
+        if val is not None:
+            radio[key] = val
+    for key, val in (("e_max_j", args.e_max), ("d_max_m", args.d_max),
+                     ("model", args.uav_model), ("speed_kmh", args.speed_kmh)):
+        if val is not None:
+            uav[key] = val
+    if args.weight is not None:
+        cost["lam"] = args.weight
+    if args.sensor_term is not None:
+        cost["sensor_term"] = args.sensor_term
+    return Scenario(RadioParams.from_dict(radio, table="radio"),
+                    UavParams.from_dict(uav, table="uav"), CostParams.from_dict(cost, table="cost"),
+                    sc.extra)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``optimize-range``; returns the exit code (3 when no range is feasible)."""
+    import numpy as np
+
+    from ..a1check import a1_check
+    from ..energy import transmit_time
+    from ..io.atomic import atomic_write, atomic_write_json
+    from ..plot_range import plot_range
+    from ..plotting import plot_plan
+    from ..rangeopt import optimize_range, write_range_curve_csv
+    from ..solve import solve
+    from .common import load_from_args, plan_document, positive, prepare_output_dir, warn
+
+    positive("iterations", args.iterations)
+    positive("grid", args.grid)
+    scenario = _scenario(args)
+    # ranges are swept, so the file's own ranges are placeholders (altitude is the minimum)
+    dep = load_from_args(args, range_m=max(args.altitude, 0.0))
+    base = dep.problem
+    out = prepare_output_dir(args.output)
+
+    def planner(r: float, warm: Any) -> tuple[float, Any]:
+        res = solve(base.with_ranges(np.full(base.n, max(r, base.altitude))), args.method,
+                    candidates=args.candidates, seed=args.seed,
+                    max_iterations=args.iterations, warm=warm)
+        return res.length, res
+
+    extra = {"input": dep.source, "method": args.method, "iterations": args.iterations,
+             "candidates": args.candidates, "seed": args.seed, "altitude_m": base.altitude,
+             "start": args.start, "end": args.end}
+    try:
+        rr = optimize_range(planner, base.n, scenario=scenario, n_grid=args.grid,
+                            r_min_m=base.altitude, params_extra=extra)
+    except InfeasibleError as exc:
+        res = getattr(exc, "result", None)
+        if res is not None:
+            atomic_write_json(out / "range.json", res.to_dict())
+            atomic_write(out / "range_curve.csv", lambda p: write_range_curve_csv(res, p))
+            plot_range(res, out / "range.png")
+        raise
+    atomic_write_json(out / "range.json", rr.to_dict())
+    atomic_write(out / "range_curve.csv", lambda p: write_range_curve_csv(rr, p))
+    plot_range(rr, out / "range.png")
+    plan = rr.solution
+    # the plan at r* (the solution kept by the running minimum is feasible at r*)
+    problem = base.with_ranges(np.full(base.n, max(rr.r_star_m, base.altitude)))
+    from ..solution import Result
+
+    plan = Result.from_path(plan.method, problem, plan.path, plan.order, flops=plan.flops,
+                            seconds=plan.seconds, iterations=plan.iterations,
+                            stats=plan.stats, parameters=plan.parameters)
+    doc = plan_document(plan, type(dep)(problem, dep.projection, dep.lat, dep.lon, dep.source,
+                                        dep.geographic, problem.ranges), extra)
+    t_c = float(transmit_time(scenario.radio))
+    chk = a1_check(plan.path, problem.centers, problem.radii, scenario.uav.speed_mps, t_c)
+    for s, c in zip(doc["sensors"], chk):
+        s["a1"] = {"in_range_m": float(c["in_range_m"]), "needed_m": float(c["needed_m"]),
+                   "ok": bool(c["ok"])}
+    short = sum(not c["ok"] for c in chk)
+    doc["a1_flagged"] = short
+    atomic_write_json(out / "plan.json", doc)
+    plot_plan(plan, out / "plan.png", title=f"plan at r* = {rr.r_star_m:,.0f} m: "
+                                            f"{plan.length:,.0f} m")
+    if short:
+        warn(f"assumption A1: {short} of {problem.n} sensors are in range for less than "
+             f"{scenario.uav.speed_mps * t_c:.1f} m at r* (see 'a1' in plan.json)")
+    print(f"r* = {rr.r_star_m:,.1f} m in [{rr.r_uav_min_m:,.1f}, {rr.r_s_max_m:,.1f}] m; "
+          f"D = {rr.distance_m:,.1f} m, E_uav = {rr.e_uav_j:,.0f} J, "
+          f"E_s = {rr.e_sensors_j:.4g} J, cost = {rr.cost_j:,.0f} J; wrote {out}/")
+    return 0
