@@ -90,3 +90,42 @@ def simplify_path(path: np.ndarray, rel: float = 1e-12) -> np.ndarray:
         keep.append(q)
     keep.append(p[-1])
     return np.asarray(keep)
+
+
+def prune_waypoints(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Drop interior waypoints that the path does not need (never makes it longer).
+
+    Waypoint ``i`` goes when every sensor within range of its two segments is within range
+    of the straight segment from its predecessor to its successor; sensors served elsewhere
+    stay served because the other segments do not change.
+    """
+    p = [np.asarray(q, float) for q in np.asarray(path, float)]
+    c = np.asarray(centers, float).reshape(-1, 2)
+    r = np.asarray(radii, float).reshape(-1)
+    if len(p) <= 2 or len(c) == 0:
+        return np.asarray(p)
+    rr = r + tol(r)
+    tree = cKDTree(c)
+    rmax = float(rr.max())
+    out = [p[0]]
+    i = 1
+    while i < len(p) - 1:
+        a, u, b = out[-1], p[i], p[i + 1]
+        lo = np.minimum(np.minimum(a, u), b) - rmax
+        hi = np.maximum(np.maximum(a, u), b) + rmax
+        mid = 0.5 * (lo + hi)
+        cand = np.asarray(tree.query_ball_point(mid, float(np.linalg.norm(hi - lo)) / 2),
+                          dtype=np.int64)
+        drop = True
+        if cand.size:
+            cc, rc = c[cand], rr[cand]
+            old = np.minimum(point_segment_distance(cc, a, u), point_segment_distance(cc, u, b))
+            need = old <= rc
+            if np.any(need):
+                new = point_segment_distance(cc[need], a, b)
+                drop = bool(np.all(new <= rc[need] - 1e-12 * np.maximum(1.0, rc[need])))
+        if not drop:
+            out.append(u)
+        i += 1
+    out.append(p[-1])
+    return np.asarray(out)

@@ -24,7 +24,7 @@ from .ordering import tsp_order
 from .points_dp import cluster_candidates, layered_dp
 from .points_exact import solve_points
 from .problem import Problem
-from .served import first_service, path_length, simplify_path
+from .served import first_service, path_length, prune_waypoints, simplify_path
 from .solution import Result
 from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
 
@@ -59,8 +59,11 @@ def visiting_order(problem: Problem, *, tsp_backend: str = "auto") -> tuple[np.n
 
 def _finish(method: str, problem: Problem, pts: np.ndarray, order: np.ndarray, t0: float,
             **kw: Any) -> Result:
-    path = np.vstack([problem.start[None, :], pts.reshape(-1, 2), problem.end[None, :]])
-    return Result.from_path(method, problem, simplify_path(path), order,
+    path = simplify_path(np.vstack([problem.start[None, :], pts.reshape(-1, 2),
+                                    problem.end[None, :]]))
+    if method != "paper":  # the paper's method is reported as the paper defines it
+        path = prune_waypoints(path, problem.centers, problem.radii)
+    return Result.from_path(method, problem, path, order,
                             seconds=time.perf_counter() - t0, **kw)
 
 

@@ -49,9 +49,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``dronemule`` console script; returns the exit code."""
+    global T_PROCESS
+    T_PROCESS = time.perf_counter()  # heavy imports happen lazily, after this point
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # usage errors (already reported) and --help/--version
+            return int(exc.code or 0) if not isinstance(exc.code, str) else 2
         if not getattr(args, "func", None):
             parser.print_help(sys.stderr)
             return 2

@@ -81,6 +81,8 @@ def csv_kind(path: str | PathLike[str]) -> str:
     """``metric`` when the header has x and y, ``geo`` when it has lat and lon."""
     name, text = _read_text(path)
     first = next((ln for ln in text.splitlines() if ln.strip()), "")
+    if not first:
+        raise InputError("empty file: expected a header with id,x,y or id,lat,lon", file=name)
     try:
         head = {h.strip().lower() for h in next(csv.reader([first]))} if first else set()
     except csv.Error:
