@@ -47,6 +47,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _join_negative_points(argv: list[str]) -> list[str]:
+    """Let ``--start -38.1,144.3`` through: argparse would take the value for an option."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if (a in ("--start", "--end") and i + 1 < len(argv) and argv[i + 1][:1] == "-"
+                and argv[i + 1][1:2].isdigit() | (argv[i + 1][1:2] == ".")):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``dronemule`` console script; returns the exit code."""
     global T_PROCESS
@@ -54,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
         try:
-            args = parser.parse_args(argv)
+            args = parser.parse_args(_join_negative_points(
+                list(sys.argv[1:] if argv is None else argv)))
         except SystemExit as exc:  # usage errors (already reported) and --help/--version
             return int(exc.code or 0) if not isinstance(exc.code, str) else 2
         if not getattr(args, "func", None):

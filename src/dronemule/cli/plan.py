@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -26,8 +25,9 @@ def register(sub: Any) -> None:
     p.add_argument("--candidates", "-K", type=int, default=16, metavar="K",
                    help="candidate points per boundary for --method paper (default 16)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the route search")
-    p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
-                   help="seconds for --method best, whole process (default 10)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="seconds for --method best, whole process (default 10, or none "
+                        "when --max-iterations is given)")
     p.add_argument("--max-iterations", type=int, default=None, metavar="N",
                    help="iteration budget for --method best (deterministic; with no "
                         "--time-limit given explicitly it replaces it)")
@@ -103,8 +103,8 @@ def run(args: argparse.Namespace) -> int:
 
         progress = ProgressPrinter(label="best")
     time_limit = args.time_limit
-    if args.max_iterations is not None and "--time-limit" not in sys.argv:
-        time_limit = None
+    if time_limit is None and args.max_iterations is None:
+        time_limit = 10.0
     remaining = None
     if time_limit is not None:
         # the limit counts the whole process: reading, planning and writing (keep ~5% spare)
