@@ -1,0 +1,56 @@
+"""``make bench``: run every benchmark and assemble docs/benchmarks.md from docs/bench/*.md.
+
+    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale] [--time-limit 60]
+
+Each ``benchmarks/bench_NAME.py`` writes its own section ``docs/bench/NAME.md``; a benchmark
+that needs the shared CETSP instances skips cleanly when ``../shared/cetsp`` is absent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+ORDER = ("points", "methods", "cetsp", "scale")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--only", default=",".join(ORDER))
+    ap.add_argument("--time-limit", type=float, default=60.0, help="seconds per CETSP instance")
+    args = ap.parse_args()
+    names = [n.strip() for n in args.only.split(",") if n.strip()]
+    failed = []
+    for name in names:
+        script = ROOT / "benchmarks" / f"bench_{name}.py"
+        if not script.exists():
+            print(f"skip {name}: {script} missing")
+            continue
+        cmd = [sys.executable, str(script)]
+        if name == "cetsp":
+            cmd += ["--time-limit", str(args.time_limit)]
+        print(f"== {name}: {' '.join(cmd)}", flush=True)
+        t = time.perf_counter()
+        rc = subprocess.call(cmd, cwd=ROOT)
+        print(f"== {name}: exit {rc} after {time.perf_counter() - t:.0f} s", flush=True)
+        if rc:
+            failed.append(name)
+    parts = ["# Benchmarks", "",
+             "Made by `make bench` (`.venv/bin/python benchmarks/run.py`) on the project's 2-core "
+             "machine; each section names the command that made it. Timings on a shared machine "
+             "are noisy: compare within a table.", ""]
+    for name in ORDER:
+        f = ROOT / "docs" / "bench" / f"{name}.md"
+        if f.exists():
+            parts += [f.read_text().strip(), ""]
+    (ROOT / "docs" / "benchmarks.md").write_text("\n".join(parts))
+    print(f"wrote {ROOT / 'docs' / 'benchmarks.md'}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
