@@ -45,6 +45,8 @@ class SearchParams:
     ls_rounds: int = 4            # local-search rounds per iteration
     drop_max: int = 3000          # exact redundancy test only up to this many waypoints
     final_sweeps: int = 20000     # sweeps of the final point re-optimisation
+    dlb_above: int = 300          # don't-look bits in the local search above this many waypoints
+    safe_moves: bool = True       # local-search moves must keep every disk served
     point_tol: float = 1e-7       # Gauss-Seidel stops when no point moves more (x scale)
     exact_every: int = 0          # exact SOCP re-solve of a new best every this many iterations (0: only at the end)
 
@@ -84,12 +86,13 @@ def _start_clock(stop) -> None:
 class _State:
     """A solution in the fixed-capacity array layout of :mod:`localsearch`."""
 
-    __slots__ = ("P", "seq", "pos", "m")
+    __slots__ = ("P", "seq", "pos", "act", "m")
 
     def __init__(self, cap: int, k: int, start: np.ndarray, end: np.ndarray):
         self.P = np.zeros((cap + 2, 2))
         self.seq = np.full(cap + 2, -1, np.int64)
         self.pos = np.full(max(k, 1), -1, np.int64)
+        self.act = np.ones(max(k, 1) + 1, np.int64)  # touch times; the last slot is the clock
         self.m = 0
         self.P[0] = start
         self.P[1] = end
@@ -99,6 +102,7 @@ class _State:
         self.P[: m + 2] = o.P[: m + 2]
         self.seq[: m + 2] = o.seq[: m + 2]
         self.pos[:] = o.pos
+        self.act[:] = o.act
         self.m = m
 
     def length(self) -> float:
@@ -141,24 +145,38 @@ class _Ctx:
 
     def repair(self, s: _State, order_mode: int = 0) -> bool:
         p = self.params
-        s.m, ok = ls.repair(s.P, s.seq, s.pos, s.m, self.ce, self.re, *self.g(), self.mark,
+        s.act[:] = 1
+        s.m, ok = ls.repair(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, *self.g(), self.mark,
                             self.stamp, self.knn, p.full_insertion_max, self.tol, p.local_sweeps,
                             order_mode, 50)
         return bool(ok)
 
-    def improve(self, s: _State, rounds: int, order_mode: int = 0) -> bool:
+    def improve(self, s: _State, rounds: int, order_mode: int = 0, safe: bool | None = None,
+                dlb: bool | None = None) -> bool:
         p = self.params
-        s.m, ok = ls.improve(s.P, s.seq, s.pos, s.m, self.ce, self.re, *self.g(), self.mark,
-                             self.stamp, self.knn, p.full_insertion_max, self.tol, self.eps,
-                             p.sweeps, p.local_sweeps, order_mode, rounds, p.drop_max)
+        safe = p.safe_moves if safe is None else safe
+        dlb = s.m > p.dlb_above if dlb is None else dlb
+        s.act[:] = 1
+        s.m, ok = ls.improve(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, *self.g(),
+                             self.mark, self.stamp, self.knn, p.full_insertion_max, self.tol,
+                             self.eps, p.sweeps, p.local_sweeps, order_mode, rounds, p.drop_max,
+                             safe, dlb)
         return bool(ok)
+
+    def initial_improve(self, s: _State) -> None:
+        """Free local search (moves may drop disks, the repair puts them back), then strict."""
+        t = _State(s.P.shape[0] - 2, self.K, self.start, self.end)
+        t.copy_from(s)
+        if self.improve(t, 8, safe=False, dlb=False) and self.feasible(t):
+            s.copy_from(t)
+        self.improve(s, 8, dlb=False)
 
     def step(self, s: _State, seed: int, mode: int, strength: int, order_mode: int):
         p = self.params
-        m, ok, L = ls.step(s.P, s.seq, s.pos, s.m, self.ce, self.re, *self.g(), self.mark,
+        m, ok, L = ls.step(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, *self.g(), self.mark,
                            self.stamp, self.knn, p.full_insertion_max, self.tol, self.eps,
                            p.sweeps, p.local_sweeps, p.ls_rounds, p.drop_max, seed, mode,
-                           strength, order_mode, self.flags)
+                           strength, order_mode, self.flags, p.safe_moves, s.m > p.dlb_above)
         s.m = int(m)
         return bool(ok), float(L)
 
@@ -178,8 +196,8 @@ class _Ctx:
         s.seq[0] = -1
         s.seq[m + 1] = -1
         ls.set_pos(s.seq, m, s.pos)
-        ls.reopt(s.P, s.seq, m, self.ce, self.re, 1, m, self.tol, sweeps)
-        s.m = int(ls.drop_collinear(s.P, s.seq, s.pos, s.m, self.ce, self.re, self.eps))
+        ls.reopt(s.P, s.seq, s.act, m, self.ce, self.re, 1, m, self.tol, sweeps, False)
+        s.m = int(ls.drop_collinear(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, self.eps))
 
 
 def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
@@ -212,12 +230,18 @@ def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
     for _ in range(10000):
         if _time_left(stop) < 0.5 * getattr(stop, "seconds", math.inf):
             break
-        mv = ls.two_opt(s.P, s.seq, s.pos, s.m, ctx.knn, ctx.eps, chunk)
-        mv += ls.or_opt(s.P, s.seq, s.pos, s.m, ctx.knn, ctx.eps, 3)
-        if K <= 20000:
-            s.m, mv2 = ls.relocate(s.P, s.seq, s.pos, s.m, ctx.ce, zero, ctx.knn,
-                                   ctx.params.full_insertion_max, ctx.eps)
-            mv += mv2
+        g = ctx.g()
+        s.act[:] = 1
+        mv = ls.two_opt(s.P, s.seq, s.pos, s.act, s.m, ctx.knn, ctx.eps, chunk, False, ctx.ce,
+                        zero, *g, ctx.mark, ctx.stamp)
+        s.act[:] = 1
+        mv += ls.or_opt(s.P, s.seq, s.pos, s.act, s.m, ctx.knn, ctx.eps, 3, False, ctx.ce, zero,
+                        *g, ctx.mark, ctx.stamp)
+        s.act[:] = 1
+        s.m, mv2 = ls.relocate(s.P, s.seq, s.pos, s.act, s.m, ctx.ce, zero, ctx.knn,
+                               ctx.params.full_insertion_max, ctx.eps, False, *g, ctx.mark,
+                               ctx.stamp)
+        mv += mv2
         if mv == 0:
             break
     return s.seq[1: s.m + 1].copy()
@@ -231,7 +255,7 @@ def _exact_polish(ctx: _Ctx, s: _State, sweeps: int, stop=None) -> None:
     cap = s.P.shape[0] - 2
     t = _State(cap, ctx.K, ctx.start, ctx.end)
     t.copy_from(s)
-    ls.reopt(t.P, t.seq, t.m, ctx.ce, ctx.re, 1, t.m, 1e-13 * ctx.scale, sweeps)
+    ls.reopt(t.P, t.seq, t.act, t.m, ctx.ce, ctx.re, 1, t.m, 1e-13 * ctx.scale, sweeps, False)
     sp = _solve_points_exact()
     if sp is not None and (stop is None or _time_left(stop) > 0.02 * getattr(stop, "seconds", 0.0)):
         try:
@@ -319,7 +343,7 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
             best.m = 0
             ctx.load_order(best, order, params.sweeps * 4)
             ctx.repair(best)
-            ctx.improve(best, 8)
+            ctx.initial_improve(best)
             if init_wp is not None:
                 wp, o, _ = init_wp
                 # the same order in essential indices, as a second start
@@ -333,7 +357,7 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
                 if oe.size:
                     ctx.load_order(alt, oe, params.sweeps * 4)
                     ctx.repair(alt)
-                    ctx.improve(alt, 8)
+                    ctx.initial_improve(alt)
                     if ctx.feasible(alt) and alt.length() < best.length():
                         best.copy_from(alt)
             if not ctx.feasible(best):
@@ -406,7 +430,8 @@ def _initial_from_order(problem: Problem, ctx: _Ctx, initial_order):
     P = np.vstack([ctx.start[None], c, ctx.end[None]])
     seq = np.full(m + 2, -1, np.int64)
     seq[1: m + 1] = np.arange(m)
-    ls.reopt(P, seq, m, c, r, 1, m, 1e-14 * ctx.scale, ctx.params.final_sweeps)
+    ls.reopt(P, seq, np.ones(m + 1, np.int64), m, c, r, 1, m, 1e-14 * ctx.scale,
+             ctx.params.final_sweeps, False)
     sp = _solve_points_exact()
     if sp is not None:
         try:
