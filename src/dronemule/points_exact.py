@@ -8,29 +8,32 @@ communication disk is the solution of the convex problem
     \\min_{u_1..u_M} \\|a-u_1\\| + \\sum_{i=1}^{M-1} \\|u_i-u_{i+1}\\| + \\|u_M-b\\|
     \\quad \\text{s.t.} \\quad \\|u_i-c_i\\| \\le r_i ,
 
-a second-order cone program (SOCP). :func:`solve_points` solves it with a log-barrier
-interior-point method whose Newton systems are banded (bandwidth 4), so that one iteration costs
-O(M); a final sweep of exact one-point "reflection" moves (:func:`reflection_point`) polishes the
-result without ever lengthening it.
+a second-order cone program (SOCP). :func:`solve_points` solves it with a primal-dual
+interior-point method whose Newton systems are banded, so that one iteration costs O(M) and
+10-25 iterations are typical whatever M; a final sweep of exact one-point "reflection" moves
+(:func:`reflection_point`) polishes the result without ever lengthening it.
 
 Method
 ------
-Variables are ordered ``(t_0, v_1, t_1, v_2, ..., v_M, t_M)`` where ``v_i = u_i - c_i`` is the
-offset of waypoint ``i`` from its disk centre and ``t_j`` bounds the length of segment ``j``
-(``t_j >= ||u_{j+1} - u_j||``, with ``u_0 = a`` and ``u_{M+1} = b``). The barrier problem
+The SOCP is  ``min sum_j t_j  s.t.  (t_j, d_j) in Q^3,  (r_i, v_i) in Q^3``  with
+``v_i = u_i - c_i`` (offset of waypoint ``i`` from its centre, which keeps precision for tiny
+disks far from the origin), ``d_j = c_{j+1} + v_{j+1} - c_j - v_j`` the segments
+(``u_0 = a``, ``u_{M+1} = b``) and ``Q^3`` the Lorentz cone. The solver is a Mehrotra
+predictor-corrector method with Nesterov-Todd scaling, started from a feasible primal point
+(the warm start or the centres, pulled into the disks) and a feasible dual point. Its normal
+equations ``A' W^-2 A dx = rhs`` are formed with the ``t`` unknowns eliminated in closed form
+(avoiding the cancellation of an explicit Schur complement), which leaves a 2M x 2M block
+tridiagonal system in the waypoint offsets; it is solved by a band Cholesky factorisation
+(numba) with one step of iterative refinement. The method stops when a bound on the distance to
+the optimum (duality gap plus what the dual residual could hide) is below ``tol`` times the
+length; on the rare degenerate instances where round-off stalls it above ``max(100 tol, 1e-7)``
+a log-barrier path-following method (self-concordant, with ``t`` minimised out analytically)
+takes over from its point. Disks of radius 0 (or numerically 0) pin their waypoint at the centre
+and split the problem into independent pieces.
 
-.. math::
-
-    \\min \\; \\tau \\sum_j t_j - \\sum_j \\log(t_j^2 - \\|d_j\\|^2) - \\sum_i \\log(r_i^2 - \\|v_i\\|^2)
-
-is self-concordant with parameter ``nu = 3M + 2``; each of its Newton systems is a symmetric
-positive definite band matrix of half-bandwidth 4 solved by :func:`scipy.linalg.solveh_banded`.
-The path parameter ``tau`` grows geometrically until ``nu / tau`` (a bound on the gap to the
-optimum) is below ``tol`` times the length. Disks of radius 0 (or numerically 0) pin their
-waypoint at the centre and split the problem into independent pieces.
-
-The scalar kernels (:func:`reflection_point`, :func:`reflection_points`) and the barrier
-evaluations are compiled with numba.
+The scalar kernels (:func:`reflection_point`, :func:`reflection_points`) and the interior-point
+kernels are compiled with numba (``cache=True``: the first call in a fresh checkout compiles
+them, which takes some seconds).
 """
 
 from __future__ import annotations
@@ -496,19 +499,19 @@ def _length(x: np.ndarray, dd: np.ndarray, m: int) -> float:
 
 
 @njit(cache=True, nogil=True)
-def _band_solve(ab: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> int:
-    """Solve ``A out = rhs`` for an SPD band matrix of half-bandwidth 4 (Cholesky, in place).
+def _band_factor(ab: np.ndarray, inv: np.ndarray) -> int:
+    """Cholesky factorisation, in place, of an SPD band matrix of half-bandwidth 4.
 
     ``ab`` has shape ``(n + 4, 5)``: row ``j + 4`` holds column ``j`` of the upper band,
     ``ab[j + 4, 4 + i - j] = A[i, j]`` for ``j - 4 <= i <= j``; rows 0..3 are an identity pad
     (``ab[k] = (0, 0, 0, 0, 1)``) so that every loop has a fixed trip count. ``ab`` is
-    overwritten by the factor ``U`` (``A = U^T U``). A pivot that is not safely positive
-    (round-off at the end of the barrier path) is replaced by a huge value, which freezes that
-    direction (the usual interior-point safeguard). Returns the number of such pivots.
+    overwritten by the factor ``U`` (``A = U^T U``) and ``inv`` (length ``n + 4``) by the
+    reciprocals of its diagonal. A pivot that is not safely positive (round-off near the end of
+    an interior-point path) is replaced by a huge value, which freezes that direction (the
+    usual interior-point safeguard). Returns the number of such pivots.
     """
     n = ab.shape[0] - 4
     bad = 0
-    inv = np.empty(n + 4)
     for k in range(4):
         inv[k] = 1.0
     for j in range(4, n + 4):
@@ -528,19 +531,38 @@ def _band_solve(ab: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> int:
         p = math.sqrt(s)
         ab[j, 4] = p
         inv[j] = 1.0 / p
-    y = np.zeros(n + 4)
+    return bad
+
+
+@njit(cache=True, nogil=True)
+def _band_backsolve(ab: np.ndarray, inv: np.ndarray, rhs: np.ndarray, out: np.ndarray,
+                    work: np.ndarray) -> None:
+    """Solve ``U^T U out = rhs`` with the factor from :func:`_band_factor` (``work``: n + 4)."""
+    n = ab.shape[0] - 4
+    for k in range(4):
+        work[k] = 0.0
     for j in range(4, n + 4):
         s = rhs[j - 4]
         for k in range(4):
-            s -= ab[j, k] * y[j - 4 + k]
-        y[j] = s * inv[j]
+            s -= ab[j, k] * work[j - 4 + k]
+        work[j] = s * inv[j]
     for j in range(n + 3, 3, -1):
-        yj = y[j] * inv[j]
-        y[j] = yj
+        yj = work[j] * inv[j]
+        work[j] = yj
         for k in range(4):
-            y[j - 4 + k] -= ab[j, k] * yj
+            work[j - 4 + k] -= ab[j, k] * yj
     for j in range(n):
-        out[j] = y[j + 4]
+        out[j] = work[j + 4]
+
+
+@njit(cache=True, nogil=True)
+def _band_solve(ab: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> int:
+    """Factor ``ab`` in place and solve ``A out = rhs``; returns the number of bad pivots."""
+    n = ab.shape[0] - 4
+    inv = np.empty(n + 4)
+    work = np.empty(n + 4)
+    bad = _band_factor(ab, inv)
+    _band_backsolve(ab, inv, rhs, out, work)
     return bad
 
 
@@ -607,13 +629,505 @@ def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, flo
                 break
             prev = lam2
         stats[1] += 1
-        if stats[1] < stats.shape[0] - 4:
-            stats[int(stats[1]) + 3] = newton
         if nu / tau <= tol * max(_length(x, dd, m), floor):
             break
         tau *= mu
     stats[2] = tau
     return newton
+
+
+# --------------------------------------------------------------------------------------------
+# Primal-dual interior-point method on the SOCP itself (the main solver).
+#   variables  x = (t_0, v_1x, v_1y, t_1, ..., v_Mx, v_My, t_M)   (n = 3M + 1, band width 4)
+#   cones      k = j in 0..M:        s_k = (t_j, d_j),  d_j = D[j] + v_{j+1} - v_j
+#              k = M + 1 + i:        s_k = (r_i, v_i)
+#   primal     min sum t_j   s.t. s = A x + b in K
+#   dual       max -b'z      s.t. A'z = c, z in K   (z_k0 = 1 on the segment cones)
+# Nesterov-Todd scaling, Mehrotra predictor-corrector; the normal matrix A' W^-2 A is banded.
+# The primal iterate stays feasible by construction (s is recomputed from x).
+# --------------------------------------------------------------------------------------------
+
+@njit(cache=True, nogil=True)
+def _jdet(v0: float, v1: float, v2: float) -> float:
+    """``v0^2 - v1^2 - v2^2`` (the Lorentz determinant)."""
+    n = math.hypot(v1, v2)
+    return (v0 - n) * (v0 + n)
+
+
+@njit(cache=True, nogil=True)
+def _cone_s(x: np.ndarray, dd: np.ndarray, r: np.ndarray, S: np.ndarray) -> None:
+    """Cone slacks ``s = A x + b`` of the iterate ``x``."""
+    m = r.shape[0]
+    for j in range(m + 1):
+        sx = dd[j, 0]
+        sy = dd[j, 1]
+        if j >= 1:
+            sx -= x[3 * j - 2]
+            sy -= x[3 * j - 1]
+        if j < m:
+            sx += x[3 * j + 1]
+            sy += x[3 * j + 2]
+        S[j, 0] = x[3 * j]
+        S[j, 1] = sx
+        S[j, 2] = sy
+    for i in range(m):
+        S[m + 1 + i, 0] = r[i]
+        S[m + 1 + i, 1] = x[3 * i + 1]
+        S[m + 1 + i, 2] = x[3 * i + 2]
+
+
+@njit(cache=True, nogil=True)
+def _a_mul(dx: np.ndarray, m: int, out: np.ndarray) -> None:
+    """``out = A dx`` (cone by cone)."""
+    for j in range(m + 1):
+        ex = 0.0
+        ey = 0.0
+        if j >= 1:
+            ex -= dx[3 * j - 2]
+            ey -= dx[3 * j - 1]
+        if j < m:
+            ex += dx[3 * j + 1]
+            ey += dx[3 * j + 2]
+        out[j, 0] = dx[3 * j]
+        out[j, 1] = ex
+        out[j, 2] = ey
+    for i in range(m):
+        out[m + 1 + i, 0] = 0.0
+        out[m + 1 + i, 1] = dx[3 * i + 1]
+        out[m + 1 + i, 2] = dx[3 * i + 2]
+
+
+@njit(cache=True, nogil=True)
+def _at_mul(y: np.ndarray, m: int, out: np.ndarray) -> None:
+    """``out = A' y``."""
+    out[:] = 0.0
+    for j in range(m + 1):
+        out[3 * j] += y[j, 0]
+        if j >= 1:
+            out[3 * j - 2] -= y[j, 1]
+            out[3 * j - 1] -= y[j, 2]
+        if j < m:
+            out[3 * j + 1] += y[j, 1]
+            out[3 * j + 2] += y[j, 2]
+    for i in range(m):
+        out[3 * i + 1] += y[m + 1 + i, 1]
+        out[3 * i + 2] += y[m + 1 + i, 2]
+
+
+@njit(cache=True, nogil=True)
+def _w_mul(wb: np.ndarray, sc: np.ndarray, k: int, y0: float, y1: float,
+           y2: float) -> tuple[float, float, float]:
+    """``W_k y`` with ``W = eta [[w0, w1'], [w1, I + w1 w1' / (1 + w0)]]``.
+
+    ``sc[k] = (eta, 1/eta, 1/(1 + w0), 1/det(lambda), 1/lambda_0)`` (see :func:`_nt_scaling`).
+    """
+    w0 = wb[k, 0]
+    w1 = wb[k, 1]
+    w2 = wb[k, 2]
+    wy = w1 * y1 + w2 * y2
+    f = y0 + wy * sc[k, 2]
+    e = sc[k, 0]
+    return e * (w0 * y0 + wy), e * (y1 + f * w1), e * (y2 + f * w2)
+
+
+@njit(cache=True, nogil=True)
+def _w_inv(wb: np.ndarray, sc: np.ndarray, k: int, y0: float, y1: float,
+           y2: float) -> tuple[float, float, float]:
+    """``W_k^-1 y`` (the same with ``w1 -> -w1`` and ``eta -> 1/eta``)."""
+    w0 = wb[k, 0]
+    w1 = wb[k, 1]
+    w2 = wb[k, 2]
+    wy = w1 * y1 + w2 * y2
+    f = -y0 + wy * sc[k, 2]
+    e = sc[k, 1]
+    return e * (w0 * y0 - wy), e * (y1 + f * w1), e * (y2 + f * w2)
+
+
+@njit(cache=True, nogil=True)
+def _nt_scaling(S: np.ndarray, Z: np.ndarray, wb: np.ndarray, sc: np.ndarray,
+                lam: np.ndarray) -> bool:
+    """Nesterov-Todd scaling ``W z = W^-1 s = lambda`` of every cone; False if not interior."""
+    for k in range(S.shape[0]):
+        ds = _jdet(S[k, 0], S[k, 1], S[k, 2])
+        dz = _jdet(Z[k, 0], Z[k, 1], Z[k, 2])
+        if not (ds > 0.0 and dz > 0.0 and S[k, 0] > 0.0 and Z[k, 0] > 0.0):
+            return False
+        a = math.sqrt(ds)
+        b = math.sqrt(dz)
+        ia = 1.0 / a
+        ib = 1.0 / b
+        s0 = S[k, 0] * ia
+        s1 = S[k, 1] * ia
+        s2 = S[k, 2] * ia
+        z0 = Z[k, 0] * ib
+        z1 = Z[k, 1] * ib
+        z2 = Z[k, 2] * ib
+        ig = 0.5 / math.sqrt(0.5 * (1.0 + s0 * z0 + s1 * z1 + s2 * z2))
+        w0 = (s0 + z0) * ig
+        wb[k, 0] = w0
+        wb[k, 1] = (s1 - z1) * ig
+        wb[k, 2] = (s2 - z2) * ig
+        e = math.sqrt(a * ib)
+        sc[k, 0] = e
+        sc[k, 1] = 1.0 / e
+        sc[k, 2] = 1.0 / (1.0 + w0)
+        sc[k, 3] = ia * ib          # 1 / det(lambda), det(lambda) = sqrt(det s det z)
+        l0, l1, l2 = _w_mul(wb, sc, k, Z[k, 0], Z[k, 1], Z[k, 2])
+        lam[k, 0] = l0
+        lam[k, 1] = l1
+        lam[k, 2] = l2
+        sc[k, 4] = 1.0 / l0
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _normal_matrix(wb: np.ndarray, sc: np.ndarray, m: int, ab: np.ndarray,
+                   ratio: np.ndarray, ip00: np.ndarray) -> None:
+    """Band form (see :func:`_band_factor`) of ``A' W^-2 A`` with the ``t`` unknowns eliminated.
+
+    For a segment cone ``W^-2 = (2 w~ w~' - J) / eta^2`` with ``w~ = (w0, -w1)``; eliminating
+    ``dt_j`` leaves ``(I - g g' + g g' / (1 + 2|w1|^2)) / eta^2`` on ``dv_{j+1} - dv_j``
+    (``g = w1 / |w1|``), formed here without the cancellation that the explicit Schur
+    complement would suffer near the end of the path. ``ratio[j] = p / p00`` and
+    ``ip00[j] = 1 / p00`` are kept to eliminate and recover ``dt_j``. The unknowns are
+    ``dv`` only: ``v_i`` (1-based) at ``2i - 2, 2i - 1``.
+    """
+    ab[:, :] = 0.0
+    for k in range(4):
+        ab[k, 4] = 1.0
+    for j in range(m + 1):
+        w0 = wb[j, 0]
+        w1 = wb[j, 1]
+        w2 = wb[j, 2]
+        ie2 = sc[j, 1] * sc[j, 1]
+        n2 = w1 * w1 + w2 * w2
+        g0 = 1.0 + 2.0 * n2
+        ip00[j] = 1.0 / (g0 * ie2)
+        ratio[j, 0] = -2.0 * w0 * w1 / g0
+        ratio[j, 1] = -2.0 * w0 * w2 / g0
+        if n2 > 0.0:
+            nn = math.sqrt(n2)
+            ux = w1 / nn
+            uy = w2 / nn
+            rad = 1.0 / g0
+            hxx = ie2 * (uy * uy + rad * ux * ux)
+            hyy = ie2 * (ux * ux + rad * uy * uy)
+            hxy = ie2 * (rad - 1.0) * ux * uy
+        else:
+            hxx = ie2
+            hyy = ie2
+            hxy = 0.0
+        p = 2 * j - 2
+        q = 2 * j
+        if j >= 1:
+            _badd(ab, p, p, hxx)
+            _badd(ab, p, p + 1, hxy)
+            _badd(ab, p + 1, p + 1, hyy)
+        if j < m:
+            _badd(ab, q, q, hxx)
+            _badd(ab, q, q + 1, hxy)
+            _badd(ab, q + 1, q + 1, hyy)
+            if j >= 1:
+                _badd(ab, p, q, -hxx)
+                _badd(ab, p, q + 1, -hxy)
+                _badd(ab, p + 1, q, -hxy)
+                _badd(ab, p + 1, q + 1, -hyy)
+    for i in range(m):
+        k = m + 1 + i
+        w1 = wb[k, 1]
+        w2 = wb[k, 2]
+        ie2 = sc[k, 1] * sc[k, 1]
+        p = 2 * i
+        _badd(ab, p, p, ie2 * (1.0 + 2.0 * w1 * w1))
+        _badd(ab, p, p + 1, ie2 * 2.0 * w1 * w2)
+        _badd(ab, p + 1, p + 1, ie2 * (1.0 + 2.0 * w2 * w2))
+
+
+@njit(cache=True, nogil=True)
+def _normal_solve(ab: np.ndarray, inv: np.ndarray, ratio: np.ndarray, ip00: np.ndarray,
+                  m: int, rhs: np.ndarray, rv: np.ndarray, dv: np.ndarray, work: np.ndarray,
+                  dx: np.ndarray) -> None:
+    """Solve ``(A' W^-2 A) dx = rhs`` with the factor of the reduced matrix (``dt`` eliminated)."""
+    for i in range(m):
+        rv[2 * i] = rhs[3 * i + 1]
+        rv[2 * i + 1] = rhs[3 * i + 2]
+    for j in range(m + 1):
+        ht = rhs[3 * j]
+        if j >= 1:
+            rv[2 * j - 2] += ratio[j, 0] * ht
+            rv[2 * j - 1] += ratio[j, 1] * ht
+        if j < m:
+            rv[2 * j] -= ratio[j, 0] * ht
+            rv[2 * j + 1] -= ratio[j, 1] * ht
+    _band_backsolve(ab, inv, rv, dv, work)
+    for i in range(m):
+        dx[3 * i + 1] = dv[2 * i]
+        dx[3 * i + 2] = dv[2 * i + 1]
+    for j in range(m + 1):
+        ex = 0.0
+        ey = 0.0
+        if j >= 1:
+            ex -= dv[2 * j - 2]
+            ey -= dv[2 * j - 1]
+        if j < m:
+            ex += dv[2 * j]
+            ey += dv[2 * j + 1]
+        dx[3 * j] = ip00[j] * rhs[3 * j] - ratio[j, 0] * ex - ratio[j, 1] * ey
+
+
+@njit(cache=True, nogil=True)
+def _w_inv_rows(wb: np.ndarray, sc: np.ndarray, Y: np.ndarray, out: np.ndarray) -> None:
+    """``out[k] = W_k^-1 Y[k]`` for every cone (``out`` may be ``Y``)."""
+    for k in range(Y.shape[0]):
+        a0, a1, a2 = _w_inv(wb, sc, k, Y[k, 0], Y[k, 1], Y[k, 2])
+        out[k, 0] = a0
+        out[k, 1] = a1
+        out[k, 2] = a2
+
+
+@njit(cache=True, nogil=True)
+def _lam_solve(lam: np.ndarray, sc: np.ndarray, rc: np.ndarray, y: np.ndarray) -> None:
+    """``y = lam \\ rc``: solve ``lam o y = rc`` (Jordan product) cone by cone."""
+    for k in range(lam.shape[0]):
+        l0 = lam[k, 0]
+        l1 = lam[k, 1]
+        l2 = lam[k, 2]
+        r0 = rc[k, 0]
+        r1 = rc[k, 1]
+        r2 = rc[k, 2]
+        u0 = (l0 * r0 - l1 * r1 - l2 * r2) * sc[k, 3]
+        il0 = sc[k, 4]
+        y[k, 0] = u0
+        y[k, 1] = (r1 - u0 * l1) * il0
+        y[k, 2] = (r2 - u0 * l2) * il0
+
+
+@njit(cache=True, nogil=True)
+def _comp_rhs(lam: np.ndarray, wb: np.ndarray, sc: np.ndarray, dsa: np.ndarray,
+              dza: np.ndarray, shift: float, rc: np.ndarray) -> None:
+    """``rc = -lam o lam + shift e - (W^-1 dsa) o (W dza)`` (``dsa``, ``dza`` unused when
+    ``shift < 0``: plain affine-scaling right-hand side)."""
+    for k in range(lam.shape[0]):
+        l0 = lam[k, 0]
+        l1 = lam[k, 1]
+        l2 = lam[k, 2]
+        rc[k, 0] = -(l0 * l0 + l1 * l1 + l2 * l2)
+        rc[k, 1] = -2.0 * l0 * l1
+        rc[k, 2] = -2.0 * l0 * l2
+        if shift >= 0.0:
+            a0, a1, a2 = _w_inv(wb, sc, k, dsa[k, 0], dsa[k, 1], dsa[k, 2])
+            b0, b1, b2 = _w_mul(wb, sc, k, dza[k, 0], dza[k, 1], dza[k, 2])
+            rc[k, 0] += shift - (a0 * b0 + a1 * b1 + a2 * b2)
+            rc[k, 1] -= a0 * b1 + b0 * a1
+            rc[k, 2] -= a0 * b2 + b0 * a2
+
+
+@njit(cache=True, nogil=True)
+def _pd_direction(wb: np.ndarray, sc: np.ndarray, lam: np.ndarray, rc: np.ndarray,
+                  rd: np.ndarray, m: int, ab: np.ndarray, inv: np.ndarray,
+                  ratio: np.ndarray, ip00: np.ndarray, tmp: np.ndarray, res: np.ndarray,
+                  corr: np.ndarray, rv: np.ndarray, dv: np.ndarray, work: np.ndarray,
+                  y: np.ndarray, dx: np.ndarray, ds: np.ndarray, dz: np.ndarray) -> None:
+    """Newton direction for ``A dx = ds``, ``A' dz = -rd``, ``lam o (W dz + W^-1 ds) = rc``.
+
+    With ``u = lam \\ rc``: ``(A' W^-2 A) dx = rd + A' W^-1 u`` (solved with ``dt``
+    eliminated, see :func:`_normal_matrix`) and ``dz = W^-1 (u - W^-1 ds)``.
+    """
+    _lam_solve(lam, sc, rc, y)
+    _w_inv_rows(wb, sc, y, dz)
+    _at_mul(dz, m, tmp)
+    for k in range(tmp.shape[0]):
+        tmp[k] += rd[k]
+    # solve, then one step of iterative refinement on the full normal equations (matrix-free
+    # product), which keeps the dual residual A'z - c from drifting when ill-conditioned
+    dx[:] = 0.0
+    for k in range(tmp.shape[0]):
+        res[k] = tmp[k]
+    for step in range(2):
+        if step == 1:
+            _a_mul(dx, m, ds)
+            _w_inv_rows(wb, sc, ds, ds)
+            _w_inv_rows(wb, sc, ds, ds)
+            _at_mul(ds, m, res)
+            for k in range(tmp.shape[0]):
+                res[k] = tmp[k] - res[k]
+        _normal_solve(ab, inv, ratio, ip00, m, res, rv, dv, work, corr)
+        for k in range(dx.shape[0]):
+            dx[k] += corr[k]
+    _a_mul(dx, m, ds)
+    _w_inv_rows(wb, sc, ds, dz)
+    for k in range(dz.shape[0]):
+        dz[k, 0] = y[k, 0] - dz[k, 0]
+        dz[k, 1] = y[k, 1] - dz[k, 1]
+        dz[k, 2] = y[k, 2] - dz[k, 2]
+    _w_inv_rows(wb, sc, dz, dz)
+
+
+@njit(cache=True, nogil=True)
+def _cone_step(X: np.ndarray, dX: np.ndarray) -> float:
+    """Largest ``alpha`` with every ``X_k + alpha dX_k`` in its (closed) cone."""
+    amax = np.inf
+    for k in range(X.shape[0]):
+        x0 = X[k, 0]
+        d0 = dX[k, 0]
+        a = _first_root(d0 * d0 - dX[k, 1] * dX[k, 1] - dX[k, 2] * dX[k, 2],
+                        2.0 * (x0 * d0 - X[k, 1] * dX[k, 1] - X[k, 2] * dX[k, 2]),
+                        _jdet(x0, X[k, 1], X[k, 2]))
+        if a < amax:
+            amax = a
+        if d0 < 0.0 and -x0 / d0 < amax:
+            amax = -x0 / d0
+    return amax
+
+
+@njit(cache=True, nogil=True)
+def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: float,
+             max_iter: int, stats: np.ndarray) -> int:
+    """Primal-dual path following from the strictly feasible ``x`` (updated in place).
+
+    The error bound of an iterate is ``max(s'z, pobj - dobj) + |A'z - c|_1 |x|_inf``; the
+    method stops when it is below ``tol * max(sum t, floor)`` and returns the number of
+    iterations, or, negated, when the bound stalls (round-off on a degenerate face) or the
+    iteration limit is hit. ``x`` is then the best iterate, primal feasible in any case.
+    ``stats`` receives (best relative bound, gap, dual residual, bad pivots).
+    """
+    m = r.shape[0]
+    n = 3 * m + 1
+    kk = 2 * m + 1
+    S = np.empty((kk, 3))
+    Z = np.zeros((kk, 3))
+    wb = np.empty((kk, 3))
+    sc = np.empty((kk, 5))
+    lam = np.empty((kk, 3))
+    rc = np.empty((kk, 3))
+    y = np.empty((kk, 3))
+    dsz = np.empty((2, 2, kk, 3))   # [predictor, corrector] x [ds, dz]
+    dx = np.empty(n)
+    rd = np.empty(n)
+    tmp = np.empty(n)
+    res = np.empty(n)
+    corr = np.empty(n)
+    nv = 2 * m
+    rv = np.empty(nv)
+    dv = np.empty(nv)
+    work = np.empty(nv + 4)
+    ab = np.empty((nv + 4, 5))
+    inv = np.empty(nv + 4)
+    ratio = np.empty((m + 1, 2))
+    ip00 = np.empty(m + 1)
+    _cone_s(x, dd, r, S)
+    # dual start: z = (1, 0, 0) on the segments (A'z = c), balanced on the disks
+    mu0 = 0.0
+    for j in range(m + 1):
+        mu0 += S[j, 0]
+    mu0 /= m + 1
+    for j in range(m + 1):
+        Z[j, 0] = 1.0
+    for i in range(m):
+        Z[m + 1 + i, 0] = mu0 / r[i]
+    it = 0
+    best = np.inf
+    best_x = x.copy()
+    stale = 0
+    while True:
+        _at_mul(Z, m, rd)
+        for j in range(m + 1):
+            rd[3 * j] -= 1.0
+        gap = 0.0
+        for k in range(kk):
+            gap += S[k, 0] * Z[k, 0] + S[k, 1] * Z[k, 1] + S[k, 2] * Z[k, 2]
+        pobj = 0.0
+        dobj = 0.0
+        for j in range(m + 1):
+            pobj += S[j, 0]
+            dobj -= dd[j, 0] * Z[j, 1] + dd[j, 1] * Z[j, 2]
+        for i in range(m):
+            dobj -= r[i] * Z[m + 1 + i, 0]
+        # bound on pobj - optimum: the gaps, plus what the dual residual can hide (|x| <~ 1)
+        rnorm = 0.0
+        xmax = 1.0
+        for k in range(n):
+            rnorm += abs(rd[k])
+            if abs(x[k]) > xmax:
+                xmax = abs(x[k])
+        err = max(gap, pobj - dobj) + rnorm * xmax
+        target = tol * max(pobj, floor)
+        if err < best:
+            stale = 0 if err < 0.5 * best else stale + 1
+            best = err
+            best_x[:] = x
+            stats[0] = err / max(pobj, floor)
+        else:
+            stale += 1
+        stats[1] = gap
+        stats[2] = rnorm
+        if best <= target:
+            x[:] = best_x
+            return it
+        if it >= max_iter or stale >= 4:
+            x[:] = best_x
+            return -it
+        it += 1
+        mu = gap / kk
+        if not _nt_scaling(S, Z, wb, sc, lam):
+            x[:] = best_x
+            return -it
+        _normal_matrix(wb, sc, m, ab, ratio, ip00)
+        stats[3] += _band_factor(ab, inv)
+        # phase 0, predictor (affine scaling): rc = -lam o lam;
+        # phase 1, corrector: rc = -lam o lam + sigma mu e - (W^-1 dsa) o (W dza).
+        # (one call site per kernel keeps the compiled code, and numba's compile time, small)
+        shift = -1.0
+        alpha = 0.0
+        for phase in range(2):
+            _comp_rhs(lam, wb, sc, dsz[0, 0], dsz[0, 1], shift, rc)
+            _pd_direction(wb, sc, lam, rc, rd, m, ab, inv, ratio, ip00, tmp, res, corr, rv, dv,
+                          work, y, dx, dsz[phase, 0], dsz[phase, 1])
+            alpha = min(_cone_step(S, dsz[phase, 0]), _cone_step(Z, dsz[phase, 1]))
+            if phase == 0:
+                aa = min(1.0, alpha)
+                g2 = 0.0
+                for k in range(kk):
+                    for l in range(3):
+                        g2 += (S[k, l] + aa * dsz[0, 0, k, l]) * (Z[k, l] + aa * dsz[0, 1, k, l])
+                shift = min(1.0, (max(g2, 0.0) / gap) ** 3) * mu
+        alpha = min(1.0, 0.99 * alpha)
+        ds = dsz[1, 0]
+        dz = dsz[1, 1]
+        if not alpha > 0.0:
+            x[:] = best_x
+            return -it
+        for k in range(n):
+            x[k] += alpha * dx[k]
+        for k in range(kk):
+            for l in range(3):
+                Z[k, l] += alpha * dz[k, l]
+        _cone_s(x, dd, r, S)
+
+
+def _pd(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.ndarray,
+        tol: float, max_iter: int = 100) -> tuple[np.ndarray, int, float]:
+    """Primal-dual method on a scaled instance with every radius > 0.
+
+    Returns the waypoints, the iteration count (negative if not certified to ``tol``) and the
+    relative error bound reached.
+    """
+    m = r.shape[0]
+    cc = np.concatenate([a[None, :], c, b[None, :]])
+    dd = np.ascontiguousarray(np.diff(cc, axis=0))
+    v = u0 - c
+    nv = np.hypot(v[:, 0], v[:, 1])
+    v *= np.minimum(1.0, 0.9 * r / np.maximum(nv, 1e-300))[:, None]
+    x = np.zeros(3 * m + 1)
+    x[1::3] = v[:, 0]
+    x[2::3] = v[:, 1]
+    w = np.concatenate([np.zeros((1, 2)), v, np.zeros((1, 2))])
+    seg = dd + w[1:] - w[:-1]
+    seglen = np.hypot(seg[:, 0], seg[:, 1])
+    x[0::3] = 1.1 * seglen + 1e-2 * max(float(seglen.sum()), 1e-3) / (m + 1)
+    stats = np.zeros(4)
+    it = _pd_core(x, dd, np.ascontiguousarray(r), tol, _LEN_FLOOR, max_iter, stats)
+    return c + np.stack([x[1::3], x[2::3]], axis=1), it, float(stats[0])
 
 
 def _barrier(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.ndarray,
@@ -630,16 +1144,14 @@ def _barrier(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.
     x = np.ascontiguousarray(v.reshape(-1))
     nu = 3.0 * m + 2.0
     tau0 = nu / max(_length(x, dd, m), _LEN_FLOOR)
-    stats = np.zeros(24)
-    _barrier.last_newton = _barrier_core(x, dd, r2, tol, _LEN_FLOOR, tau0, max_newton,  # type: ignore[attr-defined]
-                                         stats)
-    _barrier.stats = stats  # type: ignore[attr-defined]
+    stats = np.zeros(4)
+    _barrier_core(x, dd, r2, tol, _LEN_FLOOR, tau0, max_newton, stats)
     return c + x.reshape(m, 2)
 
 
 def _solve_free(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray,
                 u0: np.ndarray, tol: float) -> np.ndarray:
-    """Solve one piece (all radii > 0): scale, run the barrier, polish, unscale."""
+    """Solve one piece (all radii > 0): scale, run the interior-point method, unscale."""
     pts = np.concatenate([a[None, :], b[None, :], c])
     shift = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     scale = float(max(np.ptp(pts, axis=0).max(), r.max(), 1e-300))
@@ -648,7 +1160,13 @@ def _solve_free(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray,
     sc = (c - shift) / scale
     sr = r / scale
     su0 = (u0 - shift) / scale
-    u = _barrier(sa, sb, sc, sr, su0, tol)
+    u, it, bound = _pd(sa, sb, sc, sr, su0, tol)
+    if it < 0 and bound > max(100.0 * tol, 1e-7):
+        # the primal-dual method stopped early (round-off): keep the better of its point
+        # and the barrier method's
+        ub = _barrier(sa, sb, sc, sr, u, tol)
+        if path_length(sa, sb, ub) < path_length(sa, sb, u):
+            u = ub
     u = shift + scale * u
     return u
 
@@ -665,8 +1183,8 @@ def solve_points(a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np.nd
     """Optimal waypoints of a fixed visiting order of disks (exact SOCP solution).
 
     Solves ``min ||a-u_1|| + sum_i ||u_i-u_{i+1}|| + ||u_M-b||`` subject to
-    ``||u_i - c_i|| <= r_i`` with a banded log-barrier interior-point method (O(M) work per
-    Newton iteration), followed by exact single-point polishing moves.
+    ``||u_i - c_i|| <= r_i`` with a banded primal-dual interior-point method (O(M) work per
+    iteration, see the module docstring), followed by exact single-point polishing moves.
 
     Parameters
     ----------
@@ -680,8 +1198,10 @@ def solve_points(a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np.nd
         Warm start (may be infeasible). The result is never longer than its projection onto
         the disks, nor than the path through the centres.
     tol : float
-        Relative optimality tolerance on the length (the barrier stops when its gap bound is
-        below ``tol`` times the length).
+        Relative optimality tolerance on the length: the solver stops when its bound on the
+        distance to the optimum is below ``tol`` times the length (lengths below 1 % of the
+        instance's extent count as 1 % of it). Round-off limits what can be certified to
+        about 1e-9..1e-8; the default asks for 1e-9.
 
     Returns
     -------
