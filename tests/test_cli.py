@@ -211,3 +211,29 @@ def test_console_script_no_traceback(tmp_path):
     assert p.stderr.startswith("error:") and "Traceback" not in p.stderr
     p = subprocess.run([str(exe), "plan"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and p.stderr.startswith("error:")
+
+
+def test_ensure_a1_gives_every_sensor_its_upload_distance(tmp_path, capsys):
+    rng = np.random.default_rng(7)
+    rows = [(f"s{i}", *np.round(rng.uniform(0, 20000, 2), 3)) for i in range(8)]
+    f = write_csv(tmp_path / "d.csv", rows)
+    base = ["plan", f, "--range", 2000, "--start", "0,10000", "--end", "20000,10000",
+            "--method", "exact"]
+    code, _, err = run(base + ["--output", tmp_path / "a"], capsys)
+    plain = json.loads((tmp_path / "a" / "plan.json").read_text())
+    assert code == 0 and plain["a1_flagged"] > 0 and "A1" in err
+    code, _, err = run(base + ["--ensure-a1", "--output", tmp_path / "b"], capsys)
+    doc = json.loads((tmp_path / "b" / "plan.json").read_text())
+    assert code == 0 and doc["a1_flagged"] == 0 and "A1" not in err
+    check_plan(doc, lambda s: s["range_m"])
+    # recompute the in-range length of each sensor independently (dense sampling)
+    path = np.asarray(doc["path"])
+    t = np.linspace(0, 1, 20001)[:, None]
+    for s in doc["sensors"]:
+        inside = 0.0
+        for a, b in zip(path[:-1], path[1:]):
+            pts = a + t * (b - a)
+            d = np.hypot(pts[:, 0] - s["x"], pts[:, 1] - s["y"])
+            inside += np.count_nonzero(d <= s["range_m"]) / len(t) * np.hypot(*(b - a))
+        assert inside >= s["a1"]["needed_m"] * 0.97
+    assert doc["length_m"] >= plain["length_m"] - 1e-6

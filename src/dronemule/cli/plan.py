@@ -92,9 +92,11 @@ def run(args: argparse.Namespace) -> int:
     problem = dep.problem
     plan_problem = problem
     if args.ensure_a1:
+        # a point of the path at most r - need/2 from the sensor lies on two pieces of path
+        # that each fly at least need/2 before leaving the region: in range for >= need
         need = speed * t_c
         r = problem.radii
-        shrink = np.sqrt(np.maximum(r * r - (need / 2) ** 2, 0.0))
+        shrink = np.maximum(r - need / 2, 0.0)
         h = problem.altitude
         plan_problem = problem.with_ranges(np.sqrt(shrink ** 2 + h * h))
     progress = None
