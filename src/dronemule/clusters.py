@@ -10,9 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
-
-from .geometry import common_point
 
 #: largest cluster considered (the exact emptiness test is O(k^3) in the cluster size)
 MAX_CLUSTER = 24
@@ -25,40 +24,153 @@ class Cluster:
     members: tuple[int, ...]
 
 
+#: nearest overlapping sensors a cluster's first member considers (bounds the work per
+#: sensor, and the memory, when very many regions overlap)
+NEAR_CANDIDATES = 4 * MAX_CLUSTER
+
+_EPS = 1e-9  # dronemule.geometry.EPS (kept equal; the kernel cannot import it at run time)
+
+
+@njit(cache=True, nogil=True)
+def _in_all(x: float, y: float, cx: np.ndarray, cy: np.ndarray, r: np.ndarray, idx: np.ndarray,
+            m: int) -> bool:
+    for t in range(m):
+        i = idx[t]
+        dx = cx[i] - x
+        dy = cy[i] - y
+        if np.sqrt(dx * dx + dy * dy) > r[i] + _EPS * max(1.0, r[i]):
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _has_common_point(cx: np.ndarray, cy: np.ndarray, r: np.ndarray, idx: np.ndarray,
+                      m: int) -> bool:
+    """``geometry.common_point(...) is not None`` for the disks ``idx[:m]`` (same candidates:
+    leftmost disk points, then the circle crossings of every pair)."""
+    for t in range(m):
+        i = idx[t]
+        if _in_all(cx[i] - r[i], cy[i], cx, cy, r, idx, m):
+            return True
+    for t in range(m):
+        i = idx[t]
+        for u in range(t + 1, m):
+            j = idx[u]
+            dvx = cx[j] - cx[i]
+            dvy = cy[j] - cy[i]
+            d = np.hypot(dvx, dvy)
+            r1 = r[i]
+            r2 = r[j]
+            if d == 0.0 or d > r1 + r2 or d < abs(r1 - r2):
+                continue
+            a = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
+            h = np.sqrt(max(r1 * r1 - a * a, 0.0))
+            mx = cx[i] + a * dvx / d
+            my = cy[i] + a * dvy / d
+            px = -dvy / d
+            py = dvx / d
+            if h == 0.0:
+                if _in_all(mx, my, cx, cy, r, idx, m):
+                    return True
+                continue
+            if _in_all(mx + h * px, my + h * py, cx, cy, r, idx, m):
+                return True
+            if _in_all(mx - h * px, my - h * py, cx, cy, r, idx, m):
+                return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _cluster_kernel(cx: np.ndarray, cy: np.ndarray, r: np.ndarray, order: np.ndarray,
+                    indptr: np.ndarray, indices: np.ndarray, max_cluster: int
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    n = len(r)
+    done = np.zeros(n, dtype=np.bool_)
+    flat = np.empty(n, dtype=np.int64)
+    starts = np.empty(n + 1, dtype=np.int64)
+    members = np.empty(max_cluster, dtype=np.int64)
+    k = 0
+    nc = 0
+    for s in order:
+        if done[s]:
+            continue
+        done[s] = True
+        members[0] = s
+        m = 1
+        for t in range(indptr[s], indptr[s + 1]):
+            j = indices[t]
+            if done[j]:
+                continue
+            if m >= max_cluster:
+                break
+            members[m] = j
+            if _has_common_point(cx, cy, r, members, m + 1):
+                m += 1
+                done[j] = True
+        starts[nc] = k
+        for t in range(m):
+            flat[k] = members[t]
+            k += 1
+        nc += 1
+    starts[nc] = k
+    return flat[:k], starts[: nc + 1]
+
+
+def _overlap_lists(c: np.ndarray, r: np.ndarray, tree: cKDTree, near: int,
+                   chunk: int = 8192) -> tuple[np.ndarray, np.ndarray]:
+    """For each sensor, the (up to ``near`` nearest) others whose disks overlap its own, sorted
+    by (distance, index); CSR arrays. Memory O(N near) per chunk, never O(N^2)."""
+    n = len(r)
+    k = min(near + 1, n)
+    rmax = float(r.max())
+    counts = np.zeros(n, dtype=np.int64)
+    parts = []
+    for lo in range(0, n, chunk):
+        hi = min(n, lo + chunk)
+        bound = float(r[lo:hi].max()) + rmax
+        dist, nb = tree.query(c[lo:hi], k=k, distance_upper_bound=bound * (1 + 1e-12) + 1e-300)
+        dist = np.asarray(dist).reshape(hi - lo, k)
+        nb = np.asarray(nb).reshape(hi - lo, k)
+        rows = np.repeat(np.arange(lo, hi), k)
+        j = nb.reshape(-1)
+        ok = j < n
+        rows, j = rows[ok], j[ok]
+        ok = rows != j
+        rows, j = rows[ok], j[ok]
+        d = np.hypot(c[j, 0] - c[rows, 0], c[j, 1] - c[rows, 1])
+        ok = d <= r[rows] + r[j]
+        rows, j, d = rows[ok], j[ok], d[ok]
+        o = np.lexsort((j, d, rows))
+        rows, j = rows[o], j[o]
+        counts += np.bincount(rows, minlength=n)
+        parts.append(j)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    indices = np.concatenate(parts).astype(np.int64) if parts else np.empty(0, np.int64)
+    return indptr, indices
+
+
 def cluster_in_order(centers: np.ndarray, radii: np.ndarray, order: np.ndarray) -> list[Cluster]:
     """Greedy clustering along the visiting ``order`` (deterministic).
 
     Each sensor not yet clustered opens a cluster at its place in the order and takes the
-    unclustered sensors whose disks overlap its own, nearest first, as long as all the
-    cluster's disks keep a common point. The clusters are returned in visiting order.
+    unclustered sensors whose disks overlap its own, nearest first (among its
+    :data:`NEAR_CANDIDATES` nearest), as long as all the cluster's disks keep a common point.
+    The clusters are returned in visiting order. O(N log N) time and O(N) memory for
+    bounded overlap (compiled with numba).
     """
-    c = np.asarray(centers, float)
-    r = np.asarray(radii, float)
+    c = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
+    r = np.ascontiguousarray(radii, dtype=np.float64).reshape(-1)
     n = len(r)
     if n == 0:
         return []
     tree = cKDTree(c)
-    rmax = float(r.max())
-    done = np.zeros(n, dtype=bool)
-    out: list[Cluster] = []
-    for s in np.asarray(order, dtype=np.int64):
-        s = int(s)
-        if done[s]:
-            continue
-        done[s] = True
-        members = [s]
-        near = tree.query_ball_point(c[s], r[s] + rmax)
-        near = [j for j in near if not done[j] and np.hypot(*(c[j] - c[s])) <= r[s] + r[j]]
-        near.sort(key=lambda j: (float(np.hypot(*(c[j] - c[s]))), j))
-        for j in near:
-            if len(members) >= MAX_CLUSTER:
-                break
-            trial = members + [j]
-            if common_point(c[trial], r[trial]) is not None:
-                members = trial
-                done[j] = True
-        out.append(Cluster(tuple(members)))
-    return out
+    indptr, indices = _overlap_lists(c, r, tree, NEAR_CANDIDATES)
+    flat, starts = _cluster_kernel(np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
+                                   r, np.asarray(order, dtype=np.int64), indptr, indices,
+                                   MAX_CLUSTER)
+    return [Cluster(tuple(int(v) for v in flat[starts[i]:starts[i + 1]]))
+            for i in range(len(starts) - 1)]
 
 
 def expand(clusters: list[Cluster]) -> np.ndarray:

@@ -1,8 +1,9 @@
 """Order of visit: the conventional TSP on the sensor positions (paper, step i).
 
 Backends: OR-Tools routing (the paper's solver) bounded by a solution count so that the
-order is deterministic, and a scalable space-filling-curve + 2-opt/Or-opt backend for large
-deployments where a full distance matrix would not fit.
+order is deterministic, and a scalable backend for large deployments where a full distance
+matrix would not fit: greedy matching on neighbour lists, then 2-opt + Or-opt with neighbour
+lists and don't-look bits (numba), O(N k) memory.
 """
 
 from __future__ import annotations
@@ -103,25 +104,94 @@ def _hilbert_keys(pts: np.ndarray, bits: int = 16) -> np.ndarray:
     return d
 
 
-def _greedy_order(pts: np.ndarray, start: np.ndarray, end: np.ndarray, closed: bool) -> np.ndarray:
-    """Space-filling-curve order improved by 2-opt with neighbour lists (O(N log N) memory)."""
-    from .ordering_kernels import two_opt_neighbours
+def _candidate_edges(p: np.ndarray, nodes: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Edges from each of ``nodes`` to its ``k`` nearest others, shortest first (no repeats)."""
+    m = len(nodes)
+    k = min(k, m - 1)
+    if k < 1:
+        return np.empty(0, np.int64), np.empty(0, np.int64)
+    dist, nb = cKDTree(p[nodes]).query(p[nodes], k=k + 1)
+    i = np.repeat(np.arange(m), k)
+    j = nb[:, 1:].reshape(-1)
+    dd = dist[:, 1:].reshape(-1)
+    ok = j < m
+    i, j, dd = i[ok], j[ok], dd[ok]
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    key = lo.astype(np.int64) * m + hi
+    _, first = np.unique(key, return_index=True)
+    lo, hi, dd = lo[first], hi[first], dd[first]
+    o = np.lexsort((hi, lo, dd))
+    return nodes[lo[o]], nodes[hi[o]]
 
-    order = np.argsort(_hilbert_keys(pts), kind="stable")
-    # rotate/reverse so the path begins near start and ends near end
-    seq = pts[order]
-    if not closed:
-        if (np.linalg.norm(seq[0] - start) + np.linalg.norm(seq[-1] - end)
-                > np.linalg.norm(seq[-1] - start) + np.linalg.norm(seq[0] - end)):
-            order = order[::-1]
-    else:
-        k = int(np.argmin(np.linalg.norm(seq - start, axis=1)))
-        order = np.roll(order, -k)
-    allp = np.vstack([start[None, :], pts, end[None, :]])
-    tour = np.concatenate([[0], order + 1, [len(pts) + 1]]).astype(np.int64)
-    kn = min(10, len(pts))
+
+def _greedy_cycle(p: np.ndarray, s: int, e: int) -> np.ndarray:
+    """A cycle through all nodes of ``p`` containing the edge ``{s, e}``: greedy matching on
+    neighbour lists (repeated on the fragment ends), fragments joined along a Hilbert curve."""
+    from .ordering_kernels import fragments, greedy_edges
+
+    n = len(p)
+    adj = np.full((n, 2), -1, dtype=np.int64)
+    deg = np.zeros(n, dtype=np.int64)
+    uf = np.arange(n, dtype=np.int64)
+    greedy_edges(n, np.array([s], np.int64), np.array([e], np.int64), adj, deg, uf)
+    ei, ej = _candidate_edges(p, np.arange(n), 10)
+    greedy_edges(n, ei, ej, adj, deg, uf)
+    for _ in range(4):  # match the fragment ends among themselves
+        free = np.flatnonzero(deg < 2)
+        if len(free) <= 2:
+            break
+        ei, ej = _candidate_edges(p, free, 8)
+        if greedy_edges(n, ei, ej, adj, deg, uf) == 0:
+            break
+    seq, starts, ends = fragments(n, adj, deg)
+    nf = len(ends)
+    if nf == 0:  # already one cycle is impossible (no cycles are closed), keep it safe
+        raise AssertionError("greedy construction closed a cycle")
+    # join fragments in Hilbert order of their midpoints, each oriented to its predecessor
+    mid = 0.5 * (p[ends[:, 0]] + p[ends[:, 1]])
+    forder = np.argsort(_hilbert_keys(mid), kind="stable") if nf > 1 else np.zeros(1, np.int64)
+    out = np.empty(n, dtype=np.int64)
+    k = 0
+    last = -1
+    for f in forder:
+        run = seq[starts[f]:starts[f + 1]]
+        if last >= 0 and len(run) > 1:
+            if (np.hypot(*(p[last] - p[run[-1]])) < np.hypot(*(p[last] - p[run[0]]))):
+                run = run[::-1]
+        out[k:k + len(run)] = run
+        k += len(run)
+        last = int(run[-1])
+    return out
+
+
+def _greedy_order(pts: np.ndarray, start: np.ndarray, end: np.ndarray, closed: bool) -> np.ndarray:
+    """Greedy matching + 2-opt/Or-opt with neighbour lists and don't-look bits (numba).
+
+    The path start -> pts -> end is the cycle start, pts..., end with the edge end-start held
+    fixed. Memory O(N k); typically within a few per cent of OR-Tools' local optimum.
+    """
+    from .ordering_kernels import local_search
+
+    n = len(pts)
+    if n <= 1:
+        return np.arange(n)
+    allp = np.ascontiguousarray(np.vstack([start[None, :], pts, end[None, :]]), dtype=np.float64)
+    s, e = 0, n + 1
+    m = n + 2
+    tour = _greedy_cycle(allp, s, e)
+    kn = min(10, m - 1)
     _, nb = cKDTree(allp).query(allp, k=kn + 1)
-    tour = two_opt_neighbours(allp, tour, np.asarray(nb[:, 1:], dtype=np.int64))
+    nb = np.ascontiguousarray(nb[:, 1:], dtype=np.int64)
+    span = float(np.ptp(allp, axis=0).max())
+    eps = 1e-12 * max(span, 1e-300) + 1e-300
+    local_search(allp, tour, nb, s, e, eps, 200 * m)
+    # read the cycle as the path s -> ... -> e
+    i = int(np.flatnonzero(tour == s)[0])
+    tour = np.roll(tour, -i)
+    if tour[-1] != e:
+        tour = np.concatenate([tour[:1], tour[1:][::-1]])
+    if tour[-1] != e:  # pragma: no cover - the fixed edge is never removed
+        raise AssertionError("TSP local search lost the start-end edge")
     return tour[1:-1] - 1
 
 

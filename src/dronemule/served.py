@@ -3,10 +3,13 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
-from .geometry import point_segment_distance, tol
+from .geometry import tol
 
 
 def path_length(path: np.ndarray) -> float:
@@ -17,6 +20,74 @@ def path_length(path: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
 
 
+@njit(cache=True, nogil=True)
+def _psd(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """Distance of a point to the segment a-b (as :func:`geometry.point_segment_distance`)."""
+    abx = bx - ax
+    aby = by - ay
+    denom = abx * abx + aby * aby
+    t = 0.0
+    if denom != 0.0:
+        t = ((px - ax) * abx + (py - ay) * aby) / denom
+        t = min(max(t, 0.0), 1.0)
+    dx = px - (ax + t * abx)
+    dy = py - (ay + t * aby)
+    return np.sqrt(dx * dx + dy * dy)
+
+
+def _segment_candidates(p: np.ndarray, c: np.ndarray, rr: np.ndarray, tree: cKDTree,
+                        chunk: int = 4096):
+    """Yield ``(k0, indptr, indices)``: for segments ``k0 .. k0 + len(indptr) - 2`` the sensors
+    whose region may reach them (a ball query around each segment; a superset). Chunks keep
+    the memory at O(chunk x neighbours), never O(N P)."""
+    rmax = float(rr.max())
+    a_all, b_all = p[:-1], p[1:]
+    mids = 0.5 * (a_all + b_all)
+    half = 0.5 * np.linalg.norm(b_all - a_all, axis=1)
+    for k0 in range(0, len(a_all), chunk):
+        k1 = min(len(a_all), k0 + chunk)
+        lists = tree.query_ball_point(mids[k0:k1], half[k0:k1] + rmax + 1e-9,
+                                      return_sorted=False)
+        lens = np.fromiter((len(x) for x in lists), np.int64, k1 - k0)
+        indptr = np.zeros(k1 - k0 + 1, dtype=np.int64)
+        np.cumsum(lens, out=indptr[1:])
+        indices = np.fromiter(itertools.chain.from_iterable(lists), np.int64, int(indptr[-1]))
+        del lists
+        yield k0, indptr, indices
+
+
+@njit(cache=True, nogil=True)
+def _first_service_chunk(p: np.ndarray, c: np.ndarray, rr: np.ndarray, k0: int,
+                         indptr: np.ndarray, indices: np.ndarray, seg: np.ndarray,
+                         at: np.ndarray) -> None:
+    for kk in range(len(indptr) - 1):
+        k = k0 + kk
+        ax, ay = p[k, 0], p[k, 1]
+        dx, dy = p[k + 1, 0] - ax, p[k + 1, 1] - ay
+        aa = dx * dx + dy * dy
+        for t_ in range(indptr[kk], indptr[kk + 1]):
+            j = indices[t_]
+            if seg[j] >= 0:
+                continue
+            fx, fy = ax - c[j, 0], ay - c[j, 1]
+            cc = (fx * fx + fy * fy) - rr[j] * rr[j]
+            if cc <= 0.0:
+                t = 0.0
+            elif aa > 0.0:
+                bb = fx * dx + fy * dy
+                disc = bb * bb - aa * cc
+                if disc < 0.0:
+                    continue
+                t = (-bb - np.sqrt(disc)) / aa
+                if not (t >= 0.0 and t <= 1.0):
+                    continue
+            else:
+                continue
+            seg[j] = k
+            at[j, 0] = ax + t * dx
+            at[j, 1] = ay + t * dy
+
+
 def first_service(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray]:
     """For each sensor, the first segment ``k`` (path[k] -> path[k+1]) that comes within its
@@ -24,9 +95,10 @@ def first_service(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
 
     Returns ``(segment, served_at)``; ``segment`` is -1 (and ``served_at`` NaN) for a sensor
     the path never reaches. Radii get the slack :func:`dronemule.geometry.tol`.
+    KD-tree ball queries per segment, exact tests compiled with numba; O((N + P) log N).
     """
-    p = np.asarray(path, float)
-    c = np.asarray(centers, float).reshape(-1, 2)
+    p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
+    c = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
     r = np.asarray(radii, float).reshape(-1)
     n = len(c)
     seg = np.full(n, -1, dtype=np.int64)
@@ -35,42 +107,28 @@ def first_service(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
         return seg, at
     if len(p) == 1:
         p = np.vstack([p, p])
-    rr = r + tol(r)
+    rr = np.ascontiguousarray(r + tol(r), dtype=np.float64)
     tree = cKDTree(c)
-    rmax = float(rr.max())
-    a_all, b_all = p[:-1], p[1:]
-    mids = 0.5 * (a_all + b_all)
-    half = 0.5 * np.linalg.norm(b_all - a_all, axis=1)
-    for k in range(len(a_all)):
-        cand = tree.query_ball_point(mids[k], half[k] + rmax + 1e-9)
-        if not cand:
-            continue
-        idx = np.asarray(cand, dtype=np.int64)
-        idx = idx[seg[idx] < 0]
-        if idx.size == 0:
-            continue
-        a, b = a_all[k], b_all[k]
-        d = b - a
-        f = a - c[idx]
-        cc = np.einsum("ij,ij->i", f, f) - rr[idx] ** 2
-        aa = float(d @ d)
-        bb = f @ d
-        t = np.full(idx.size, np.nan)
-        inside = cc <= 0.0
-        t[inside] = 0.0
-        if aa > 0.0:
-            disc = bb * bb - aa * cc
-            ok = (~inside) & (disc >= 0.0)
-            tt = (-bb[ok] - np.sqrt(disc[ok])) / aa
-            good = (tt >= 0.0) & (tt <= 1.0)
-            sel = np.flatnonzero(ok)[good]
-            t[sel] = tt[good]
-        hit = ~np.isnan(t)
-        if np.any(hit):
-            h = idx[hit]
-            seg[h] = k
-            at[h] = a + t[hit, None] * d
+    for k0, indptr, indices in _segment_candidates(p, c, rr, tree):
+        _first_service_chunk(p, c, rr, k0, indptr, indices, seg, at)
     return seg, at
+
+
+@njit(cache=True, nogil=True)
+def _simplify_kernel(p: np.ndarray, rel: float) -> np.ndarray:
+    n = len(p)
+    keep = np.empty(n, dtype=np.int64)
+    keep[0] = 0
+    m = 1
+    for i in range(1, n - 1):
+        a = keep[m - 1]
+        scale = max(1.0, max(abs(p[i, 0]), abs(p[i, 1])))
+        if _psd(p[i, 0], p[i, 1], p[a, 0], p[a, 1], p[i + 1, 0], p[i + 1, 1]) <= rel * scale:
+            continue
+        keep[m] = i
+        m += 1
+    keep[m] = n - 1
+    return keep[: m + 1]
 
 
 def simplify_path(path: np.ndarray, rel: float = 1e-12) -> np.ndarray:
@@ -78,54 +136,120 @@ def simplify_path(path: np.ndarray, rel: float = 1e-12) -> np.ndarray:
 
     The polyline (as a set of points) is unchanged, so coverage and length are kept.
     """
-    p = np.asarray(path, float)
+    p = np.ascontiguousarray(path, dtype=np.float64)
     if len(p) <= 2:
         return p.copy()
-    keep = [p[0]]
-    for i in range(1, len(p) - 1):
-        a, b, q = keep[-1], p[i + 1], p[i]
-        scale = max(1.0, float(np.abs(q).max()))
-        if float(point_segment_distance(q[None, :], a, b)[0]) <= rel * scale:
-            continue
-        keep.append(q)
-    keep.append(p[-1])
-    return np.asarray(keep)
+    return p[_simplify_kernel(p, float(rel))]
+
+
+@njit(cache=True, nogil=True)
+def _near_filter(p: np.ndarray, c: np.ndarray, rr: np.ndarray, k0: int, indptr: np.ndarray,
+                 indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Keep the candidates of each segment that are really within range of it."""
+    out = np.empty(len(indices), dtype=np.int64)
+    cnt = np.zeros(len(indptr) - 1, dtype=np.int64)
+    m = 0
+    for kk in range(len(indptr) - 1):
+        k = k0 + kk
+        for t in range(indptr[kk], indptr[kk + 1]):
+            j = indices[t]
+            if _psd(c[j, 0], c[j, 1], p[k, 0], p[k, 1], p[k + 1, 0], p[k + 1, 1]) <= rr[j]:
+                out[m] = j
+                m += 1
+                cnt[kk] += 1
+    return out[:m], cnt
+
+
+@njit(cache=True, nogil=True)
+def _prune_kernel(p: np.ndarray, c: np.ndarray, rr: np.ndarray, indptr: np.ndarray,
+                  indices: np.ndarray) -> np.ndarray:
+    n = len(p)
+    nc = len(rr)
+    keep = np.empty(n, dtype=np.int64)
+    keep[0] = 0
+    m = 1
+    mark = np.full(nc, -1, dtype=np.int64)
+    stamp = 0
+    cur = np.empty(max(16, indptr[1] - indptr[0]), dtype=np.int64)  # sensors of (keep[-1], p[i])
+    nu = 0
+    for t in range(indptr[0], indptr[1]):
+        j = indices[t]
+        if mark[j] != stamp:
+            mark[j] = stamp
+            cur[nu] = j
+            nu += 1
+    for i in range(1, n - 1):
+        ai = keep[m - 1]
+        ax, ay = p[ai, 0], p[ai, 1]
+        ux, uy = p[i, 0], p[i, 1]
+        bx, by = p[i + 1, 0], p[i + 1, 1]
+        drop = True
+        for part in range(2):
+            if not drop:
+                break
+            lo = 0 if part == 0 else indptr[i]
+            hi = nu if part == 0 else indptr[i + 1]
+            for t in range(lo, hi):
+                j = cur[t] if part == 0 else indices[t]
+                cx, cy, rc = c[j, 0], c[j, 1], rr[j]
+                old = min(_psd(cx, cy, ax, ay, ux, uy), _psd(cx, cy, ux, uy, bx, by))
+                if old <= rc:
+                    if not (_psd(cx, cy, ax, ay, bx, by) <= rc - 1e-12 * max(1.0, rc)):
+                        drop = False
+                        break
+        if drop:  # the segment (keep[-1], p[i+1]) now carries the sensors of p[i] -> p[i+1]
+            for t in range(indptr[i], indptr[i + 1]):
+                j = indices[t]
+                if mark[j] != stamp:
+                    mark[j] = stamp
+                    if nu == len(cur):
+                        bigger = np.empty(2 * len(cur), dtype=np.int64)
+                        bigger[:nu] = cur[:nu]
+                        cur = bigger
+                    cur[nu] = j
+                    nu += 1
+        else:
+            keep[m] = i
+            m += 1
+            stamp += 1
+            nu = 0
+            for t in range(indptr[i], indptr[i + 1]):
+                j = indices[t]
+                if mark[j] != stamp:
+                    mark[j] = stamp
+                    if nu == len(cur):
+                        bigger = np.empty(2 * len(cur), dtype=np.int64)
+                        bigger[:nu] = cur[:nu]
+                        cur = bigger
+                    cur[nu] = j
+                    nu += 1
+    keep[m] = n - 1
+    return keep[: m + 1]
 
 
 def prune_waypoints(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """Drop interior waypoints that the path does not need (never makes it longer).
 
-    Waypoint ``i`` goes when every sensor within range of its two segments is within range
-    of the straight segment from its predecessor to its successor; sensors served elsewhere
-    stay served because the other segments do not change.
+    Waypoint ``i`` goes when every sensor within range of its two segments -- among those
+    whose service depends on them, i.e. within range of the original segments they replace
+    -- is within range of the straight segment from its predecessor to its successor;
+    sensors served elsewhere stay served because the other segments do not change.
+    Neighbour lists from a KD-tree and a numba sweep: O((N + P) log N) for bounded overlap.
     """
-    p = [np.asarray(q, float) for q in np.asarray(path, float)]
-    c = np.asarray(centers, float).reshape(-1, 2)
+    p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
+    c = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
     r = np.asarray(radii, float).reshape(-1)
     if len(p) <= 2 or len(c) == 0:
-        return np.asarray(p)
-    rr = r + tol(r)
+        return p.copy()
+    rr = np.ascontiguousarray(r + tol(r), dtype=np.float64)
     tree = cKDTree(c)
-    rmax = float(rr.max())
-    out = [p[0]]
-    i = 1
-    while i < len(p) - 1:
-        a, u, b = out[-1], p[i], p[i + 1]
-        lo = np.minimum(np.minimum(a, u), b) - rmax
-        hi = np.maximum(np.maximum(a, u), b) + rmax
-        mid = 0.5 * (lo + hi)
-        cand = np.asarray(tree.query_ball_point(mid, float(np.linalg.norm(hi - lo)) / 2),
-                          dtype=np.int64)
-        drop = True
-        if cand.size:
-            cc, rc = c[cand], rr[cand]
-            old = np.minimum(point_segment_distance(cc, a, u), point_segment_distance(cc, u, b))
-            need = old <= rc
-            if np.any(need):
-                new = point_segment_distance(cc[need], a, b)
-                drop = bool(np.all(new <= rc[need] - 1e-12 * np.maximum(1.0, rc[need])))
-        if not drop:
-            out.append(u)
-        i += 1
-    out.append(p[-1])
-    return np.asarray(out)
+    parts, counts = [], []
+    for k0, indptr, indices in _segment_candidates(p, c, rr, tree):
+        idx, cnt = _near_filter(p, c, rr, k0, indptr, indices)
+        parts.append(idx)
+        counts.append(cnt)
+    cnt = np.concatenate(counts)
+    indptr = np.zeros(len(cnt) + 1, dtype=np.int64)
+    np.cumsum(cnt, out=indptr[1:])
+    indices = np.concatenate(parts).astype(np.int64)
+    return p[_prune_kernel(p, c, rr, indptr, indices)]
