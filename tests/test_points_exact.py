@@ -418,3 +418,21 @@ def test_reflection_points_vectorised():
     pts2, l2 = reflection_points(p[0], q[0], c, r)
     assert pts2.shape == (50, 2) and l2.shape == (50,)
     assert np.array_equal(pts2[0], pts[0])
+
+
+# ------------------------------------------------------------------------------------------
+# the fallback (log-barrier method) on its own
+# ------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kind", ["plain", "overlap", "collinear"])
+def test_barrier_fallback_matches_clarabel(kind):
+    from dronemule.points_exact import _barrier_piece
+
+    rng = np.random.default_rng(17 + KINDS.index(kind))
+    a, b, c, r = random_instance(rng, 80, kind == "overlap", kind)
+    r = np.maximum(r, 0.5)
+    u = _barrier_piece(a, b, c, r, c.copy(), 1e-9)
+    v = u - c
+    n = np.hypot(v[:, 0], v[:, 1])
+    u = c + v * np.minimum(1.0, r / np.maximum(n, 1e-300))[:, None]
+    check_against_oracle(a, b, c, r, path_length(a, b, u))

@@ -981,6 +981,12 @@ def _cone_step(X: np.ndarray, dX: np.ndarray) -> float:
 
 
 @njit(cache=True, nogil=True)
+def _copy(src: np.ndarray, dst: np.ndarray) -> None:
+    for k in range(src.shape[0]):
+        dst[k] = src[k]
+
+
+@njit(cache=True, nogil=True)
 def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: float,
              max_iter: int, stats: np.ndarray) -> int:
     """Primal-dual path following from the strictly feasible ``x`` (updated in place).
@@ -1001,7 +1007,10 @@ def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: fl
     lam = np.empty((kk, 3))
     rc = np.empty((kk, 3))
     y = np.empty((kk, 3))
-    dsz = np.empty((2, 2, kk, 3))   # [predictor, corrector] x [ds, dz]
+    dsa = np.empty((kk, 3))   # predictor
+    dza = np.empty((kk, 3))
+    ds = np.empty((kk, 3))    # corrector
+    dz = np.empty((kk, 3))
     dx = np.empty(n)
     rd = np.empty(n)
     tmp = np.empty(n)
@@ -1027,7 +1036,8 @@ def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: fl
         Z[m + 1 + i, 0] = mu0 / r[i]
     it = 0
     best = np.inf
-    best_x = x.copy()
+    best_x = np.empty(n)
+    _copy(x, best_x)
     stale = 0
     while True:
         _at_mul(Z, m, rd)
@@ -1047,30 +1057,30 @@ def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: fl
         rnorm = 0.0
         xmax = 1.0
         for k in range(n):
-            rnorm += abs(rd[k])
-            if abs(x[k]) > xmax:
-                xmax = abs(x[k])
+            rnorm += math.fabs(rd[k])
+            if math.fabs(x[k]) > xmax:
+                xmax = math.fabs(x[k])
         err = max(gap, pobj - dobj) + rnorm * xmax
         target = tol * max(pobj, floor)
         if err < best:
             stale = 0 if err < 0.5 * best else stale + 1
             best = err
-            best_x[:] = x
+            _copy(x, best_x)
             stats[0] = err / max(pobj, floor)
         else:
             stale += 1
         stats[1] = gap
         stats[2] = rnorm
         if best <= target:
-            x[:] = best_x
+            _copy(best_x, x)
             return it
         if it >= max_iter or stale >= 4:
-            x[:] = best_x
+            _copy(best_x, x)
             return -it
         it += 1
         mu = gap / kk
         if not _nt_scaling(S, Z, wb, sc, lam):
-            x[:] = best_x
+            _copy(best_x, x)
             return -it
         _normal_matrix(wb, sc, m, ab, ratio, ip00)
         stats[3] += _band_factor(ab, inv)
@@ -1080,22 +1090,22 @@ def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: fl
         shift = -1.0
         alpha = 0.0
         for phase in range(2):
-            _comp_rhs(lam, wb, sc, dsz[0, 0], dsz[0, 1], shift, rc)
+            dsp = dsa if phase == 0 else ds
+            dzp = dza if phase == 0 else dz
+            _comp_rhs(lam, wb, sc, dsa, dza, shift, rc)
             _pd_direction(wb, sc, lam, rc, rd, m, ab, inv, ratio, ip00, tmp, res, corr, rv, dv,
-                          work, y, dx, dsz[phase, 0], dsz[phase, 1])
-            alpha = min(_cone_step(S, dsz[phase, 0]), _cone_step(Z, dsz[phase, 1]))
+                          work, y, dx, dsp, dzp)
+            alpha = min(_cone_step(S, dsp), _cone_step(Z, dzp))
             if phase == 0:
                 aa = min(1.0, alpha)
                 g2 = 0.0
                 for k in range(kk):
                     for l in range(3):
-                        g2 += (S[k, l] + aa * dsz[0, 0, k, l]) * (Z[k, l] + aa * dsz[0, 1, k, l])
+                        g2 += (S[k, l] + aa * dsa[k, l]) * (Z[k, l] + aa * dza[k, l])
                 shift = min(1.0, (max(g2, 0.0) / gap) ** 3) * mu
         alpha = min(1.0, 0.99 * alpha)
-        ds = dsz[1, 0]
-        dz = dsz[1, 1]
         if not alpha > 0.0:
-            x[:] = best_x
+            _copy(best_x, x)
             return -it
         for k in range(n):
             x[k] += alpha * dx[k]
@@ -1105,70 +1115,134 @@ def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: fl
         _cone_s(x, dd, r, S)
 
 
-def _pd(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.ndarray,
-        tol: float, max_iter: int = 100) -> tuple[np.ndarray, int, float]:
-    """Primal-dual method on a scaled instance with every radius > 0.
+@njit(cache=True, nogil=True)
+def _start_point(dd: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.ndarray,
+                 x: np.ndarray, with_t: bool) -> None:
+    """Strictly interior start: the warm start pulled into 0.9 of each disk (scaled units).
 
-    Returns the waypoints, the iteration count (negative if not certified to ``tol``) and the
-    relative error bound reached.
+    With ``with_t`` the layout is the SOCP's ``(t_0, v_1, t_1, ...)`` and every ``t_j`` is set a
+    little above its segment length; otherwise ``x = (v_1, v_2, ...)``.
     """
     m = r.shape[0]
-    cc = np.concatenate([a[None, :], c, b[None, :]])
-    dd = np.ascontiguousarray(np.diff(cc, axis=0))
-    v = u0 - c
-    nv = np.hypot(v[:, 0], v[:, 1])
-    v *= np.minimum(1.0, 0.9 * r / np.maximum(nv, 1e-300))[:, None]
+    step = 3 if with_t else 2
+    off = 1 if with_t else 0
+    for i in range(m):
+        vx = u0[i, 0] - c[i, 0]
+        vy = u0[i, 1] - c[i, 1]
+        n = math.hypot(vx, vy)
+        if n > 0.9 * r[i]:
+            f = 0.9 * r[i] / n
+            vx *= f
+            vy *= f
+        x[step * i + off] = vx
+        x[step * i + off + 1] = vy
+    if with_t:
+        tot = 0.0
+        for j in range(m + 1):
+            sx = dd[j, 0]
+            sy = dd[j, 1]
+            if j >= 1:
+                sx -= x[3 * j - 2]
+                sy -= x[3 * j - 1]
+            if j < m:
+                sx += x[3 * j + 1]
+                sy += x[3 * j + 2]
+            x[3 * j] = math.hypot(sx, sy)
+            tot += x[3 * j]
+        pad = 1e-2 * max(tot, 1e-3) / (m + 1)
+        for j in range(m + 1):
+            x[3 * j] = 1.1 * x[3 * j] + pad
+
+
+@njit(cache=True, nogil=True)
+def _setup_piece(pa: np.ndarray, pb: np.ndarray, c0: np.ndarray, r0: np.ndarray,
+                 w0: np.ndarray, scaled: np.ndarray, r: np.ndarray, dd: np.ndarray,
+                 x: np.ndarray) -> tuple[float, float, float]:
+    """Scale one piece (every radius > 0, between the fixed points ``pa`` and ``pb``) to unit
+    size: ``scaled[0]`` the centres, ``scaled[1]`` the warm start, ``r`` the radii, ``dd`` the
+    centre-to-centre vectors, ``x`` the SOCP start. Returns the shift and the scale."""
+    m = r0.shape[0]
+    lo0 = min(pa[0], pb[0])
+    hi0 = max(pa[0], pb[0])
+    lo1 = min(pa[1], pb[1])
+    hi1 = max(pa[1], pb[1])
+    rmax = 0.0
+    for i in range(m):
+        lo0 = min(lo0, c0[i, 0])
+        hi0 = max(hi0, c0[i, 0])
+        lo1 = min(lo1, c0[i, 1])
+        hi1 = max(hi1, c0[i, 1])
+        rmax = max(rmax, r0[i])
+    sh0 = 0.5 * (lo0 + hi0)
+    sh1 = 0.5 * (lo1 + hi1)
+    scale = max(hi0 - lo0, hi1 - lo1, rmax, 1e-300)
+    for i in range(m):
+        scaled[0, i, 0] = (c0[i, 0] - sh0) / scale
+        scaled[0, i, 1] = (c0[i, 1] - sh1) / scale
+        scaled[1, i, 0] = (w0[i, 0] - sh0) / scale
+        scaled[1, i, 1] = (w0[i, 1] - sh1) / scale
+        r[i] = r0[i] / scale
+    px = (pa[0] - sh0) / scale
+    py = (pa[1] - sh1) / scale
+    for j in range(m + 1):
+        qx = scaled[0, j, 0] if j < m else (pb[0] - sh0) / scale
+        qy = scaled[0, j, 1] if j < m else (pb[1] - sh1) / scale
+        dd[j, 0] = qx - px
+        dd[j, 1] = qy - py
+        px = qx
+        py = qy
+    _start_point(dd, scaled[0], r, scaled[1], x, True)
+    return sh0, sh1, scale
+
+
+def _solve_piece(pa: np.ndarray, pb: np.ndarray, c0: np.ndarray, r0: np.ndarray,
+                 w0: np.ndarray, tol: float) -> np.ndarray:
+    """Waypoints of one piece (every radius > 0) between the fixed points ``pa`` and ``pb``.
+
+    Scales the piece to unit size and runs the primal-dual method; if round-off stopped it above
+    ``max(100 tol, 1e-7)``, the barrier method continues from its point and the shorter result
+    is kept. (The kernels are called from Python, not from another numba function: numba
+    re-optimises a callee's code inside every caller, so nesting them would multiply the
+    compile time.)
+    """
+    m = r0.shape[0]
+    scaled = np.empty((2, m, 2))
+    r = np.empty(m)
+    dd = np.empty((m + 1, 2))
     x = np.zeros(3 * m + 1)
-    x[1::3] = v[:, 0]
-    x[2::3] = v[:, 1]
-    w = np.concatenate([np.zeros((1, 2)), v, np.zeros((1, 2))])
-    seg = dd + w[1:] - w[:-1]
-    seglen = np.hypot(seg[:, 0], seg[:, 1])
-    x[0::3] = 1.1 * seglen + 1e-2 * max(float(seglen.sum()), 1e-3) / (m + 1)
+    sh0, sh1, scale = _setup_piece(pa, pb, c0, r0, w0, scaled, r, dd, x)
+    c = scaled[0]
     stats = np.zeros(4)
-    it = _pd_core(x, dd, np.ascontiguousarray(r), tol, _LEN_FLOOR, max_iter, stats)
-    return c + np.stack([x[1::3], x[2::3]], axis=1), it, float(stats[0])
+    it = _pd_core(x, dd, r, tol, _LEN_FLOOR, 100, stats)
+    v = np.stack([x[1::3], x[2::3]], axis=1)
+    if it < 0 and stats[0] > max(100.0 * tol, 1e-7):
+        vb = _barrier_run(dd, c, r, c + v, tol)
+        if _length(vb.reshape(-1), dd, m) < _length(np.ascontiguousarray(v.reshape(-1)), dd, m):
+            v = vb
+    return np.array([sh0, sh1]) + scale * (c + v)
 
 
-def _barrier(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.ndarray,
-             tol: float, max_newton: int = 500) -> np.ndarray:
-    """Barrier method on a scaled instance with every radius > 0; returns the waypoints."""
+def _barrier_run(dd: np.ndarray, c: np.ndarray, r: np.ndarray, w: np.ndarray,
+                 tol: float) -> np.ndarray:
+    """Barrier method on a scaled piece from the start ``w``; returns the offsets ``v``."""
     m = r.shape[0]
-    cc = np.concatenate([a[None, :], c, b[None, :]])
-    dd = np.ascontiguousarray(np.diff(cc, axis=0))
-    r2 = r * r
-    # strictly interior start: the warm start pulled towards the centres
-    v = u0 - c
-    nv = np.hypot(v[:, 0], v[:, 1])
-    v *= np.minimum(1.0, 0.9 * r / np.maximum(nv, 1e-300))[:, None]
-    x = np.ascontiguousarray(v.reshape(-1))
-    nu = 3.0 * m + 2.0
-    tau0 = nu / max(_length(x, dd, m), _LEN_FLOOR)
-    stats = np.zeros(4)
-    _barrier_core(x, dd, r2, tol, _LEN_FLOOR, tau0, max_newton, stats)
-    return c + x.reshape(m, 2)
+    xb = np.empty(2 * m)
+    _start_point(dd, c, r, np.ascontiguousarray(w), xb, False)
+    tau0 = (3.0 * m + 2.0) / max(_length(xb, dd, m), _LEN_FLOOR)
+    _barrier_core(xb, dd, r * r, tol, _LEN_FLOOR, tau0, 500, np.zeros(4))
+    return xb.reshape(m, 2)
 
 
-def _solve_free(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray,
-                u0: np.ndarray, tol: float) -> np.ndarray:
-    """Solve one piece (all radii > 0): scale, run the interior-point method, unscale."""
-    pts = np.concatenate([a[None, :], b[None, :], c])
-    shift = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-    scale = float(max(np.ptp(pts, axis=0).max(), r.max(), 1e-300))
-    sa = (a - shift) / scale
-    sb = (b - shift) / scale
-    sc = (c - shift) / scale
-    sr = r / scale
-    su0 = (u0 - shift) / scale
-    u, it, bound = _pd(sa, sb, sc, sr, su0, tol)
-    if it < 0 and bound > max(100.0 * tol, 1e-7):
-        # the primal-dual method stopped early (round-off): keep the better of its point
-        # and the barrier method's
-        ub = _barrier(sa, sb, sc, sr, u, tol)
-        if path_length(sa, sb, ub) < path_length(sa, sb, u):
-            u = ub
-    u = shift + scale * u
-    return u
+def _barrier_piece(pa: np.ndarray, pb: np.ndarray, c0: np.ndarray, r0: np.ndarray,
+                   w0: np.ndarray, tol: float) -> np.ndarray:
+    """The fallback alone (barrier method) on one piece; for tests and comparisons."""
+    m = r0.shape[0]
+    scaled = np.empty((2, m, 2))
+    r = np.empty(m)
+    dd = np.empty((m + 1, 2))
+    sh0, sh1, scale = _setup_piece(pa, pb, c0, r0, w0, scaled, r, dd, np.zeros(3 * m + 1))
+    v = _barrier_run(dd, scaled[0], r, scaled[1], tol)
+    return np.array([sh0, sh1]) + scale * (scaled[0] + v)
 
 
 def _as_points(arr: np.ndarray, name: str) -> np.ndarray:
@@ -1254,14 +1328,13 @@ def solve_points(a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np.nd
     u = c.copy()
     free = np.flatnonzero(~pinned)
     if free.size:
-        # split at pinned disks into independent pieces
+        # split at the pinned waypoints into independent pieces
         cuts = np.flatnonzero(np.diff(free) != 1) + 1
         for piece in np.split(free, cuts):
-            i0, i1 = int(piece[0]), int(piece[-1])
+            i0, i1 = int(piece[0]), int(piece[-1]) + 1
             pa = a if i0 == 0 else c[i0 - 1]
-            pb = b if i1 == m - 1 else c[i1 + 1]
-            u[i0:i1 + 1] = _solve_free(pa, pb, c[i0:i1 + 1], r[i0:i1 + 1],
-                                       start[i0:i1 + 1], tol)
+            pb = b if i1 == m else c[i1]
+            u[i0:i1] = _solve_piece(pa, pb, c[i0:i1], r[i0:i1], start[i0:i1], float(tol))
     _clip_all(u, c, r)
     _sweep(a, b, u, c, r, True)
     _sweep(a, b, u, c, r, False)
