@@ -87,53 +87,65 @@ def reflection_point(px, py, qx, qy, cx, cy, r):
     ay = py - cy
     bx = qx - cx
     by = qy - cy
-    ta = math.atan2(ay, ax)
-    tb = math.atan2(by, bx)
-    diff = tb - ta
-    while diff > math.pi:
-        diff -= 2.0 * math.pi
-    while diff <= -math.pi:
-        diff += 2.0 * math.pi
-    if abs(diff) < 1e-15:
-        return cx + r * math.cos(ta), cy + r * math.sin(ta)
-    lo = ta
-    hi = ta + diff
-    glo = _gprime(lo, px, py, qx, qy, cx, cy, r)
-    ghi = _gprime(hi, px, py, qx, qy, cx, cy, r)
-    if glo * ghi > 0.0:
-        # no sign change (numerically flat): take the better end / bisector
-        na = math.sqrt(ax * ax + ay * ay)
-        nb = math.sqrt(bx * bx + by * by)
-        sx = ax / na + bx / nb
-        sy = ay / na + by / nb
-        ns = math.sqrt(sx * sx + sy * sy)
-        return cx + r * sx / ns, cy + r * sy / ns
-    # Illinois regula falsi with bisection safeguard
-    side = 0
-    tt = 0.5 * (lo + hi)
-    for it in range(80):
-        if ghi != glo:
-            tt = (lo * ghi - hi * glo) / (ghi - glo)
-        else:
-            tt = 0.5 * (lo + hi)
-        if not ((tt - lo) * (tt - hi) <= 0.0):
-            tt = 0.5 * (lo + hi)
-        g = _gprime(tt, px, py, qx, qy, cx, cy, r)
-        if g * glo > 0.0:
-            lo = tt
-            glo = g
-            if side == -1:
-                ghi *= 0.5
-            side = -1
-        else:
-            hi = tt
-            ghi = g
-            if side == 1:
-                glo *= 0.5
-            side = 1
-        if abs(hi - lo) < 1e-13:
+    na = math.sqrt(ax * ax + ay * ay)
+    nb = math.sqrt(bx * bx + by * by)
+    ua_x = ax / na
+    ua_y = ay / na
+    ub_x = bx / nb
+    ub_y = by / nb
+    sx = ua_x + ub_x
+    sy = ua_y + ub_y
+    ns = math.sqrt(sx * sx + sy * sy)
+    if ns < 1e-300:
+        return cx + r * ua_x, cy + r * ua_y
+    # x(phi) = c + r (cos(phi) z + sin(phi) w): z bisects the directions of p and q, which
+    # sit at phi = -alpha and +alpha; the optimum lies in between (Newton, safeguarded)
+    zx = sx / ns
+    zy = sy / ns
+    if zx * ub_y - zy * ub_x >= 0.0:
+        wx = -zy
+        wy = zx
+    else:
+        wx = zy
+        wy = -zx
+    alpha = 0.5 * math.atan2(abs(ua_x * ub_y - ua_y * ub_x), ua_x * ub_x + ua_y * ub_y)
+    phi = 0.0
+    for it in range(50):
+        cphi = math.cos(phi)
+        sphi = math.sin(phi)
+        ox = r * (cphi * zx + sphi * wx)
+        oy = r * (cphi * zy + sphi * wy)
+        tx = r * (cphi * wx - sphi * zx)
+        ty = r * (cphi * wy - sphi * zy)
+        ux = ax - ox
+        uy = ay - oy
+        vx = bx - ox
+        vy = by - oy
+        nu = math.sqrt(ux * ux + uy * uy)
+        nv = math.sqrt(vx * vx + vy * vy)
+        if nu <= 0.0 or nv <= 0.0:
             break
-    return cx + r * math.cos(tt), cy + r * math.sin(tt)
+        du = ux * tx + uy * ty
+        dv = vx * tx + vy * ty
+        g = -du / nu - dv / nv
+        h = ((r * r + (ux * ox + uy * oy)) / nu - du * du / (nu * nu * nu)
+             + (r * r + (vx * ox + vy * oy)) / nv - dv * dv / (nv * nv * nv))
+        if h > 0.0:
+            stp = -g / h
+        else:
+            stp = -g * 0.5 / (r * r / min(nu, nv) + 1e-300)
+        nphi = phi + stp
+        if nphi < -alpha:
+            nphi = 0.5 * (phi - alpha)
+        elif nphi > alpha:
+            nphi = 0.5 * (phi + alpha)
+        if abs(nphi - phi) < 1e-14:
+            phi = nphi
+            break
+        phi = nphi
+    cphi = math.cos(phi)
+    sphi = math.sin(phi)
+    return cx + r * (cphi * zx + sphi * wx), cy + r * (cphi * zy + sphi * wy)
 
 
 @njit(cache=True)

@@ -39,12 +39,17 @@ class SearchParams:
     max_ruin: int = 12            # largest number of waypoints removed by one perturbation
     ruin_fraction: float = 0.25   # ... and at most this fraction of the waypoints
     lahc_length: int = 100        # late-acceptance history length
-    restart_after: int = 3000     # iterations without a new best before going back to the best
+    population: int = 4           # trajectories run side by side (stalled trailing ones restart)
+    population_max_disks: int = 3000  # ... only one above this many essential disks
+    restart_after: int = 2000     # iterations without a new best before a kicked restart
+    kick_steps: int = 3           # ... made of this many large ruin-and-recreate steps
+    kick_fraction: float = 0.3    # ... each removing up to this fraction of the waypoints
     sweeps: int = 60              # Gauss-Seidel sweeps per point re-optimisation
     local_sweeps: int = 20        # sweeps after one insertion
     ls_rounds: int = 4            # local-search rounds per iteration
     drop_max: int = 3000          # exact redundancy test only up to this many waypoints
     final_sweeps: int = 20000     # sweeps of the final point re-optimisation
+    full_moves_max: int = 150     # 2-opt / Or-opt try all position pairs up to this many waypoints
     dlb_above: int = 300          # don't-look bits in the local search above this many waypoints
     safe_moves: bool = True       # local-search moves must keep every disk served
     point_tol: float = 1e-7       # Gauss-Seidel stops when no point moves more (x scale)
@@ -109,6 +114,21 @@ class _State:
         return float(path_length(self.P, self.m))
 
 
+class _Member:
+    """One trajectory of the pool: current solution, its late-acceptance list, its best."""
+
+    def __init__(self, st: "_State", length: float, params: "SearchParams"):
+        k = st.pos.shape[0]
+        self.cur = st
+        self.cur_len = length
+        self.best = _State(st.P.shape[0] - 2, k, st.P[0], st.P[st.m + 1])
+        self.best.copy_from(st)
+        self.best_len = length
+        self.lahc = np.full(max(1, params.lahc_length), length)
+        self.iters = 0
+        self.last_imp = 0
+
+
 def _solve_points_exact():
     try:
         from ..points_exact import solve_points  # type: ignore
@@ -160,7 +180,7 @@ class _Ctx:
         s.m, ok = ls.improve(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, *self.g(),
                              self.mark, self.stamp, self.knn, p.full_insertion_max, self.tol,
                              self.eps, p.sweeps, p.local_sweeps, order_mode, rounds, p.drop_max,
-                             safe, dlb)
+                             safe, dlb, p.full_moves_max)
         return bool(ok)
 
     def initial_improve(self, s: _State) -> None:
@@ -176,7 +196,8 @@ class _Ctx:
         m, ok, L = ls.step(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, *self.g(), self.mark,
                            self.stamp, self.knn, p.full_insertion_max, self.tol, self.eps,
                            p.sweeps, p.local_sweeps, p.ls_rounds, p.drop_max, seed, mode,
-                           strength, order_mode, self.flags, p.safe_moves, s.m > p.dlb_above)
+                           strength, order_mode, self.flags, p.safe_moves, s.m > p.dlb_above,
+                           p.full_moves_max)
         s.m = int(m)
         return bool(ok), float(L)
 
@@ -198,6 +219,17 @@ class _Ctx:
         ls.set_pos(s.seq, m, s.pos)
         ls.reopt(s.P, s.seq, s.act, m, self.ce, self.re, 1, m, self.tol, sweeps, False)
         s.m = int(ls.drop_collinear(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, self.eps))
+
+
+def _random_construct(ctx: "_Ctx", s: "_State") -> None:
+    """Cheapest insertion of the disks in random order from the empty path, then local search."""
+    s.m = 0
+    s.P[0] = ctx.start
+    s.P[1] = ctx.end
+    s.seq[:] = -1
+    s.pos[:] = -1
+    ctx.repair(s, 0)
+    ctx.initial_improve(s)
 
 
 def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
@@ -233,10 +265,10 @@ def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
         g = ctx.g()
         s.act[:] = 1
         mv = ls.two_opt(s.P, s.seq, s.pos, s.act, s.m, ctx.knn, ctx.eps, chunk, False, ctx.ce,
-                        zero, *g, ctx.mark, ctx.stamp)
+                        zero, *g, ctx.mark, ctx.stamp, 0)
         s.act[:] = 1
         mv += ls.or_opt(s.P, s.seq, s.pos, s.act, s.m, ctx.knn, ctx.eps, 3, False, ctx.ce, zero,
-                        *g, ctx.mark, ctx.stamp)
+                        *g, ctx.mark, ctx.stamp, 0)
         s.act[:] = 1
         s.m, mv2 = ls.relocate(s.P, s.seq, s.pos, s.act, s.m, ctx.ce, zero, ctx.knn,
                                ctx.params.full_insertion_max, ctx.eps, False, *g, ctx.mark,
@@ -332,7 +364,6 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
     rng = np.random.RandomState(seed)
     ls.seed_rng(int(rng.randint(0, 2**31 - 1)))
     best = _State(K, K, ctx.start, ctx.end)
-    cur = _State(K, K, ctx.start, ctx.end)
     cand = _State(K, K, ctx.start, ctx.end)
     init_wp = None  # (waypoints, original order, length) of the caller's order
     try:
@@ -362,41 +393,76 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
                         best.copy_from(alt)
             if not ctx.feasible(best):
                 ctx.repair(best)
-        cur.copy_from(best)
         best_len = best.length() if K else float(np.hypot(*(ctx.end - ctx.start)))
-        cur_len = best_len
         history.append((time.perf_counter() - t0, best_len))
-        lahc = np.full(max(1, params.lahc_length), cur_len)
-        last_best_it = 0
+        npop = params.population if 0 < K <= params.population_max_disks else 1
+        pop: list[_Member] = []
         last_prog = time.perf_counter()
+        if K > 0:
+            first = _State(K, K, ctx.start, ctx.end)
+            first.copy_from(best)
+            pop.append(_Member(first, best_len, params))
         while K > 0 and not stop(best_len):
+            if len(pop) < npop:
+                # another trajectory from a random-insertion construction (counts as an iteration)
+                it += 1
+                st = _State(K, K, ctx.start, ctx.end)
+                _random_construct(ctx, st)
+                L = st.length()
+                pop.append(_Member(st, L, params))
+                if L < best_len - ctx.eps:
+                    best.copy_from(st)
+                    best_len = L
+                    history.append((time.perf_counter() - t0, best_len))
+                continue
             it += 1
-            cand.copy_from(cur)
+            mb = pop[it % len(pop)]
+            mb.iters += 1
+            cand.copy_from(mb.cur)
             m = cand.m
             strength = max(1, min(params.max_ruin, int(params.ruin_fraction * m) + 1))
             mode = int(rng.randint(0, 4))
             order_mode = int(rng.randint(0, 2))
             ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)), mode, strength, order_mode)
             if ok:
-                v = it % lahc.size
-                if L < cur_len - ctx.eps or L <= lahc[v]:
-                    cur.copy_from(cand)
-                    cur_len = L
-                if cur_len < lahc[v]:
-                    lahc[v] = cur_len
+                v = mb.iters % mb.lahc.size
+                if L < mb.cur_len - ctx.eps or L <= mb.lahc[v]:
+                    mb.cur.copy_from(cand)
+                    mb.cur_len = L
+                if mb.cur_len < mb.lahc[v]:
+                    mb.lahc[v] = mb.cur_len
+                if L < mb.best_len - ctx.eps:
+                    mb.best_len = L
+                    mb.best.copy_from(cand)
+                    mb.last_imp = mb.iters
                 if L < best_len - ctx.eps:
                     best.copy_from(cand)
                     best_len = L
-                    last_best_it = it
                     history.append((time.perf_counter() - t0, best_len))
-                    if params.exact_every and it % params.exact_every == 0:
-                        _exact_polish(ctx, best, params.final_sweeps // 10)
-                        best_len = best.length()
-            if it - last_best_it > params.restart_after:
-                cur.copy_from(best)
-                cur_len = best_len
-                lahc[:] = best_len
-                last_best_it = it
+            if mb.iters - mb.last_imp > params.restart_after:
+                if mb.best_len <= best_len + ctx.eps or len(pop) == 1:
+                    # the leading trajectory stalled: kick its best hard
+                    mb.cur.copy_from(mb.best)
+                    mb.cur_len = mb.best_len
+                    big = max(2, int(params.kick_fraction * mb.cur.m) + 1)
+                    for _ in range(params.kick_steps):
+                        cand.copy_from(mb.cur)
+                        ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)),
+                                         int(rng.randint(0, 3)), big, int(rng.randint(0, 2)))
+                        if ok:
+                            mb.cur.copy_from(cand)
+                            mb.cur_len = L
+                            if L < best_len - ctx.eps:
+                                best.copy_from(cand)
+                                best_len = L
+                                mb.best.copy_from(cand)
+                                mb.best_len = L
+                                history.append((time.perf_counter() - t0, best_len))
+                    mb.lahc[:] = mb.cur_len
+                    mb.last_imp = mb.iters
+                else:
+                    # a trailing trajectory stalled: replace it by a fresh construction
+                    pop.remove(mb)
             if progress is not None and time.perf_counter() - last_prog >= 1.0:
                 last_prog = time.perf_counter()
                 progress(last_prog - t0, best_len, it)

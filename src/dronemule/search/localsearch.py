@@ -385,7 +385,7 @@ def _restore(P, seq, pos, lo, hi, bP, bs):
 
 @njit(cache=True)
 def two_opt(P, seq, pos, act, m, knn, eps, max_moves, safe, ce, re, gx0, gy0, gcs, gnx, gny,
-            gstart, gitems, mark, stamp):
+            gstart, gitems, mark, stamp, full_nb):
     """2-opt with neighbour lists on the current points (points fixed). Returns moves made.
 
     With safe, a move is kept only if every disk stays served.
@@ -404,8 +404,10 @@ def two_opt(P, seq, pos, act, m, knn, eps, max_moves, safe, ce, re, gx0, gy0, gc
             if act[seq[i]] <= seen[seq[i]]:
                 continue
             found = False
-            for t in range(K):
-                j = pos[knn[seq[i], t]]
+            full = m <= full_nb
+            nc = m if full else K
+            for t in range(nc):
+                j = t + 1 if full else pos[knn[seq[i], t]]
                 if j < 1:
                     continue
                 for v in range(2):
@@ -445,7 +447,7 @@ def two_opt(P, seq, pos, act, m, knn, eps, max_moves, safe, ce, re, gx0, gy0, gc
 
 @njit(cache=True)
 def or_opt(P, seq, pos, act, m, knn, eps, max_len, safe, ce, re, gx0, gy0, gcs, gnx, gny,
-           gstart, gitems, mark, stamp):
+           gstart, gitems, mark, stamp, full_nb):
     """Move strings of 2..max_len waypoints (points fixed, maybe reversed) next to a neighbour."""
     moves = 0
     seen = np.zeros(act.shape[0], np.int64)
@@ -475,13 +477,16 @@ def or_opt(P, seq, pos, act, m, knn, eps, max_len, safe, ce, re, gx0, gy0, gcs, 
             bestc = g - eps
             bj = -1
             brev = False
-            for end in range(2):
+            full = m <= full_nb
+            for end in range(1 if full else 2):
                 dref = seq[i] if end == 0 else seq[e]
-                for t in range(K):
-                    p = pos[knn[dref, t]]
-                    if p < 1:
+                for t in range(1 if full else K):
+                    p = pos[knn[dref, t]] if not full else 0
+                    if p < 1 and not full:
                         continue
-                    for j in range(p - 1, p + 1):
+                    j0 = 0 if full else p - 1
+                    j1 = m if full else p
+                    for j in range(j0, j1 + 1):
                         if j >= i - 1 and j <= e:
                             continue
                         if j < 0 or j > m:
@@ -705,7 +710,7 @@ def perturb(P, seq, pos, act, m, knn, mode, strength, flags):
 @njit(cache=True)
 def improve(P, seq, pos, act, m, ce, re, gx0, gy0, gcs, gnx, gny, gstart, gitems, mark, stamp,
             knn, full_max, tol, eps, sweeps, local_sweeps, order_mode, max_rounds, drop_max, safe,
-            dlb):
+            dlb, full_nb):
     """Local search to a feasible local optimum. Returns (m, feasible).
 
     With dlb (don't-look bits) only the waypoints flagged in act, and those the moves touch,
@@ -717,9 +722,9 @@ def improve(P, seq, pos, act, m, ce, re, gx0, gy0, gcs, gnx, gny, gstart, gitems
         if not dlb:
             _touch_all(act)
         mv = two_opt(P, seq, pos, act, m, knn, eps, 50 * (m + 10), safe, ce, re, gx0, gy0, gcs,
-                     gnx, gny, gstart, gitems, mark, stamp)
+                     gnx, gny, gstart, gitems, mark, stamp, full_nb)
         mv += or_opt(P, seq, pos, act, m, knn, eps, 3, safe, ce, re, gx0, gy0, gcs, gnx, gny,
-                     gstart, gitems, mark, stamp)
+                     gstart, gitems, mark, stamp, full_nb)
         m, mv2 = relocate(P, seq, pos, act, m, ce, re, knn, full_max, eps, safe, gx0, gy0, gcs,
                           gnx, gny, gstart, gitems, mark, stamp)
         reopt(P, seq, act, m, ce, re, 1, m, tol, sweeps, dlb)
@@ -742,7 +747,7 @@ def improve(P, seq, pos, act, m, ce, re, gx0, gy0, gcs, gnx, gny, gstart, gitems
 @njit(cache=True)
 def step(P, seq, pos, act, m, ce, re, gx0, gy0, gcs, gnx, gny, gstart, gitems, mark, stamp,
          knn, full_max, tol, eps, sweeps, local_sweeps, max_rounds, drop_max, seed, mode,
-         strength, order_mode, flags, safe, dlb):
+         strength, order_mode, flags, safe, dlb, full_nb):
     """One ruin-and-recreate iteration followed by local search. Returns (m, feasible, length)."""
     np.random.seed(seed)
     if dlb:
@@ -758,7 +763,7 @@ def step(P, seq, pos, act, m, ce, re, gx0, gy0, gcs, gnx, gny, gstart, gitems, m
         return m, False, np.inf
     m, ok = improve(P, seq, pos, act, m, ce, re, gx0, gy0, gcs, gnx, gny, gstart, gitems, mark,
                     stamp, knn, full_max, tol, eps, sweeps, local_sweeps, order_mode,
-                    max_rounds, drop_max, safe, dlb)
+                    max_rounds, drop_max, safe, dlb, full_nb)
     if not ok:
         return m, False, np.inf
     return m, True, path_length(P, m)
