@@ -303,7 +303,7 @@ def _sweep(a: np.ndarray, b: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.nda
 
 
 # --------------------------------------------------------------------------------------------
-# Barrier kernels. The waypoints are u_i = c_i + v_i, x = (v_1x, v_1y, ..., v_Mx, v_My), and
+# Log-barrier method (the fallback of the primal-dual method below). The waypoints are u_i = c_i + v_i, x = (v_1x, v_1y, ..., v_Mx, v_My), and
 # D[j] = c_{j+1} - c_j (c_0 = a, c_{M+1} = b), so segment j is d_j = D[j] + v_{j+1} - v_j with
 # v_0 = v_{M+1} = 0. The length variable t_j of the SOCP is minimised out analytically: for a
 # fixed d the cone term  tau t - log(t^2 - |d|^2)  is smallest at t = eps + sqrt(eps^2 + |d|^2)
@@ -332,14 +332,11 @@ def _badd(ab: np.ndarray, i: int, j: int, v: float) -> None:
 
 
 @njit(cache=True, nogil=True)
-def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float, ell: np.ndarray,
+def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
                g: np.ndarray, ab: np.ndarray) -> bool:
-    """Gradient ``g`` of the barrier and its primal-dual Hessian ``ab`` (see :func:`_band_solve`).
+    """Gradient ``g`` and Hessian ``ab`` (band form, see :func:`_band_factor`) of the barrier.
 
-    The disk terms use the multiplier estimates ``ell`` (``ell_i = 1 / q_i`` gives the exact
-    Hessian of the barrier, ``q_i = r_i^2 - |v_i|^2``): their curvature along the boundary is
-    ``2 ell_i`` instead of ``2 / q_i``, so that a waypoint close to its circle can still slide
-    along it. Returns False if a waypoint is not strictly inside its disk.
+    Returns False if a waypoint is not strictly inside its disk.
     """
     m = r2.shape[0]
     eps = 1.0 / tau
@@ -393,21 +390,13 @@ def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float, ell: n
         if not qd > 0.0:
             return False
         inv = 1.0 / qd
-        li = ell[i]
-        k = 4.0 * li * inv
+        k = 4.0 * inv * inv
         g[p] += 2.0 * vx * inv
         g[p + 1] += 2.0 * vy * inv
-        _badd(ab, p, p, k * vx * vx + 2.0 * li)
+        _badd(ab, p, p, k * vx * vx + 2.0 * inv)
         _badd(ab, p, p + 1, k * vx * vy)
-        _badd(ab, p + 1, p + 1, k * vy * vy + 2.0 * li)
+        _badd(ab, p + 1, p + 1, k * vy * vy + 2.0 * inv)
     return True
-
-
-@njit(cache=True, nogil=True)
-def _primal_ell(x: np.ndarray, r2: np.ndarray, ell: np.ndarray) -> None:
-    """Multipliers of the pure barrier, ``ell_i = 1 / q_i``."""
-    for i in range(r2.shape[0]):
-        ell[i] = 1.0 / (r2[i] - x[2 * i] * x[2 * i] - x[2 * i + 1] * x[2 * i + 1])
 
 
 @njit(cache=True, nogil=True)
@@ -597,7 +586,6 @@ def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, flo
     g = np.empty(n)
     ab = np.empty((n + 4, 5))
     dx = np.empty(n)
-    ell = np.empty(m)
     tau = tau0
     mu = 50.0
     newton = 0
@@ -605,8 +593,7 @@ def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, flo
         prev = np.inf
         for _ in range(60):
             newton += 1
-            _primal_ell(x, r2, ell)
-            if not _grad_hess(x, dd, r2, tau, ell, g, ab):
+            if not _grad_hess(x, dd, r2, tau, g, ab):
                 return -newton
             for k in range(n):
                 g[k] = -g[k]
@@ -638,12 +625,13 @@ def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, flo
 
 # --------------------------------------------------------------------------------------------
 # Primal-dual interior-point method on the SOCP itself (the main solver).
-#   variables  x = (t_0, v_1x, v_1y, t_1, ..., v_Mx, v_My, t_M)   (n = 3M + 1, band width 4)
+#   variables  x = (t_0, v_1x, v_1y, t_1, ..., v_Mx, v_My, t_M)   (n = 3M + 1)
 #   cones      k = j in 0..M:        s_k = (t_j, d_j),  d_j = D[j] + v_{j+1} - v_j
 #              k = M + 1 + i:        s_k = (r_i, v_i)
 #   primal     min sum t_j   s.t. s = A x + b in K
 #   dual       max -b'z      s.t. A'z = c, z in K   (z_k0 = 1 on the segment cones)
-# Nesterov-Todd scaling, Mehrotra predictor-corrector; the normal matrix A' W^-2 A is banded.
+# Nesterov-Todd scaling, Mehrotra predictor-corrector; the normal matrix A' W^-2 A, with the t
+# unknowns eliminated, is block tridiagonal in the offsets v (band width 3).
 # The primal iterate stays feasible by construction (s is recomputed from x).
 # --------------------------------------------------------------------------------------------
 
