@@ -60,27 +60,35 @@ def _segment_candidates(p: np.ndarray, c: np.ndarray, rr: np.ndarray, tree: cKDT
 def _first_service_chunk(p: np.ndarray, c: np.ndarray, rr: np.ndarray, k0: int,
                          indptr: np.ndarray, indices: np.ndarray, seg: np.ndarray,
                          at: np.ndarray) -> None:
+    """Entry point of each candidate's disk on each segment, in a numerically stable form
+    (projection and cross product, not the quadratic's discriminant, which cancels
+    catastrophically for tiny radii and for sensors lying on the segment)."""
     for kk in range(len(indptr) - 1):
         k = k0 + kk
         ax, ay = p[k, 0], p[k, 1]
         dx, dy = p[k + 1, 0] - ax, p[k + 1, 1] - ay
-        aa = dx * dx + dy * dy
+        ln = np.sqrt(dx * dx + dy * dy)
         for t_ in range(indptr[kk], indptr[kk + 1]):
             j = indices[t_]
             if seg[j] >= 0:
                 continue
-            fx, fy = ax - c[j, 0], ay - c[j, 1]
-            cc = (fx * fx + fy * fy) - rr[j] * rr[j]
-            if cc <= 0.0:
+            r = rr[j]
+            fx, fy = c[j, 0] - ax, c[j, 1] - ay
+            if np.sqrt(fx * fx + fy * fy) <= r:
                 t = 0.0
-            elif aa > 0.0:
-                bb = fx * dx + fy * dy
-                disc = bb * bb - aa * cc
-                if disc < 0.0:
+            elif ln > 0.0:
+                s = (fx * dx + fy * dy) / ln          # along the segment
+                if s <= 0.0:
+                    continue                          # the closest point is a: outside
+                perp = abs(fx * dy - fy * dx) / ln    # distance to the line
+                if s >= ln:
+                    ex, ey = c[j, 0] - p[k + 1, 0], c[j, 1] - p[k + 1, 1]
+                    if np.sqrt(ex * ex + ey * ey) > r:
+                        continue
+                elif perp > r:
                     continue
-                t = (-bb - np.sqrt(disc)) / aa
-                if not (t >= 0.0 and t <= 1.0):
-                    continue
+                h = np.sqrt(max(r * r - perp * perp, 0.0))
+                t = min(max(s - h, 0.0) / ln, 1.0)
             else:
                 continue
             seg[j] = k

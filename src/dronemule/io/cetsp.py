@@ -10,6 +10,9 @@ import numpy as np
 from ..errors import InputError
 from ..problem import Problem
 
+#: largest coordinate or radius accepted (see dronemule.io.deployment.MAX_METRES)
+MAX_METRES = 1e9
+
 _DEPOT = re.compile(r"//\s*Depot\s*(?:is|:)?\s*:?\s*([^,\s]+)\s*,\s*([^,\s]+)", re.IGNORECASE)
 
 
@@ -57,6 +60,9 @@ def read_cetsp(path: str | Path) -> Problem:
             if not np.isfinite(v):
                 raise InputError(f"not a finite number: {tok!r}", file=str(p), row=lineno,
                                  field=name)
+            if abs(v) > MAX_METRES:
+                raise InputError(f"{tok!r} is beyond the supported magnitude "
+                                 f"{MAX_METRES:g}", file=str(p), row=lineno, field=name)
             vals.append(v)
         if vals[3] < 0:
             raise InputError(f"negative radius {vals[3]}", file=str(p), row=lineno, field="radius")
@@ -65,6 +71,9 @@ def read_cetsp(path: str | Path) -> Problem:
         raise InputError("no depot line ('//Depot: X, Y, Z')", file=str(p))
     if not np.all(np.isfinite(depot)):
         raise InputError("depot coordinates must be finite", file=str(p), field="depot")
+    if max(abs(depot[0]), abs(depot[1])) > MAX_METRES:
+        raise InputError(f"depot coordinates beyond the supported magnitude {MAX_METRES:g}",
+                         file=str(p), field="depot")
     if not pts:
         raise InputError("no targets", file=str(p))
     a = np.asarray(pts, dtype=np.float64)

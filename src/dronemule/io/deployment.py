@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..problem import Problem
+from .cetsp import MAX_METRES as CETSP_MAX_METRES
 from .cetsp import read_cetsp
 from .sensors_csv import csv_kind, read_metric_csv
 
@@ -32,6 +33,37 @@ class Deployment:
     geographic: bool = False
     #: the ranges as given (the problem's ranges may be shrunk for projection scale)
     given_ranges: np.ndarray | None = None
+
+
+#: largest coordinate magnitude, range and altitude accepted, in metres (a million km: far
+#: beyond any flight, small enough that squares and sums of distances stay finite)
+MAX_METRES = CETSP_MAX_METRES
+
+
+def _check_extent(centers: np.ndarray, ranges: np.ndarray, ids: Sequence[str], src: str,
+                  start: Sequence[float] | None, end: Sequence[float] | None,
+                  altitude: float) -> None:
+    """Refuse numbers so large that the geometry would overflow (exit 2, not a crash)."""
+    c = np.asarray(centers, float).reshape(-1, 2)
+    big = np.flatnonzero(np.abs(c).max(axis=1) > MAX_METRES) if len(c) else np.empty(0, int)
+    if big.size:
+        i = int(big[0])
+        raise InputError(f"sensor '{ids[i]}' at ({c[i, 0]:g}, {c[i, 1]:g}) m is beyond the "
+                         f"supported extent (|x|, |y| <= {MAX_METRES:g} m)", file=src,
+                         row=i + 1, field="x")
+    r = np.asarray(ranges, float).reshape(-1)
+    big = np.flatnonzero(r > MAX_METRES)
+    if big.size:
+        i = int(big[0])
+        raise InputError(f"sensor '{ids[i]}': range {r[i]:g} m exceeds the supported maximum "
+                         f"{MAX_METRES:g} m", file=src, row=i + 1, field="range_m")
+    for name, pt in (("start", start), ("end", end)):
+        if pt is not None and max(abs(float(pt[0])), abs(float(pt[1]))) > MAX_METRES:
+            raise InputError(f"--{name} ({float(pt[0]):g}, {float(pt[1]):g}) is beyond the "
+                             f"supported extent (|x|, |y| <= {MAX_METRES:g} m)", field=name)
+    if altitude > MAX_METRES:
+        raise InputError(f"--altitude {altitude:g} m exceeds the supported maximum "
+                         f"{MAX_METRES:g} m", field="altitude")
 
 
 def _file_kind(path: Path) -> str:
@@ -76,6 +108,9 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
     p = Path(path)
     if range_m is not None and not (np.isfinite(range_m) and range_m >= 0):
         raise InputError(f"--range must be a finite number >= 0, got {range_m}", field="range")
+    if range_m is not None and range_m > MAX_METRES:
+        raise InputError(f"--range {range_m:g} m exceeds the supported maximum {MAX_METRES:g} m",
+                         field="range")
     if not (np.isfinite(altitude) and altitude >= 0):
         raise InputError(f"--altitude must be a finite number >= 0, got {altitude}",
                          field="altitude")
@@ -88,8 +123,9 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         pr = read_cetsp(p)
         s = pr.start if start is None else np.asarray(start, float)
         is_closed = closed or end is None or tuple(end) == tuple(s)
-        prob = Problem(pr.centers, pr.ranges if range_m is None else
-                       np.full(pr.n, float(range_m)), s, None if is_closed else end,
+        rc = pr.ranges if range_m is None else np.full(pr.n, float(range_m))
+        _check_extent(pr.centers, rc, pr.ids, str(p), s, None if is_closed else end, altitude)
+        prob = Problem(pr.centers, rc, s, None if is_closed else end,
                        closed=is_closed, altitude=altitude, ids=pr.ids)
         _check_altitude(prob.ranges, altitude, prob.ids, str(p))
         return Deployment(prob, source=str(p), given_ranges=prob.ranges)
@@ -99,6 +135,7 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
     if kind == "metric":
         ms = read_metric_csv(p)
         r = _ranges(ms.range_m, range_m, ms.ids, str(p))
+        _check_extent(ms.xy, r, ms.ids, str(p), start, None if is_closed else end, altitude)
         _check_altitude(r, altitude, ms.ids, str(p))
         prob = Problem(ms.xy, r, np.asarray(start, float),
                        None if is_closed else np.asarray(end, float), closed=is_closed,
@@ -112,6 +149,7 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
     if not is_closed:
         _check_latlon(end, "end")
     r = _ranges(gs.range_m, range_m, gs.ids, str(p))
+    _check_extent(np.zeros((0, 2)), r, gs.ids, str(p), None, None, altitude)
     _check_altitude(r, altitude, gs.ids, str(p))
     lat = np.asarray(gs.lat, float)
     lon = np.asarray(gs.lon, float)

@@ -103,6 +103,24 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _short(v: Any, n: int = 40) -> str:
+    """A short JSON rendering of ``v`` for a message (never fails)."""
+    try:
+        text = json.dumps(v)
+    except (ValueError, TypeError, RecursionError):
+        text = f"<{type(v).__name__}>"
+    return text[:n]
+
+
+def _as_float(v: int | float) -> float:
+    """``float(v)``, with JSON integers too large for a double mapped to infinity (so that
+    the finiteness checks, not an OverflowError, report them)."""
+    try:
+        return float(v)
+    except OverflowError:
+        return math.inf if v > 0 else -math.inf
+
+
 def _read_text(path: str | PathLike[str]) -> tuple[str, str]:
     name = str(path)
     try:
@@ -125,7 +143,7 @@ def _check_crs(crs: Any, name: str) -> None:
     props = crs.get("properties") if isinstance(crs, dict) else None
     cname = props.get("name") if isinstance(props, dict) else None
     if not (isinstance(cname, str) and cname.strip().lower() in _CRS84_NAMES):
-        raise _err(f"unsupported 'crs' member {json.dumps(crs)[:80]}: RFC 7946 GeoJSON is "
+        raise _err(f"unsupported 'crs' member {_short(crs, 80)}: RFC 7946 GeoJSON is "
                    f"always WGS84 longitude/latitude; reproject the file to EPSG:4326", name,
                    field="crs")
 
@@ -134,10 +152,10 @@ def _number(v: Any, name: str, i: int, field: str, *, minimum: float | None = No
     if v is None:
         return float("nan")
     if not _is_number(v):
-        raise _err(f"must be a number, got {json.dumps(v)[:40]}", name, i, field)
-    x = float(v)
+        raise _err(f"must be a number, got {_short(v)}", name, i, field)
+    x = _as_float(v)
     if not math.isfinite(x):
-        raise _err(f"must be finite, got {x}", name, i, field)
+        raise _err(f"must be finite, got {_short(v)}", name, i, field)
     if minimum is not None and x < minimum:
         raise _err(f"must be >= {minimum:g}, got {x:g}", name, i, field)
     return x
@@ -158,8 +176,11 @@ def _sensor_id(v: Any, name: str, i: int, what: str) -> str:
             raise _err("empty id", name, i, "id", what)
         return v.strip()
     if isinstance(v, int) and not isinstance(v, bool):
+        if abs(v) >= 10 ** 100:
+            raise _err(f"id is an integer of more than 100 digits, got {_short(v)}", name, i,
+                       "id", what)
         return str(v)
-    raise _err(f"id must be a string or an integer, got {json.dumps(v)[:40]}", name, i,
+    raise _err(f"id must be a string or an integer, got {_short(v)}", name, i,
                "id", what)
 
 
@@ -189,7 +210,7 @@ def read_geojson(path: str | PathLike[str]) -> GeoSensors:
                          f"{type(doc).__name__}", file=name, field="type")
     if doc.get("type") != "FeatureCollection":
         raise InputError(f"expected a GeoJSON FeatureCollection, got type "
-                         f"{json.dumps(doc.get('type'))[:40]}", file=name, field="type")
+                         f"{_short(doc.get('type'))}", file=name, field="type")
     _check_crs(doc.get("crs"), name)
     feats = doc.get("features")
     if not isinstance(feats, list):
@@ -210,17 +231,17 @@ def read_geojson(path: str | PathLike[str]) -> GeoSensors:
             raise _err("geometry is null or not an object; a Point is needed", name, i,
                        "geometry")
         if g.get("type") != "Point":
-            raise _err(f"geometry type {json.dumps(g.get('type'))[:30]} is not Point", name, i,
+            raise _err(f"geometry type {_short(g.get('type'), 30)} is not Point", name, i,
                        "geometry")
         c = g.get("coordinates")
         if not isinstance(c, list) or not 2 <= len(c) <= 3:
             raise _err("Point coordinates must be [lon, lat] or [lon, lat, alt]", name, i,
                        "coordinates")
         for k, v in enumerate(c[:2]):
-            if not _is_number(v) or not math.isfinite(float(v)):
+            if not _is_number(v) or not math.isfinite(_as_float(v)):
                 raise _err(f"coordinate {k} ({'lon' if k == 0 else 'lat'}) must be a finite "
-                           f"number, got {json.dumps(v)[:30]}", name, i, "coordinates")
-        x, y = float(c[0]), float(c[1])
+                           f"number, got {_short(v, 30)}", name, i, "coordinates")
+        x, y = _as_float(c[0]), _as_float(c[1])
         _check_lat_lon(y, x, name, i, "feature")
         props = f.get("properties")
         if props is None:
