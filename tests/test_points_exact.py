@@ -161,6 +161,20 @@ def test_matches_clarabel_route_like_order():
     check_lemma1(a, a, c, r, u)
 
 
+@pytest.mark.parametrize("seed", [770, 659, 573])
+def test_matches_clarabel_huge_overlapping_disks(seed):
+    """Radii larger than the deployment, closed tour (regression: seed 770 made the
+    interior-point method give up after a few short early steps, 15 % from the optimum)."""
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(0, 1, (150, 2))
+    r = rng.uniform(0.5, 2.0, 150)
+    a = rng.uniform(0, 1, 2)
+    u, length = solve_points(a, a, c, r)
+    check_feasible_and_length(a, a, c, r, u, length)
+    check_against_oracle(a, a, c, r, length)
+    check_lemma1(a, a, c, r, u)
+
+
 DEGENERATE = {
     "all_disks_contain_depot": (np.zeros(2), np.zeros(2),
                                 np.array([[1.0, 0], [0, 1], [-1, -1]]), np.array([2.0, 2, 2])),

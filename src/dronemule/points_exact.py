@@ -1062,7 +1062,9 @@ def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: fl
         if best <= target:
             _copy(best_x, x)
             return it
-        if it >= max_iter or stale >= 4:
+        # give up when the bound has stopped halving: soon once round-off is the likely cause
+        # (bound already small), only after a long plateau otherwise
+        if it >= max_iter or stale >= (4 if stats[0] <= 1e-6 else 12):
             _copy(best_x, x)
             return -it
         it += 1
