@@ -12,7 +12,7 @@ from numba import njit
 COVER_EPS2 = 2e-10
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def seg_d2(ax, ay, bx, by, cx, cy):
     """Squared distance from point c to segment ab."""
     dx = bx - ax
@@ -30,12 +30,12 @@ def seg_d2(ax, ay, bx, by, cx, cy):
     return ex * ex + ey * ey
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def seg_covers(ax, ay, bx, by, cx, cy, r):
     return seg_d2(ax, ay, bx, by, cx, cy) <= r * r * (1.0 + COVER_EPS2)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def dist(ax, ay, bx, by):
     return math.sqrt((ax - bx) * (ax - bx) + (ay - by) * (ay - by))
 

@@ -51,6 +51,7 @@ class SearchParams:
     final_sweeps: int = 20000     # sweeps of the final point re-optimisation
     full_moves_max: int = 150     # 2-opt / Or-opt try all position pairs up to this many waypoints
     dlb_above: int = 300          # don't-look bits in the local search above this many waypoints
+    free_ls_prob: float = 0.25    # share of iterations whose local search may drop disks (repaired after)
     safe_moves: bool = True       # local-search moves must keep every disk served
     point_tol: float = 1e-7       # Gauss-Seidel stops when no point moves more (x scale)
     exact_every: int = 0          # exact SOCP re-solve of a new best every this many iterations (0: only at the end)
@@ -191,12 +192,14 @@ class _Ctx:
             s.copy_from(t)
         self.improve(s, 8, dlb=False)
 
-    def step(self, s: _State, seed: int, mode: int, strength: int, order_mode: int):
+    def step(self, s: _State, seed: int, mode: int, strength: int, order_mode: int,
+             safe: bool | None = None):
         p = self.params
+        safe = p.safe_moves if safe is None else safe
         m, ok, L = ls.step(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, *self.g(), self.mark,
                            self.stamp, self.knn, p.full_insertion_max, self.tol, self.eps,
                            p.sweeps, p.local_sweeps, p.ls_rounds, p.drop_max, seed, mode,
-                           strength, order_mode, self.flags, p.safe_moves, s.m > p.dlb_above,
+                           strength, order_mode, self.flags, safe, s.m > p.dlb_above,
                            p.full_moves_max)
         s.m = int(m)
         return bool(ok), float(L)
@@ -423,7 +426,9 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
             strength = max(1, min(params.max_ruin, int(params.ruin_fraction * m) + 1))
             mode = int(rng.randint(0, 4))
             order_mode = int(rng.randint(0, 2))
-            ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)), mode, strength, order_mode)
+            safe = bool(rng.random_sample() >= params.free_ls_prob)
+            ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)), mode, strength, order_mode,
+                             safe and params.safe_moves)
             if ok:
                 v = mb.iters % mb.lahc.size
                 if L < mb.cur_len - ctx.eps or L <= mb.lahc[v]:

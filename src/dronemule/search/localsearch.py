@@ -23,7 +23,7 @@ def seed_rng(seed):
     np.random.seed(seed)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _mk(act, d):
     if d >= 0:
         act[-1] += 1
@@ -187,7 +187,7 @@ def reopt(P, seq, act, m, ce, re, lo, hi, tol, max_sweeps, from_act):
     return work
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _ins_bound(P, j, cx, cy, r):
     """Lower bound of the insertion cost of disk (c, r) into segment j."""
     return (max(0.0, dist(P[j, 0], P[j, 1], cx, cy) - r) + max(0.0, dist(P[j + 1, 0], P[j + 1, 1], cx, cy) - r)
