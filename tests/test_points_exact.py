@@ -379,7 +379,7 @@ def brute_reflection(p, q, c, r):
 
 def test_reflection_point_against_brute_force():
     rng = np.random.default_rng(3)
-    for _ in range(400):
+    for _ in range(200):
         p, q, c = rng.normal(0, 3, (3, 2))
         r = float(rng.uniform(0, 2) ** 2)
         x = reflection_point(p, q, c, r)

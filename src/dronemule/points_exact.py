@@ -26,7 +26,7 @@ equations ``A' W^-2 A dx = rhs`` are formed with the ``t`` unknowns eliminated i
 tridiagonal system in the waypoint offsets; it is solved by a band Cholesky factorisation
 (numba) with one step of iterative refinement. The method stops when a bound on the distance to
 the optimum (duality gap plus what the dual residual could hide) is below ``tol`` times the
-length; on the rare degenerate instances where round-off stalls it above ``max(100 tol, 1e-7)``
+length; on the rare degenerate instances where round-off stalls it above ``max(100 tol, 1e-6)``
 a log-barrier path-following method (self-concordant, with ``t`` minimised out analytically)
 takes over from its point. Disks of radius 0 (or numerically 0) pin their waypoint at the centre
 and split the problem into independent pieces.
@@ -57,7 +57,7 @@ _LEN_FLOOR = 1e-2
 # Scalar kernels: the best point of one disk between two fixed points
 # --------------------------------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _inside(x: float, y: float, cx: float, cy: float, r: float) -> tuple[float, float]:
     """Shrink ``(x, y)`` towards ``(cx, cy)`` until it lies in the closed disk (in floats).
 
@@ -84,7 +84,7 @@ def _inside(x: float, y: float, cx: float, cy: float, r: float) -> tuple[float, 
     return cx, cy
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _reflect(px: float, py: float, qx: float, qy: float,
              cx: float, cy: float, r: float) -> tuple[float, float]:
     """Point of the disk ``(c, r)`` minimising ``|p - x| + |x - q|`` (see reflection_point)."""
@@ -172,7 +172,7 @@ def _reflect(px: float, py: float, qx: float, qy: float,
     return _inside(cx + r * math.cos(th), cy + r * math.sin(th), cx, cy, r)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _reflect_many(p: np.ndarray, q: np.ndarray, c: np.ndarray, r: np.ndarray,
                   out: np.ndarray, cost: np.ndarray) -> None:
     for k in range(r.shape[0]):
@@ -271,7 +271,7 @@ def path_length(a: np.ndarray, b: np.ndarray, points: np.ndarray) -> float:
     return float(np.sum(np.hypot(d[:, 0], d[:, 1])))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _clip_all(u: np.ndarray, c: np.ndarray, r: np.ndarray) -> None:
     for i in range(r.shape[0]):
         x, y = _inside(u[i, 0], u[i, 1], c[i, 0], c[i, 1], r[i])
@@ -279,7 +279,7 @@ def _clip_all(u: np.ndarray, c: np.ndarray, r: np.ndarray) -> None:
         u[i, 1] = y
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _sweep(a: np.ndarray, b: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.ndarray,
            forward: bool) -> None:
     """One Gauss-Seidel pass of exact single-point moves; never lengthens the path."""
@@ -311,7 +311,7 @@ def _sweep(a: np.ndarray, b: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.nda
 # central path as the SOCP, without its ill-conditioning near t = |d|.
 # --------------------------------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _seg(x: np.ndarray, dd: np.ndarray, j: int, m: int) -> tuple[float, float]:
     sx = dd[j, 0]
     sy = dd[j, 1]
@@ -324,14 +324,14 @@ def _seg(x: np.ndarray, dd: np.ndarray, j: int, m: int) -> tuple[float, float]:
     return sx, sy
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _badd(ab: np.ndarray, i: int, j: int, v: float) -> None:
     if i > j:
         i, j = j, i
     ab[j + 4, 4 + i - j] += v
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
                g: np.ndarray, ab: np.ndarray) -> bool:
     """Gradient ``g`` and Hessian ``ab`` (band form, see :func:`_band_factor`) of the barrier.
@@ -399,7 +399,7 @@ def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _first_root(qa: float, qb: float, qc: float) -> float:
     """Smallest positive root of ``qa a^2 + qb a + qc`` (``qc > 0``), or inf."""
     best = np.inf
@@ -422,7 +422,7 @@ def _first_root(qa: float, qb: float, qc: float) -> float:
     return best
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _max_step(x: np.ndarray, dx: np.ndarray, r2: np.ndarray) -> float:
     """Largest step along ``dx`` keeping every waypoint in its disk."""
     amax = np.inf
@@ -439,7 +439,7 @@ def _max_step(x: np.ndarray, dx: np.ndarray, r2: np.ndarray) -> float:
     return amax
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _dphi(x: np.ndarray, dx: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
           alpha: float) -> float:
     """``phi(x + alpha dx) - phi(x)`` computed without cancellation (inf if infeasible)."""
@@ -478,7 +478,7 @@ def _dphi(x: np.ndarray, dx: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: fl
     return tau * lin - logs
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _length(x: np.ndarray, dd: np.ndarray, m: int) -> float:
     tot = 0.0
     for j in range(m + 1):
@@ -487,7 +487,7 @@ def _length(x: np.ndarray, dd: np.ndarray, m: int) -> float:
     return tot
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _band_factor(ab: np.ndarray, inv: np.ndarray) -> int:
     """Cholesky factorisation, in place, of an SPD band matrix of half-bandwidth 4.
 
@@ -523,7 +523,7 @@ def _band_factor(ab: np.ndarray, inv: np.ndarray) -> int:
     return bad
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _band_backsolve(ab: np.ndarray, inv: np.ndarray, rhs: np.ndarray, out: np.ndarray,
                     work: np.ndarray) -> None:
     """Solve ``U^T U out = rhs`` with the factor from :func:`_band_factor` (``work``: n + 4)."""
@@ -544,7 +544,7 @@ def _band_backsolve(ab: np.ndarray, inv: np.ndarray, rhs: np.ndarray, out: np.nd
         out[j] = work[j + 4]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _band_solve(ab: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> int:
     """Factor ``ab`` in place and solve ``A out = rhs``; returns the number of bad pivots."""
     n = ab.shape[0] - 4
@@ -555,7 +555,7 @@ def _band_solve(ab: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> int:
     return bad
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _move(x: np.ndarray, dx: np.ndarray, r2: np.ndarray, alpha: float) -> bool:
     """``x += alpha dx`` if every point stays strictly inside its disk in floating point."""
     m = r2.shape[0]
@@ -569,7 +569,7 @@ def _move(x: np.ndarray, dx: np.ndarray, r2: np.ndarray, alpha: float) -> bool:
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, floor: float,
                   tau0: float, max_newton: int, stats: np.ndarray) -> int:
     """Log-barrier path following from the strictly feasible ``x`` (updated in place).
@@ -635,14 +635,14 @@ def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, flo
 # The primal iterate stays feasible by construction (s is recomputed from x).
 # --------------------------------------------------------------------------------------------
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _jdet(v0: float, v1: float, v2: float) -> float:
     """``v0^2 - v1^2 - v2^2`` (the Lorentz determinant)."""
     n = math.hypot(v1, v2)
     return (v0 - n) * (v0 + n)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _cone_s(x: np.ndarray, dd: np.ndarray, r: np.ndarray, S: np.ndarray) -> None:
     """Cone slacks ``s = A x + b`` of the iterate ``x``."""
     m = r.shape[0]
@@ -664,7 +664,7 @@ def _cone_s(x: np.ndarray, dd: np.ndarray, r: np.ndarray, S: np.ndarray) -> None
         S[m + 1 + i, 2] = x[3 * i + 2]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _a_mul(dx: np.ndarray, m: int, out: np.ndarray) -> None:
     """``out = A dx`` (cone by cone)."""
     for j in range(m + 1):
@@ -685,7 +685,7 @@ def _a_mul(dx: np.ndarray, m: int, out: np.ndarray) -> None:
         out[m + 1 + i, 2] = dx[3 * i + 2]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _at_mul(y: np.ndarray, m: int, out: np.ndarray) -> None:
     """``out = A' y``."""
     out[:] = 0.0
@@ -702,7 +702,7 @@ def _at_mul(y: np.ndarray, m: int, out: np.ndarray) -> None:
         out[3 * i + 2] += y[m + 1 + i, 2]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _w_mul(wb: np.ndarray, sc: np.ndarray, k: int, y0: float, y1: float,
            y2: float) -> tuple[float, float, float]:
     """``W_k y`` with ``W = eta [[w0, w1'], [w1, I + w1 w1' / (1 + w0)]]``.
@@ -718,7 +718,7 @@ def _w_mul(wb: np.ndarray, sc: np.ndarray, k: int, y0: float, y1: float,
     return e * (w0 * y0 + wy), e * (y1 + f * w1), e * (y2 + f * w2)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _w_inv(wb: np.ndarray, sc: np.ndarray, k: int, y0: float, y1: float,
            y2: float) -> tuple[float, float, float]:
     """``W_k^-1 y`` (the same with ``w1 -> -w1`` and ``eta -> 1/eta``)."""
@@ -731,7 +731,7 @@ def _w_inv(wb: np.ndarray, sc: np.ndarray, k: int, y0: float, y1: float,
     return e * (w0 * y0 - wy), e * (y1 + f * w1), e * (y2 + f * w2)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _nt_scaling(S: np.ndarray, Z: np.ndarray, wb: np.ndarray, sc: np.ndarray,
                 lam: np.ndarray) -> bool:
     """Nesterov-Todd scaling ``W z = W^-1 s = lambda`` of every cone; False if not interior."""
@@ -768,7 +768,7 @@ def _nt_scaling(S: np.ndarray, Z: np.ndarray, wb: np.ndarray, sc: np.ndarray,
     return True
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _normal_matrix(wb: np.ndarray, sc: np.ndarray, m: int, ab: np.ndarray,
                    ratio: np.ndarray, ip00: np.ndarray) -> None:
     """Band form (see :func:`_band_factor`) of ``A' W^-2 A`` with the ``t`` unknowns eliminated.
@@ -831,7 +831,7 @@ def _normal_matrix(wb: np.ndarray, sc: np.ndarray, m: int, ab: np.ndarray,
         _badd(ab, p + 1, p + 1, ie2 * (1.0 + 2.0 * w2 * w2))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _normal_solve(ab: np.ndarray, inv: np.ndarray, ratio: np.ndarray, ip00: np.ndarray,
                   m: int, rhs: np.ndarray, rv: np.ndarray, dv: np.ndarray, work: np.ndarray,
                   dx: np.ndarray) -> None:
@@ -863,7 +863,7 @@ def _normal_solve(ab: np.ndarray, inv: np.ndarray, ratio: np.ndarray, ip00: np.n
         dx[3 * j] = ip00[j] * rhs[3 * j] - ratio[j, 0] * ex - ratio[j, 1] * ey
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _w_inv_rows(wb: np.ndarray, sc: np.ndarray, Y: np.ndarray, out: np.ndarray) -> None:
     """``out[k] = W_k^-1 Y[k]`` for every cone (``out`` may be ``Y``)."""
     for k in range(Y.shape[0]):
@@ -873,7 +873,7 @@ def _w_inv_rows(wb: np.ndarray, sc: np.ndarray, Y: np.ndarray, out: np.ndarray) 
         out[k, 2] = a2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _lam_solve(lam: np.ndarray, sc: np.ndarray, rc: np.ndarray, y: np.ndarray) -> None:
     """``y = lam \\ rc``: solve ``lam o y = rc`` (Jordan product) cone by cone."""
     for k in range(lam.shape[0]):
@@ -890,7 +890,7 @@ def _lam_solve(lam: np.ndarray, sc: np.ndarray, rc: np.ndarray, y: np.ndarray) -
         y[k, 2] = (r2 - u0 * l2) * il0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _comp_rhs(lam: np.ndarray, wb: np.ndarray, sc: np.ndarray, dsa: np.ndarray,
               dza: np.ndarray, shift: float, rc: np.ndarray) -> None:
     """``rc = -lam o lam + shift e - (W^-1 dsa) o (W dza)`` (``dsa``, ``dza`` unused when
@@ -910,7 +910,7 @@ def _comp_rhs(lam: np.ndarray, wb: np.ndarray, sc: np.ndarray, dsa: np.ndarray,
             rc[k, 2] -= a0 * b2 + b0 * a2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _pd_direction(wb: np.ndarray, sc: np.ndarray, lam: np.ndarray, rc: np.ndarray,
                   rd: np.ndarray, m: int, ab: np.ndarray, inv: np.ndarray,
                   ratio: np.ndarray, ip00: np.ndarray, tmp: np.ndarray, res: np.ndarray,
@@ -951,7 +951,7 @@ def _pd_direction(wb: np.ndarray, sc: np.ndarray, lam: np.ndarray, rc: np.ndarra
     _w_inv_rows(wb, sc, dz, dz)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _cone_step(X: np.ndarray, dX: np.ndarray) -> float:
     """Largest ``alpha`` with every ``X_k + alpha dX_k`` in its (closed) cone."""
     amax = np.inf
@@ -968,13 +968,13 @@ def _cone_step(X: np.ndarray, dX: np.ndarray) -> float:
     return amax
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _copy(src: np.ndarray, dst: np.ndarray) -> None:
     for k in range(src.shape[0]):
         dst[k] = src[k]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: float,
              max_iter: int, stats: np.ndarray) -> int:
     """Primal-dual path following from the strictly feasible ``x`` (updated in place).
@@ -1094,7 +1094,13 @@ def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: fl
                         g2 += (S[k, l] + aa * dsa[k, l]) * (Z[k, l] + aa * dza[k, l])
                 shift = min(1.0, (max(g2, 0.0) / gap) ** 3) * mu
         alpha = min(1.0, 0.99 * alpha)
-        if not alpha > 0.0:
+        check = 0.0
+        for k in range(n):
+            check += dx[k]
+        for k in range(kk):
+            check += dz[k, 0] + dz[k, 1] + dz[k, 2]
+        if not (alpha > 0.0 and np.isfinite(check)):
+            # no usable step (round-off produced inf/nan): keep the best iterate
             _copy(best_x, x)
             return -it
         for k in range(n):
@@ -1105,7 +1111,7 @@ def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: fl
         _cone_s(x, dd, r, S)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _start_point(dd: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.ndarray,
                  x: np.ndarray, with_t: bool) -> None:
     """Strictly interior start: the warm start pulled into 0.9 of each disk (scaled units).
@@ -1144,7 +1150,7 @@ def _start_point(dd: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.ndarray,
             x[3 * j] = 1.1 * x[3 * j] + pad
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _setup_piece(pa: np.ndarray, pb: np.ndarray, c0: np.ndarray, r0: np.ndarray,
                  w0: np.ndarray, scaled: np.ndarray, r: np.ndarray, dd: np.ndarray,
                  x: np.ndarray) -> tuple[float, float, float]:
@@ -1190,7 +1196,7 @@ def _solve_piece(pa: np.ndarray, pb: np.ndarray, c0: np.ndarray, r0: np.ndarray,
     """Waypoints of one piece (every radius > 0) between the fixed points ``pa`` and ``pb``.
 
     Scales the piece to unit size and runs the primal-dual method; if round-off stopped it above
-    ``max(100 tol, 1e-7)``, the barrier method continues from its point and the shorter result
+    ``max(100 tol, 1e-6)``, the barrier method continues from its point and the shorter result
     is kept. (The kernels are called from Python, not from another numba function: numba
     re-optimises a callee's code inside every caller, so nesting them would multiply the
     compile time.)
@@ -1205,7 +1211,7 @@ def _solve_piece(pa: np.ndarray, pb: np.ndarray, c0: np.ndarray, r0: np.ndarray,
     stats = np.zeros(4)
     it = _pd_core(x, dd, r, tol, _LEN_FLOOR, 100, stats)
     v = np.stack([x[1::3], x[2::3]], axis=1)
-    if it < 0 and stats[0] > max(100.0 * tol, 1e-7):
+    if it < 0 and stats[0] > max(100.0 * tol, 1e-6):
         vb = _barrier_run(dd, c, r, c + v, tol)
         if _length(vb.reshape(-1), dd, m) < _length(np.ascontiguousarray(v.reshape(-1)), dd, m):
             v = vb
