@@ -53,7 +53,7 @@ class SearchParams:
     dlb_above: int = 300          # don't-look bits in the local search above this many waypoints
     free_ls_prob: float = 0.25    # share of iterations whose local search may drop disks (repaired after)
     safe_moves: bool = True       # local-search moves must keep every disk served
-    point_tol: float = 1e-7       # Gauss-Seidel stops when no point moves more (x scale)
+    point_tol: float = 1e-6       # Gauss-Seidel stops when no point moves more (x scale)
     exact_every: int = 0          # exact SOCP re-solve of a new best every this many iterations (0: only at the end)
 
 
