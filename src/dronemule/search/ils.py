@@ -283,16 +283,21 @@ def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
 
 
 def _exact_polish(ctx: _Ctx, s: _State, sweeps: int, stop=None) -> None:
-    """Re-optimise all points of s (Gauss-Seidel to convergence, then the exact SOCP if
-    available); keep the result only if it is shorter and still serves every disk."""
+    """Re-optimise all points of s: Gauss-Seidel to convergence, and the exact SOCP if available.
+
+    Converged points may leave a crossed disk, so each candidate is repaired and locally
+    improved; s is replaced only by a shorter candidate that serves every disk.
+    """
     if s.m == 0:
         return
     cap = s.P.shape[0] - 2
+    cands = []
     t = _State(cap, ctx.K, ctx.start, ctx.end)
     t.copy_from(s)
     ls.reopt(t.P, t.seq, t.act, t.m, ctx.ce, ctx.re, 1, t.m, 1e-13 * ctx.scale, sweeps, False)
+    cands.append(t)
     sp = _solve_points_exact()
-    if sp is not None and (stop is None or _time_left(stop) > 0.02 * getattr(stop, "seconds", 0.0)):
+    if sp is not None:
         try:
             seq = t.seq[1: t.m + 1]
             pts, _ = sp(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=t.P[1: t.m + 1].copy())
@@ -302,13 +307,16 @@ def _exact_polish(ctx: _Ctx, s: _State, sweeps: int, stop=None) -> None:
                 u.copy_from(t)
                 u.P[1: u.m + 1] = pts
                 if u.length() < t.length():
-                    t.copy_from(u)
+                    cands.append(u)
         except Exception:
             pass
-    if not ctx.feasible(t):
-        ctx.repair(t)
-    if t.length() < s.length() and ctx.feasible(t):
-        s.copy_from(t)
+    for t in cands:
+        if not ctx.feasible(t):
+            if not ctx.repair(t):
+                continue
+            ctx.improve(t, 2)
+        if t.length() < s.length() - ctx.eps and ctx.feasible(t):
+            s.copy_from(t)
 
 
 def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray, order: np.ndarray):
@@ -405,7 +413,9 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
             first = _State(K, K, ctx.start, ctx.end)
             first.copy_from(best)
             pop.append(_Member(first, best_len, params))
-        while K > 0 and not stop(best_len):
+        t_left = _time_left(stop)
+        reserve = min(1.0, 0.01 * t_left) if math.isfinite(t_left) else 0.0  # for the polish
+        while K > 0 and not stop(best_len) and not (reserve and _time_left(stop) < reserve):
             if len(pop) < npop:
                 # another trajectory from a random-insertion construction (counts as an iteration)
                 it += 1
