@@ -48,7 +48,7 @@ class SearchParams:
     local_sweeps: int = 20        # sweeps after one insertion
     ls_rounds: int = 4            # local-search rounds per iteration
     drop_max: int = 3000          # exact redundancy test only up to this many waypoints
-    final_sweeps: int = 20000     # sweeps of the final point re-optimisation
+    final_sweeps: int = 2000      # sweeps of the final point re-optimisation
     full_moves_max: int = 150     # 2-opt / Or-opt try all position pairs up to this many waypoints
     dlb_above: int = 300          # don't-look bits in the local search above this many waypoints
     free_ls_prob: float = 0.25    # share of iterations whose local search may drop disks (repaired after)
@@ -414,7 +414,8 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
             first.copy_from(best)
             pop.append(_Member(first, best_len, params))
         t_left = _time_left(stop)
-        reserve = min(1.0, 0.01 * t_left) if math.isfinite(t_left) else 0.0  # for the polish
+        # time kept for the final polish (it grows with the number of disks)
+        reserve = min(0.05 * t_left, 0.01 * t_left + 1e-4 * K) if math.isfinite(t_left) else 0.0
         while K > 0 and not stop(best_len) and not (reserve and _time_left(stop) < reserve):
             if len(pop) < npop:
                 # another trajectory from a random-insertion construction (counts as an iteration)
