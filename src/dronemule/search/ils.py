@@ -6,11 +6,15 @@ Outline
 2. Start: a TSP tour of the disk centres (Hilbert curve + 2-opt + Or-opt), points moved to the
    exact reflection points (Gauss-Seidel), non-turning waypoints dropped, missed disks
    inserted; and, if given, the caller's ``initial_order`` with its exact points.
-3. Iterate: ruin (a string, a spatial cluster or random waypoints; or a random 2-opt),
-   recreate by cheapest insertion at exact reflection points, then local search (2-opt and
-   Or-opt on the current points, single-waypoint relocation at reflection points, point
-   re-optimisation, dropping of redundant waypoints); late-acceptance hill climbing; return
-   to the best after a stall.
+3. Iterate: a pool of ``population`` trajectories (the first from step 2, the others from
+   random-order cheapest insertion) advanced in turn. One iteration ruins part of the
+   turning sequence (a string, a spatial cluster, random waypoints, or a random 2-opt),
+   recreates it by cheapest insertion at exact reflection points, then runs local search
+   (2-opt and Or-opt on the current points, single-waypoint relocation at reflection points,
+   Gauss-Seidel point re-optimisation, removal of redundant waypoints); moves keep every disk
+   served except in a share ``free_ls_prob`` of iterations (repaired afterwards). Each
+   trajectory uses late-acceptance hill climbing; a stalled trailing trajectory is replaced
+   by a fresh construction, a stalled leading one restarts from its best with large kicks.
 4. Finish: exact point re-solve of the best sequence, strict feasibility check of all disks.
 """
 
@@ -54,7 +58,6 @@ class SearchParams:
     free_ls_prob: float = 0.25    # share of iterations whose local search may drop disks (repaired after)
     safe_moves: bool = True       # local-search moves must keep every disk served
     point_tol: float = 1e-6       # Gauss-Seidel stops when no point moves more (x scale)
-    exact_every: int = 0          # exact SOCP re-solve of a new best every this many iterations (0: only at the end)
 
 
 @dataclass(frozen=True)
