@@ -29,7 +29,7 @@ __all__ = ["Study", "FIGURES", "study_tasks", "write_figures", "mean_ci", "wilso
 
 FIGURES = ("fig2_energy_vs_range", "fig3a_rstar_vs_n", "fig3a_rstar_vs_n_15db",
            "fig3b_rstar_vs_snr", "fig4_baseline_vs_proposed", "fig5_cost_flops_vs_k")
-METHOD_LABEL = {"paper": "paper (r=0 TSP order + K-point DP)", "best": "best (anytime search)"}
+METHOD_LABEL = {"paper": "paper (TSP order + K-point DP)", "best": "best (anytime route search)"}
 
 
 @dataclass(frozen=True)
@@ -307,9 +307,8 @@ def _plot_fig2(study: Study, rows, summary, path: Path) -> Path:
                     label=f"sensors {s_lab}")
         rs = summary[m]["r_star_mean_m"]
         if math.isfinite(rs):
-            ax.axvline(rs / 1e3, color=ct, ls=":", lw=1.0)
-            ax.text(rs / 1e3, 0.02, f" mean r* {rs / 1e3:.2f} km [{m}]", color=ct, fontsize=7,
-                    rotation=90, transform=ax.get_xaxis_transform(), va="bottom")
+            ax.axvline(rs / 1e3, color=ct, ls=":", lw=1.0,
+                       label=f"mean per-draw $r^*$ = {rs / 1e3:.2f} km [{m}]")
     ax.axhline(study.scenario.uav.e_max_j / 1e3, color="C3", ls="-.", lw=0.9,
                label=r"$E_{\rm uav}^{\max}$")
     t = summary[next(iter(summary))]["trials"]
@@ -373,16 +372,13 @@ def _plot_rstar(study: Study, xname: str, rows, methods, path: Path, title: str,
                  alpha=0.7, label=f"feasible fraction [{m}]")
     ax2.set_ylim(0, 1.05)
     ax2.set_ylabel("fraction of draws with a feasible r", fontsize=8)
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title if not note else f"{title}\n{note}", fontsize=9)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("optimal range $r^*$ (km)")
     ax.grid(True, alpha=0.3)
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="best", framealpha=0.9)
-    if note:
-        ax.text(0.01, 0.01, note, transform=ax.transAxes, fontsize=7, va="bottom", ha="left",
-                color="C3", bbox=dict(fc="white", ec="none", alpha=0.8))
     return _save(fig, path)
 
 
@@ -489,10 +485,13 @@ def _fig5(study: Study, R: Mapping[str, list[list[dict]]]):
     summary: dict[str, Any] = {"n_paired": len(idx)}
     if best is not None:
         _, cb, cblo, cbhi = mean_ci(best[0][i]["cost_j"] for i in idx)
-        for row in rows:
+        for row, per_k in zip(rows, paper):
+            _, ex, exlo, exhi = mean_ci(per_k[i]["cost_j"] - best[0][i]["cost_j"] for i in idx)
             row.update({"cost_j_best": cb, "cost_ci_low_j_best": cblo,
-                        "cost_ci_high_j_best": cbhi})
-        cols += ["cost_j_best", "cost_ci_low_j_best", "cost_ci_high_j_best"]
+                        "cost_ci_high_j_best": cbhi, "cost_excess_vs_best_j": ex,
+                        "cost_excess_ci_low_j": exlo, "cost_excess_ci_high_j": exhi})
+        cols += ["cost_j_best", "cost_ci_low_j_best", "cost_ci_high_j_best",
+                 "cost_excess_vs_best_j", "cost_excess_ci_low_j", "cost_excess_ci_high_j"]
         summary["cost_j_best"] = cb
     return cols, rows, summary
 
@@ -502,14 +501,21 @@ def _plot_fig5(study: Study, rows, path: Path) -> Path:
     ax = fig.add_subplot(1, 1, 1)
     k = np.array([row["k"] for row in rows], float)
     g = lambda q: np.array([row[q] for row in rows], float)  # noqa: E731
-    _errband(ax, k, g("cost_j") / 1e3, g("cost_ci_low_j") / 1e3, g("cost_ci_high_j") / 1e3,
-             "paper", r"$C(r^*)$ paper (K-point DP)")
+    y = g("cost_j") / 1e3
+    if "cost_excess_vs_best_j" in rows[0]:
+        # between-draw spread dwarfs the K effect: show the CI of the paired excess over best
+        ex = g("cost_excess_vs_best_j") / 1e3
+        err = np.vstack([ex - g("cost_excess_ci_low_j") / 1e3,
+                         g("cost_excess_ci_high_j") / 1e3 - ex])
+        lab = r"$C(r^*)$ paper (K-point DP); bars: paired 95% CI vs best"
+    else:
+        err = np.vstack([y - g("cost_ci_low_j") / 1e3, g("cost_ci_high_j") / 1e3 - y])
+        lab = r"$C(r^*)$ paper (K-point DP), 95% CI"
+    err = np.where(np.isfinite(err), err, 0.0)
+    ax.errorbar(k, y, yerr=err, color="C0", marker="o", ms=4, lw=1.6, capsize=3, label=lab)
     if "cost_j_best" in rows[0]:
         cb = rows[0]["cost_j_best"] / 1e3
         ax.axhline(cb, color="C3", ls="--", lw=1.2, label=f"$C(r^*)$ best (reference) {cb:.1f} kJ")
-        lo, hi = rows[0]["cost_ci_low_j_best"] / 1e3, rows[0]["cost_ci_high_j_best"] / 1e3
-        if math.isfinite(lo) and math.isfinite(hi):
-            ax.axhspan(lo, hi, color="C3", alpha=0.08, lw=0)
     ax.set_xscale("log", base=2)
     ax.set_xticks(k)
     ax.set_xticklabels([str(int(v)) for v in k])
@@ -523,9 +529,8 @@ def _plot_fig5(study: Study, rows, path: Path) -> Path:
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper center", framealpha=0.9)
-    ax.set_title(f"Fig. 5: N = {study.fig5_n}, SNR {study.fig5_snr_db:g} dB, "
-                 f"{rows[0]['n_paired']} paired deployments (feasible for all K), 95% CI",
-                 fontsize=9)
+    ax.set_title(f"Fig. 5: N = {study.fig5_n}, SNR {study.fig5_snr_db:g} dB, mean over "
+                 f"{rows[0]['n_paired']} deployments feasible for every K", fontsize=9)
     return _save(fig, path)
 
 
@@ -571,8 +576,8 @@ def write_figures(study: Study, results: Mapping[str, dict], out: Path, *,
             snr = study.fig3a_snr_db[0] if name == "fig3a_rstar_vs_n" else study.fig3a_snr_db[-1]
             cols, rows, summ = _rstar_table("n", study.n_values, R)
             low = min(min(r[f"feasible_fraction{_suffix(m)}"] for r in rows) for m in R)
-            note = ("r* averaged over feasible draws only (biased subset; see feasible fraction)"
-                    if low < 1.0 else None)
+            note = ("r* averaged over the feasible draws only (a biased subset; "
+                    "see the feasible fraction)" if low < 1.0 else None)
             _plot_rstar(study, "n", rows, list(R), out / f"{name}.png",
                         f"Fig. 3(a): $r^*$ vs N at target SNR {snr:g} dB "
                         f"({study.trials} deployments, 95% CI)", "number of sensors N",
