@@ -82,11 +82,7 @@ def trial_key(params: Mapping[str, Any]) -> str:
 
 # --------------------------------------------------------------------------- planners
 def planner_impl() -> str:
-    """``'solve'`` when :func:`dronemule.solve.solve` is available, else ``'fallback'``."""
-    try:
-        from ..solve import solve  # noqa: F401
-    except ImportError:
-        return "fallback"
+    """Name of the planner implementation recorded in every trial's key: ``'solve'``."""
     return "solve"
 
 
@@ -95,9 +91,7 @@ def make_planner(centers: np.ndarray, start, end, method: str, *, candidates: in
                  ) -> Callable[[float, Any], tuple[float, Any]]:
     """``planner(r, warm) -> (length, result)`` for :func:`dronemule.rangeopt.optimize_range`.
 
-    ``impl='solve'`` calls :func:`dronemule.solve.solve`; ``'fallback'`` uses the in-package
-    development planners of :mod:`._fallback` (paper: r = 0 TSP order + K-candidate DP; best:
-    :func:`dronemule.search.search` with a fixed iteration budget).
+    ``impl='solve'`` (the only one) calls :func:`dronemule.solve.solve`.
     """
     start = np.asarray(start, float)
     end = np.asarray(end, float)
@@ -114,10 +108,6 @@ def make_planner(centers: np.ndarray, start, end, method: str, *, candidates: in
             res = solve(prob, **kw)
             return float(res.length), res
         return planner
-    if impl == "fallback":
-        from . import _fallback
-        return _fallback.make(centers, start, end, method, candidates=candidates,
-                              max_iterations=max_iterations, seed=seed)
     raise ValueError(f"unknown planner implementation {impl!r}")
 
 
