@@ -464,6 +464,8 @@ def load_scenario(path: str | Path, *, extra_tables: Iterable[str] = ()) -> Scen
         raise InputError(f"cannot read: {e.strerror or e}", file=str(p)) from None
     except tomllib.TOMLDecodeError as e:
         raise InputError(f"invalid TOML: {e}", file=str(p)) from None
+    except UnicodeDecodeError:
+        raise InputError("not a UTF-8 text file (TOML expected)", file=str(p)) from None
     return Scenario.from_dict(data, source=p, extra_tables=extra_tables)
 
 

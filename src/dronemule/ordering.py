@@ -11,8 +11,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-#: above this many points OR-Tools is replaced by the scalable backend
-ORTOOLS_MAX_N = 800
+#: above this many points OR-Tools is replaced by the scalable backend: OR-Tools' local search
+#: took 30 s at 800 points on the 2-core machine, the scalable backend 0.01 s for an order
+#: within 1% of it (tests/test_scale_small.py, docs/bench/scale.md)
+ORTOOLS_MAX_N = 300
 
 
 def tsp_order(points: np.ndarray, start: np.ndarray, end: np.ndarray, closed: bool, *,

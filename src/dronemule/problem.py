@@ -93,7 +93,7 @@ class Problem:
         object.__setattr__(self, "end", _frozen(s if self.closed else e))
         object.__setattr__(self, "altitude", h)
         object.__setattr__(self, "ids", ids)
-        rad = np.sqrt(np.maximum(r * r - h * h, 0.0))
+        rad = np.sqrt(np.maximum((r - h) * (r + h), 0.0))  # no overflow of r * r
         object.__setattr__(self, "_radii", _frozen(rad))
 
     @classmethod

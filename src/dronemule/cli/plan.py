@@ -31,6 +31,9 @@ def register(sub: Any) -> None:
     p.add_argument("--max-iterations", type=int, default=None, metavar="N",
                    help="iteration budget for --method best (deterministic; with no "
                         "--time-limit given explicitly it replaces it)")
+    p.add_argument("--tsp-backend", choices=("auto", "ortools", "greedy"), default="auto",
+                   help="order of visit: OR-Tools routing (the paper's), the scalable greedy + "
+                        "2-opt/Or-opt backend, or auto (OR-Tools up to 300 sensors)")
     p.add_argument("--output", "-o", required=True, metavar="DIR", help="output folder")
     p.add_argument("--export", default=None, metavar="LIST",
                    help="flight-plan files beside plan.json for geographic input: "
@@ -109,11 +112,14 @@ def run(args: argparse.Namespace) -> int:
         time_limit = 10.0
     remaining = None
     if time_limit is not None:
-        # the limit counts the whole process: reading, planning and writing (keep ~5% spare)
+        # the limit counts the whole process: reading, planning and writing; keep back 5%
+        # plus what writing the outputs takes (about 2.5 s at 10,000 sensors)
+        reserve = min(0.2 * time_limit, 0.05 * time_limit + 0.3 + 2.5e-4 * problem.n)
         remaining = max(0.05 * time_limit,
-                        0.95 * time_limit - (time.perf_counter() - T_PROCESS) - 0.3)
+                        time_limit - reserve - (time.perf_counter() - T_PROCESS))
     res = solve(plan_problem, args.method, candidates=args.candidates, seed=args.seed,
-                time_limit=remaining, max_iterations=args.max_iterations, progress=progress)
+                time_limit=remaining, max_iterations=args.max_iterations, progress=progress,
+                tsp_backend=args.tsp_backend)
     if progress is not None:
         progress.close()
     if plan_problem is not problem:
