@@ -90,14 +90,6 @@ deployments = st.builds(
 )
 
 
-def search_may_crash(pr: Problem) -> bool:
-    """Radii far below the deployment's size but not 0: the route search (``best``,
-    src/dronemule/search) crashed the interpreter (SIGSEGV) on such input; tested apart, in a
-    subprocess, by :func:`test_best_with_tiny_radii_in_a_subprocess`."""
-    r = pr.radii
-    return bool(np.any((r > 0) & (r < 1e-4)))
-
-
 def check_plan(res) -> None:
     pr = res.problem
     p = np.asarray(res.path)
@@ -121,8 +113,6 @@ def test_every_method_reaches_all_and_is_ordered(pr, seed):
         check_plan(res)
     assert np.array_equal(paper.order, exact.order)
     assert exact.length <= paper.length * (1 + 1e-9) + 1e-9
-    if search_may_crash(pr):
-        return  # see test_best_with_tiny_radii_in_a_subprocess
     best = solve(pr, "best", seed=seed, max_iterations=30)
     check_plan(best)
     assert best.length <= exact.length * (1 + 1e-12) + 1e-12
@@ -135,8 +125,6 @@ def test_every_method_reaches_all_and_is_ordered(pr, seed):
 def test_same_seed_same_plan(pr, seed):
     for m in ("paper", "exact"):
         assert np.array_equal(solve(pr, m).path, solve(pr, m).path)
-    if search_may_crash(pr):
-        return
     a = solve(pr, "best", seed=seed, max_iterations=25)
     b = solve(pr, "best", seed=seed, max_iterations=25)
     assert np.array_equal(a.path, b.path)
@@ -169,8 +157,6 @@ def test_one_and_two_sensors(n, closed):
     for kind in KINDS:
         pr = make_problem(kind, n, 7, closed, 0.0)
         for m in ("paper", "exact", "best"):
-            if m == "best" and search_may_crash(pr):
-                continue
             check_plan(solve(pr, m, max_iterations=10))
 
 
@@ -193,9 +179,6 @@ print("ok")
 """
 
 
-@pytest.mark.xfail(reason="route search (src/dronemule/search) crashes with SIGSEGV on radii "
-                          "~1e-7 m next to a 1 km deployment (reported to the lead)",
-                   strict=False)
 def test_best_with_tiny_radii_in_a_subprocess():
     import subprocess
     import sys

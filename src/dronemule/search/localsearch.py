@@ -280,6 +280,15 @@ def repair(P, seq, pos, act, m, ce, re, gx0, gy0, gcs, gnx, gny, gstart, gitems,
             if not alive[k]:
                 continue
             d = unc[k]
+            if pos[d] >= 0:
+                # already in the sequence but numerically just outside (tiny radii): its
+                # centre serves it exactly; inserting it twice would overrun the buffers
+                P[pos[d], 0] = ce[d, 0]
+                P[pos[d], 1] = ce[d, 1]
+                _mk(act, d)
+                continue
+            if m + 2 >= P.shape[0]:
+                return m, False
             j, x, y, c = best_insertion(d, P, seq, pos, m, ce, re, knn, full_max, -1, -1)
             m = insert_at(P, seq, pos, act, m, j + 1, d, x, y)
             for k2 in range(k + 1, nu):
