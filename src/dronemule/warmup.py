@@ -1,0 +1,36 @@
+"""Compile (and cache) every numba kernel once, so no timed run pays for JIT compilation.
+
+``make setup`` runs ``python -m dronemule.warmup`` after installing; numba keeps the machine
+code in ``__pycache__`` (``cache=True``), so later processes load it in milliseconds.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def warm_up() -> float:
+    """Solve a few tiny problems with every method and backend; returns the seconds taken."""
+    from .problem import Problem
+    from .solve import solve
+
+    t = time.perf_counter()
+    rng = np.random.default_rng(0)
+    c = rng.uniform(0, 100, (40, 2))
+    r = rng.uniform(0, 12, 40)
+    r[:3] = 0.0
+    for closed in (False, True):
+        pr = Problem.from_points(c, r, (0.0, 50.0), None if closed else (100.0, 50.0),
+                                 closed=closed)
+        for method in ("paper", "exact", "best"):
+            for backend in ("ortools", "greedy"):
+                solve(pr, method, max_iterations=30, tsp_backend=backend)
+    big = rng.uniform(0, 1000, (400, 2))
+    solve(Problem.from_points(big, 15.0, (0.0, 0.0), None), "best", max_iterations=20)
+    return time.perf_counter() - t
+
+
+if __name__ == "__main__":
+    print(f"dronemule: numba kernels compiled and cached in {warm_up():.1f} s")
