@@ -22,8 +22,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from dronemule.io.cetsp import read_cetsp  # noqa: E402
-from dronemule.search import search  # noqa: E402
-from dronemule.stop import MaxRuntime  # noqa: E402
 
 DEFAULT_DIR = ROOT.parent / "shared" / "cetsp"
 if not DEFAULT_DIR.is_dir():
@@ -55,23 +53,37 @@ def best_known(directory: Path) -> dict[str, float]:
 
 
 def run_instance(path: str | Path, time_limit: float = 60.0, seed: int = 0,
-                 best: float | None = None, **search_kwargs) -> dict:
-    """Run ``search`` on one .cetsp file; returns name, n, length, best_known, gap_pct, seconds, feasible."""
+                 best: float | None = None, method: str = "best") -> dict:
+    """Run ``dronemule cetsp`` on one .cetsp file as a child process (the time limit counts
+    the whole process); returns name, n, length (recomputed), best_known, gap_pct, seconds
+    (wall clock of the process), feasible (independent check)."""
+    import json
+    import subprocess
+    import tempfile
+
     path = Path(path)
     problem = read_cetsp(path)
-    t = time.perf_counter()
-    res = search(problem, MaxRuntime(time_limit), seed=seed, **search_kwargs)
-    secs = time.perf_counter() - t
-    path_pts = np.vstack([problem.start[None], res.waypoints, problem.end[None]])
-    length = float(np.hypot(*np.diff(path_pts, axis=0).T).sum())
-    miss = independent_misses(problem.start, res.waypoints, problem.end, problem.centers,
-                              problem.radii)
+    exe = Path(sys.executable).with_name("dronemule")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out.json"
+        t = time.perf_counter()
+        subprocess.run([str(exe), "cetsp", str(path), "--time-limit", str(time_limit),
+                        "--seed", str(seed), "--method", method, "--output", str(out), "-q"],
+                       check=True, stdout=subprocess.DEVNULL)
+        secs = time.perf_counter() - t
+        doc = json.loads(out.read_text())
+    tour = np.asarray(doc["tour"], float)
+    closed = np.vstack([tour, tour[:1]])
+    length = float(np.hypot(*np.diff(closed, axis=0).T).sum())
+    miss = independent_misses(tour[0], tour[1:], tour[0], problem.centers, problem.radii)
+    depot_ok = bool(np.allclose(tour[0], problem.start))
     if best is None:
         best = best_known(path.parent).get(path.stem)
     gap = 100.0 * (length / best - 1.0) if best else float("nan")
     return {"instance": path.stem, "n": problem.n, "length": length, "best_known": best,
-            "gap_pct": gap, "seconds": secs, "feasible": miss == 0, "misses": miss,
-            "iterations": res.iterations, "waypoints": int(res.waypoints.shape[0])}
+            "gap_pct": gap, "seconds": secs, "feasible": miss == 0 and depot_ok,
+            "misses": miss, "reported_length": float(doc["length"]),
+            "waypoints": int(tour.shape[0] - 1)}
 
 
 def main(argv=None) -> int:
@@ -94,13 +106,17 @@ def main(argv=None) -> int:
         r = run_instance(f, args.time_limit, args.seed, best=bk.get(f.stem))
         rows.append(r)
         print(f"{r['instance']:20s} n={r['n']:4d} len={r['length']:.3f} best={r['best_known']} "
-              f"gap={r['gap_pct']:.3f}% t={r['seconds']:.1f}s it={r['iterations']} "
+              f"gap={r['gap_pct']:.3f}% t={r['seconds']:.1f}s "
               f"feasible={r['feasible']}", flush=True)
     gaps = [r["gap_pct"] for r in rows if r["best_known"]]
     cmd = ("python benchmarks/bench_cetsp.py --time-limit "
            f"{args.time_limit:g} --seed {args.seed}" + (" --only " + " ".join(args.only) if args.only else ""))
-    lines = ["# CETSP benchmark of the route search (`best`)", "",
-             f"Command: `{cmd}` (2-core machine shared with other jobs).", "",
+    lines = ["## CETSP benchmark of the route search (`best`)", "",
+             f"Command: `{cmd}` (2-core machine shared with other jobs). Each instance runs "
+             f"`dronemule cetsp INSTANCE --time-limit {args.time_limit:g} --seed {args.seed}` "
+             "as a child process; `seconds` is the wall clock of that whole process, the length "
+             "is recomputed from the written tour and the tour checked independently "
+             "(numpy point-segment distances).", "",
              "| instance | N | length | best known | gap % | seconds | feasible |",
              "| --- | ---: | ---: | ---: | ---: | ---: | --- |"]
     for r in rows:

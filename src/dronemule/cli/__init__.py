@@ -47,6 +47,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _process_age() -> float:
+    """Seconds since this process started (Linux /proc; 0 where unknown)."""
+    try:
+        with open("/proc/self/stat") as fh:
+            start_ticks = float(fh.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as fh:
+            uptime = float(fh.read().split()[0])
+        age = uptime - start_ticks / os.sysconf("SC_CLK_TCK")
+        return age if 0.0 <= age < 3600.0 else 0.0
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 def _join_negative_points(argv: list[str]) -> list[str]:
     """Let ``--start -38.1,144.3`` through: argparse would take the value for an option."""
     out: list[str] = []
@@ -66,7 +79,8 @@ def _join_negative_points(argv: list[str]) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``dronemule`` console script; returns the exit code."""
     global T_PROCESS
-    T_PROCESS = time.perf_counter()  # heavy imports happen lazily, after this point
+    # time limits count the whole process, interpreter start-up and imports included
+    T_PROCESS = time.perf_counter() - (_process_age() if argv is None else 0.0)
     parser = build_parser()
     try:
         try:
