@@ -237,3 +237,32 @@ def test_ensure_a1_gives_every_sensor_its_upload_distance(tmp_path, capsys):
             inside += np.count_nonzero(d <= s["range_m"]) / len(t) * np.hypot(*(b - a))
         assert inside >= s["a1"]["needed_m"] * 0.97
     assert doc["length_m"] >= plain["length_m"] - 1e-6
+
+
+@pytest.mark.timeout(180)
+def test_ctrl_c_keeps_the_best_plan(tmp_path):
+    """SIGINT during the search: the best plan so far is written, exit 0, a warning line."""
+    import signal
+    import time as _time
+
+    rng = np.random.default_rng(11)
+    rows = [(f"s{i}", *np.round(rng.uniform(0, 20000, 2), 3)) for i in range(60)]
+    f = write_csv(tmp_path / "d.csv", rows)
+    out = tmp_path / "o"
+    exe = Path(sys.executable).with_name("dronemule")
+    p = subprocess.Popen([str(exe), "plan", str(f), "--range", "700", "--start", "0,10000",
+                          "--time-limit", "120", "--output", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = _time.monotonic() + 90
+    line = ""
+    while _time.monotonic() < deadline:  # wait for the first current-best line
+        line = p.stderr.readline()
+        if "best" in line:
+            break
+    p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=60)
+    assert p.returncode == 0, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    doc = json.loads((out / "plan.json").read_text())
+    assert doc["stats"]["interrupted"] is True
+    check_plan(doc, lambda s: s["range_m"])
