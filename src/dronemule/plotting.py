@@ -72,6 +72,7 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
     ax.set_title(title or f"{result.method}: {result.length:,.1f} m, {pr.n} sensors")
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     ax.grid(True, lw=0.3, alpha=0.5)
+    ax.ticklabel_format(useOffset=False, style="plain")
     if geographic:
         span = float(hi[0] - lo[0])
         L = _nice_length(span)
