@@ -186,3 +186,31 @@ def test_altitude_shrinks_regions():
     assert pr.radii[0] == pytest.approx(240.0)
     res = solve(pr, "exact")
     assert res.length == pytest.approx(2 * np.hypot(1000, 500 - 240), rel=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_small_radii_reached_to_1e9_relative(seed):
+    # radii far below 1 (as in d493rdmRad): the path must reach each disk to 1e-9 of its
+    # radius, not merely to an absolute slack of 1e-9
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(0, 100, (120, 2))
+    r = rng.uniform(0.01, 0.8, 120)
+    pr = Problem.from_points(c, r, (0.0, 0.0), None)
+    for m in ("paper", "exact", "best"):
+        res = solve(pr, m, max_iterations=40)
+        assert reaches_all(res.path, pr.centers, pr.radii, rel=1e-9).all(), m
+
+
+def test_prune_never_turns_a_waypoint_into_a_near_miss():
+    from dronemule.served import prune_waypoints
+
+    r = 0.3
+    # sensor 5e-10 m beyond the straight segment a -> b; the waypoint u sits on the sensor
+    c = np.array([[50.0, r + 5e-10]])
+    path = np.array([[0.0, 0.0], [50.0, r + 5e-10], [100.0, 0.0]])
+    kept = prune_waypoints(path, c, np.array([r]))
+    assert len(kept) == 3 and reaches_all(kept, c, [r], rel=1e-12).all()
+    # well inside: the waypoint is not needed and goes
+    c2 = np.array([[50.0, r / 2]])
+    assert len(prune_waypoints(np.array([[0.0, 0], [50.0, r / 2], [100.0, 0]]), c2,
+                               np.array([r]))) == 2

@@ -139,10 +139,12 @@ def _simplify_kernel(p: np.ndarray, rel: float) -> np.ndarray:
     return keep[: m + 1]
 
 
-def simplify_path(path: np.ndarray, rel: float = 1e-12) -> np.ndarray:
-    """Drop repeated points and interior points lying on the segment of their neighbours.
+def simplify_path(path: np.ndarray, rel: float = 1e-15) -> np.ndarray:
+    """Drop repeated points and interior points lying on the segment of their neighbours
+    (to rounding: ``rel`` times the coordinates' magnitude).
 
-    The polyline (as a set of points) is unchanged, so coverage and length are kept.
+    The polyline is unchanged, so coverage and length are kept; waypoints that are merely
+    unnecessary are the business of :func:`prune_waypoints`, which checks coverage.
     """
     p = np.ascontiguousarray(path, dtype=np.float64)
     if len(p) <= 2:
@@ -169,8 +171,8 @@ def _near_filter(p: np.ndarray, c: np.ndarray, rr: np.ndarray, k0: int, indptr: 
 
 
 @njit(cache=True, nogil=True)
-def _prune_kernel(p: np.ndarray, c: np.ndarray, rr: np.ndarray, indptr: np.ndarray,
-                  indices: np.ndarray) -> np.ndarray:
+def _prune_kernel(p: np.ndarray, c: np.ndarray, rr: np.ndarray, rt: np.ndarray,
+                  indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
     n = len(p)
     nc = len(rr)
     keep = np.empty(n, dtype=np.int64)
@@ -202,7 +204,9 @@ def _prune_kernel(p: np.ndarray, c: np.ndarray, rr: np.ndarray, indptr: np.ndarr
                 cx, cy, rc = c[j, 0], c[j, 1], rr[j]
                 old = min(_psd(cx, cy, ax, ay, ux, uy), _psd(cx, cy, ux, uy, bx, by))
                 if old <= rc:
-                    if not (_psd(cx, cy, ax, ay, bx, by) <= rc - 1e-12 * max(1.0, rc)):
+                    # the new segment must reach the true radius (no slack): pruning never
+                    # turns a sensor served within the tolerance into a near miss
+                    if not (_psd(cx, cy, ax, ay, bx, by) <= rt[j] * (1.0 - 4e-16)):
                         drop = False
                         break
         if drop:  # the segment (keep[-1], p[i+1]) now carries the sensors of p[i] -> p[i+1]
@@ -260,4 +264,4 @@ def prune_waypoints(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) ->
     indptr = np.zeros(len(cnt) + 1, dtype=np.int64)
     np.cumsum(cnt, out=indptr[1:])
     indices = np.concatenate(parts).astype(np.int64)
-    return p[_prune_kernel(p, c, rr, indptr, indices)]
+    return p[_prune_kernel(p, c, rr, np.ascontiguousarray(r, dtype=np.float64), indptr, indices)]
