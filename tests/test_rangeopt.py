@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import example, HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
@@ -213,6 +213,7 @@ def test_one_sensor_brute_force_matches_symmetric_closed_form():
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(cx=st.floats(-5_000, 25_000), cy=st.floats(-12_000, 12_000),
        snr_db=st.sampled_from([0.0, 6.0, 15.0]))
+@example(cx=-964.875, cy=0.0, snr_db=0.0)  # a kink at the straight line (found by CI)
 def test_one_sensor_random_geometry_r_star_inside_interval(cx, cy, snr_db):
     """Default geometry of the note: u0 = (0, 10) km, u_{N+1} = (20, 10) km."""
     bf = OneSensorBruteForce((0, 10_000), (20_000, 10_000), (cx, 10_000 + cy))
@@ -231,7 +232,15 @@ def test_one_sensor_random_geometry_r_star_inside_interval(cx, cy, snr_db):
     # the minimum is genuine: compare with a fine scan of the same planner
     rr = np.linspace(res.r_uav_min_m, res.r_s_max_m, 400)
     d = np.array([bf(float(x), None)[0] for x in rr])
-    assert res.cost_j <= float(np.min(en.cost(rr, d, 1, rp))) * (1 + 1e-6)
+    cs = en.cost(rr, d, 1, rp)
+    k = int(np.argmin(cs))
+    # r* is located to tol_m = 2 m: allow what the cost changes within 2 m of the scan's
+    # minimiser (at a kink of D(r), e.g. where the path becomes the straight line, that is
+    # the slope times 2 m; on a smooth minimum next to nothing)
+    near = np.clip(rr[k] + np.array([-2.0, 2.0]), res.r_uav_min_m, res.r_s_max_m)
+    c_near = en.cost(near, np.array([bf(float(x), None)[0] for x in near]), 1, rp)
+    allow = float(np.max(np.abs(c_near - cs[k])))
+    assert res.cost_j <= float(cs[k]) + allow + 1e-9 * float(cs[k])
 
 
 def test_two_sensor_brute_force():
