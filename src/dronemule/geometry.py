@@ -27,30 +27,6 @@ def point_segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> 
     return np.linalg.norm(p - proj, axis=-1)
 
 
-def segment_entry(p: np.ndarray, q: np.ndarray, c: np.ndarray, r: float) -> float | None:
-    """First parameter ``t`` in [0, 1] where ``p + t (q - p)`` is within ``r`` of ``c``.
-
-    Returns None when the segment stays outside the disk (with the tolerance :func:`tol`).
-    """
-    d = q - p
-    f = p - c
-    rr = r + tol(r)
-    cterm = float(f @ f) - rr * rr
-    if cterm <= 0.0:
-        return 0.0
-    a = float(d @ d)
-    if a == 0.0:
-        return None
-    b = float(f @ d)
-    disc = b * b - a * cterm
-    if disc < 0.0:
-        return None
-    t = (-b - np.sqrt(disc)) / a
-    if 0.0 <= t <= 1.0:
-        return float(t)
-    return None
-
-
 def circle_intersections(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float) -> np.ndarray:
     """Intersection points (0, 1 or 2 rows) of the circles ``(c1, r1)`` and ``(c2, r2)``."""
     d_vec = np.asarray(c2, float) - np.asarray(c1, float)

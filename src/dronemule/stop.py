@@ -65,7 +65,8 @@ class NoImprovement:
     _since: int = field(default=0, init=False)
 
     def __call__(self, best_length: float) -> bool:
-        if best_length < self._best - 1e-12 * max(1.0, abs(self._best)):
+        margin = 1e-12 * max(1.0, abs(self._best)) if self._best < float("inf") else 0.0
+        if best_length < self._best - margin:
             self._best, self._since = best_length, 0
         else:
             self._since += 1
