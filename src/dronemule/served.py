@@ -171,6 +171,17 @@ def _near_filter(p: np.ndarray, c: np.ndarray, rr: np.ndarray, k0: int, indptr: 
 
 
 @njit(cache=True, nogil=True)
+def _push(buf: np.ndarray, n: int, j: int) -> tuple[np.ndarray, int]:
+    """Append ``j`` to ``buf[:n]``, doubling the buffer when it is full."""
+    if n == len(buf):
+        bigger = np.empty(2 * len(buf), dtype=np.int64)
+        bigger[:n] = buf[:n]
+        buf = bigger
+    buf[n] = j
+    return buf, n + 1
+
+
+@njit(cache=True, nogil=True)
 def _prune_kernel(p: np.ndarray, c: np.ndarray, rr: np.ndarray, rt: np.ndarray,
                   indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
     n = len(p)
@@ -214,12 +225,7 @@ def _prune_kernel(p: np.ndarray, c: np.ndarray, rr: np.ndarray, rt: np.ndarray,
                 j = indices[t]
                 if mark[j] != stamp:
                     mark[j] = stamp
-                    if nu == len(cur):
-                        bigger = np.empty(2 * len(cur), dtype=np.int64)
-                        bigger[:nu] = cur[:nu]
-                        cur = bigger
-                    cur[nu] = j
-                    nu += 1
+                    cur, nu = _push(cur, nu, j)
         else:
             keep[m] = i
             m += 1
@@ -229,12 +235,7 @@ def _prune_kernel(p: np.ndarray, c: np.ndarray, rr: np.ndarray, rt: np.ndarray,
                 j = indices[t]
                 if mark[j] != stamp:
                     mark[j] = stamp
-                    if nu == len(cur):
-                        bigger = np.empty(2 * len(cur), dtype=np.int64)
-                        bigger[:nu] = cur[:nu]
-                        cur = bigger
-                    cur[nu] = j
-                    nu += 1
+                    cur, nu = _push(cur, nu, j)
     keep[m] = n - 1
     return keep[: m + 1]
 

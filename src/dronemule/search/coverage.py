@@ -92,37 +92,8 @@ def build_grid(centers: np.ndarray, radii: np.ndarray) -> Grid:
 def mark_segment(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems,
                  mark, stamp):
     """Set mark[d] = stamp for every disk d within reach of segment ab."""
-    minx = min(ax, bx)
-    maxx = max(ax, bx)
-    ix0 = max(0, min(nx - 1, int(math.floor((minx - x0) / cs))))
-    ix1 = max(0, min(nx - 1, int(math.floor((maxx - x0) / cs))))
-    dxab = bx - ax
-    for ix in range(ix0, ix1 + 1):
-        xl = max(minx, x0 + ix * cs)
-        xr = min(maxx, x0 + (ix + 1) * cs)
-        if ix == 0:
-            xl = minx
-        if ix == nx - 1:
-            xr = maxx
-        if abs(dxab) > 1e-300 and xr >= xl:
-            ya = ay + (xl - ax) * (by - ay) / dxab
-            yb = ay + (xr - ax) * (by - ay) / dxab
-            ylo = min(ya, yb)
-            yhi = max(ya, yb)
-        else:
-            ylo = min(ay, by)
-            yhi = max(ay, by)
-        iy0 = max(0, min(ny - 1, int(math.floor((ylo - y0) / cs))))
-        iy1 = max(0, min(ny - 1, int(math.floor((yhi - y0) / cs))))
-        for iy in range(iy0, iy1 + 1):
-            c = iy * nx + ix
-            for k in range(gstart[c], gstart[c + 1]):
-                d = gitems[k]
-                if mark[d] == stamp:
-                    continue
-                r = radii[d]
-                if seg_d2(ax, ay, bx, by, centers[d, 0], centers[d, 1]) <= r * r * (1.0 + COVER_EPS2):
-                    mark[d] = stamp
+    collect_segment(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems,
+                    mark, stamp, np.empty(0, dtype=np.int64), 0)
 
 
 @njit(cache=True)
