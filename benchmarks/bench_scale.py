@@ -114,17 +114,17 @@ def profile(csv: str, method: str) -> dict:
     """Time every phase of ``plan`` in this process (called in a child by --profile)."""
     import resource
 
-    from dronemule.a1check import a1_check
-    from dronemule.clusters import Cluster, cluster_in_order, expand
+    from dronemule.energy.upload import a1_check
+    from dronemule.planning.clusters import Cluster, cluster_in_order, expand
     from dronemule.io.atomic import atomic_write_json
-    from dronemule.io.deployment import load_deployment
-    from dronemule.ordering import tsp_order
-    from dronemule.plotting import plot_plan
-    from dronemule.points_dp import cluster_candidates, layered_dp
-    from dronemule.points_exact import solve_points
-    from dronemule.served import prune_waypoints, simplify_path
-    from dronemule.solution import Result
-    from dronemule.solve import served_at_ends
+    from dronemule.mission.deployment import load_deployment
+    from dronemule.planning.ordering import tsp_order
+    from dronemule.plotting.plan import plot_plan
+    from dronemule.planning.points_dp import cluster_candidates, layered_dp
+    from dronemule.planning.points_exact import solve_points
+    from dronemule.planning.served import prune_waypoints, simplify_path
+    from dronemule.planning.result import Result
+    from dronemule.planning.solve import served_at_ends
 
     ph: dict[str, float] = {}
 

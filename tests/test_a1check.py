@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dronemule import a1check
-from dronemule.a1check import a1_check, segment_disk_length
-from dronemule.energy import UavParams, transmit_time
+from dronemule.energy import upload as a1check
+from dronemule.energy.upload import a1_check, segment_disk_length
+from dronemule.energy.model import UavParams, transmit_time
 from dronemule.errors import InputError
 
 

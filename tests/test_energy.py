@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dronemule import energy as en
-from dronemule.energy import CostParams, RadioParams, Scenario, UavParams, load_scenario
+from dronemule.energy.model import CostParams, RadioParams, Scenario, UavParams, load_scenario
 from dronemule.errors import InputError
 
 V60 = 60.0 / 3.6

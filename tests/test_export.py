@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 
 from dronemule.errors import InputError
-from dronemule.export import FORMATS, Mission, MissionSensor, export_all, parse_export_list
-from dronemule.export import geojson_writer, kml, qgc_plan, wpl
-from dronemule.geo import LocalProjection, geodesic_distance_to_path
+from dronemule.mission.export import FORMATS, Mission, MissionSensor, export_all, parse_export_list
+from dronemule.mission.export import geojson_writer, kml, qgc_plan, wpl
+from dronemule.mission.projection import LocalProjection, geodesic_distance_to_path
 
 DEG_TOL = 1e-7
 ALT, HOME_AMSL, SPEED = 40.0, 85.0, 12.0

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dronemule.errors import InputError
-from dronemule.geo import GEOD, SCALE_ERROR_BUDGET, LocalProjection, geodesic_distance_to_path
+from dronemule.mission.projection import GEOD, SCALE_ERROR_BUDGET, LocalProjection, geodesic_distance_to_path
 
 # Farmland north-west of Geelong, Victoria (UTM zone 55 south).
 GEELONG = (-38.15, 144.36)

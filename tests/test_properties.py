@@ -17,9 +17,9 @@ from checks import polyline_length, reaches_all
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dronemule.ordering import path_length_of_order, tsp_order
-from dronemule.problem import Problem
-from dronemule.solve import solve
+from dronemule.planning.ordering import path_length_of_order, tsp_order
+from dronemule.planning.problem import Problem
+from dronemule.planning.solve import solve
 
 KINDS = ("uniform", "overlap", "one_point", "identical", "collinear", "ends_inside",
          "range0", "tiny", "huge", "mixed")
@@ -165,8 +165,8 @@ import sys
 import numpy as np
 sys.path.insert(0, {tests!r})
 from checks import reaches_all
-from dronemule.problem import Problem
-from dronemule.solve import solve
+from dronemule.planning.problem import Problem
+from dronemule.planning.solve import solve
 c = np.array([[489.835, 281.032], [222.261, 192.436], [781.759, 967.291], [137.225, 379.803],
               [38.900, 391.817], [479.652, 299.718], [464.475, 186.590], [948.044, 294.650]])
 r = np.array([2.2e-07, 6.4e-08, 0.0, 2.4e-07, 9.7e-07, 5.6e-07, 3.3e-07, 1.7e-07])

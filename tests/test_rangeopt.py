@@ -15,10 +15,10 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
 from dronemule import energy as en
-from dronemule.energy import CostParams, RadioParams, Scenario, UavParams
+from dronemule.energy.model import CostParams, RadioParams, Scenario, UavParams
 from dronemule.errors import InfeasibleError, InputError
-from dronemule.plot_range import plot_range
-from dronemule.rangeopt import CURVE_COLUMNS, RangeResult, optimize_range, write_range_curve_csv
+from dronemule.plotting.range import plot_range
+from dronemule.energy.rangeopt import CURVE_COLUMNS, RangeResult, optimize_range, write_range_curve_csv
 
 
 # --------------------------------------------------------------------------- planners

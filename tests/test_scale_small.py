@@ -13,9 +13,9 @@ import pytest
 from checks import polyline_length, reaches_all
 
 from dronemule.cli import main
-from dronemule.ordering import ORTOOLS_MAX_N, path_length_of_order, tsp_order
-from dronemule.problem import Problem
-from dronemule.solve import solve
+from dronemule.planning.ordering import ORTOOLS_MAX_N, path_length_of_order, tsp_order
+from dronemule.planning.problem import Problem
+from dronemule.planning.solve import solve
 
 
 def deployment(n: int, seed: int = 0) -> Problem:

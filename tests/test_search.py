@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dronemule.problem import Problem
-from dronemule.search import SearchParams, SearchResult, search
-from dronemule.stop import MaxIterations, MaxRuntime
+from dronemule.planning.problem import Problem
+from dronemule.planning.search import SearchParams, SearchResult, search
+from dronemule.planning.stop import MaxIterations, MaxRuntime
 
 
 def _seg_dist(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -195,6 +195,12 @@ def test_keyboard_interrupt_returns_best():
     class Interrupt:
         def __init__(self):
             self.k = 0
+
+        def start(self):
+            pass
+
+        def remaining(self):
+            return float("inf")
 
         def __call__(self, best):
             self.k += 1

@@ -11,11 +11,11 @@ neighbourhoods). Typical use::
 
 from .errors import DronemuleError, InfeasibleError, InputError
 from .io.cetsp import read_cetsp
-from .io.deployment import Deployment, load_deployment
-from .problem import Problem
-from .solution import Result
-from .solve import METHODS, solve, visiting_order
-from .stop import MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
+from .mission.deployment import Deployment, load_deployment
+from .planning.problem import Problem
+from .planning.result import Result
+from .planning.solve import METHODS, solve, visiting_order
+from .planning.stop import MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
 
 __version__ = "0.1.0"
 
@@ -31,7 +31,7 @@ __all__ = [
 def __getattr__(name: str):
     """Lazy access to the heavier parts of the API (range optimisation, experiments)."""
     if name == "optimize_range":
-        from .rangeopt import optimize_range
+        from .energy.rangeopt import optimize_range
 
         return optimize_range
     if name == "reproduce":

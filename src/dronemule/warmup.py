@@ -13,8 +13,8 @@ import numpy as np
 
 def warm_up() -> float:
     """Solve a few tiny problems with every method and backend; returns the seconds taken."""
-    from .problem import Problem
-    from .solve import solve
+    from .planning.problem import Problem
+    from .planning.solve import solve
 
     t = time.perf_counter()
     rng = np.random.default_rng(0)

@@ -28,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import InfeasibleError
     from ..io.atomic import atomic_write_json
     from ..io.cetsp import read_cetsp
-    from ..solve import solve
+    from ..planning.solve import solve
     from . import T_PROCESS
     from .common import positive
 

@@ -50,7 +50,7 @@ def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) 
 
 def load_from_args(args: argparse.Namespace, range_m: float | None = None):
     """Build the :class:`~dronemule.io.deployment.Deployment` the options describe."""
-    from ..io.deployment import load_deployment
+    from ..mission.deployment import load_deployment
 
     r = getattr(args, "range", None) if range_m is None else range_m
     return load_deployment(args.sensors, range_m=r, altitude=args.altitude,

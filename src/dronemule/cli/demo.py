@@ -11,7 +11,7 @@ import numpy as np
 def demo_problem(seed: int = 7, n: int = 8, range_m: float = 2000.0):
     """The paper's case: 20 km x 20 km, ``n`` sensors placed with a fixed seed, range 2 km,
     start (0, 10) km and end (20, 10) km."""
-    from ..problem import Problem
+    from ..planning.problem import Problem
 
     rng = np.random.default_rng(seed)
     centers = rng.uniform(0.0, 20000.0, size=(n, 2))
@@ -32,9 +32,9 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the demo; returns the exit code."""
     from ..io.atomic import atomic_write_json
-    from ..io.deployment import Deployment
-    from ..plotting import plot_plan
-    from ..solve import solve
+    from ..mission.deployment import Deployment
+    from ..plotting.plan import plot_plan
+    from ..planning.solve import solve
     from .common import plan_document, positive, prepare_output_dir
 
     positive("time-limit", args.time_limit)

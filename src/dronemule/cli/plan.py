@@ -56,7 +56,7 @@ def register(sub: Any) -> None:
 
 
 def _a1_params(args: argparse.Namespace) -> tuple[float, float, dict[str, Any]]:
-    from ..energy import RadioParams, Scenario, load_scenario, transmit_time
+    from ..energy.model import RadioParams, Scenario, load_scenario, transmit_time
 
     sc = load_scenario(args.scenario) if args.scenario else Scenario()
     radio = sc.radio
@@ -72,7 +72,7 @@ def _a1_params(args: argparse.Namespace) -> tuple[float, float, dict[str, Any]]:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``plan``; returns the exit code."""
-    from ..solve import solve
+    from ..planning.solve import solve
     from . import T_PROCESS
 
     positive("time-limit", args.time_limit)
@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--max-iterations must be >= 0", field="max-iterations")
     formats: list[str] = []
     if args.export:
-        from ..export import parse_export_list
+        from ..mission.export import parse_export_list
 
         formats = parse_export_list(args.export)
     speed, t_c, a1_par = _a1_params(args)
@@ -123,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     if progress is not None:
         progress.close()
     if plan_problem is not problem:
-        from ..solution import Result
+        from ..planning.result import Result
 
         res = Result.from_path(res.method, problem, res.path, res.order, flops=res.flops,
                                seconds=res.seconds, iterations=res.iterations,
@@ -141,9 +141,9 @@ def run(args: argparse.Namespace) -> int:
 def write_plan(res: Any, dep: Any, out: Path, args: argparse.Namespace, formats: list[str],
                speed: float, t_c: float, a1_par: dict[str, Any]) -> None:
     """Write plan.json, plan.png and the exports (each file atomically)."""
-    from ..a1check import a1_check
+    from ..energy.upload import a1_check
     from ..io.atomic import atomic_write_json
-    from ..plotting import plot_plan
+    from ..plotting.plan import plot_plan
 
     problem = res.problem
     extra = {"range_m": args.range, "start": args.start, "end": args.end,
@@ -157,7 +157,7 @@ def write_plan(res: Any, dep: Any, out: Path, args: argparse.Namespace, formats:
         short += not chk["ok"]
     doc["a1_flagged"] = int(short)
     if dep.geographic:
-        from ..geo import geodesic_distance_to_path
+        from ..mission.projection import geodesic_distance_to_path
 
         lat = np.asarray([q[0] for q in doc["path_latlon"]])
         lon = np.asarray([q[1] for q in doc["path_latlon"]])
@@ -173,8 +173,8 @@ def write_plan(res: Any, dep: Any, out: Path, args: argparse.Namespace, formats:
                                   f"its {ground[miss[0]]:.3f} m range")
     written = []
     if formats:
-        from ..export import export_all
-        from ..export.mission import Mission
+        from ..mission.export import export_all
+        from ..mission.export.mission import Mission
 
         fw = {"ardupilot": 3, "px4": 12, "generic": 0}[args.firmware]
         mission = Mission.from_plan(doc, dep.projection, altitude_m=args.altitude,

@@ -52,7 +52,7 @@ def register(sub: Any) -> None:
 
 
 def _scenario(args: argparse.Namespace):
-    from ..energy import CostParams, RadioParams, Scenario, UavParams, load_scenario
+    from ..energy.model import CostParams, RadioParams, Scenario, UavParams, load_scenario
 
     sc = load_scenario(args.scenario) if args.scenario else Scenario()
     radio = sc.radio.to_dict()
@@ -80,13 +80,13 @@ def run(args: argparse.Namespace) -> int:
     """Run ``optimize-range``; returns the exit code (3 when no range is feasible)."""
     import numpy as np
 
-    from ..a1check import a1_check
-    from ..energy import transmit_time
+    from ..energy.upload import a1_check
+    from ..energy.model import transmit_time
     from ..io.atomic import atomic_write, atomic_write_json
-    from ..plot_range import plot_range
-    from ..plotting import plot_plan
-    from ..rangeopt import optimize_range, write_range_curve_csv
-    from ..solve import solve
+    from ..plotting.range import plot_range
+    from ..plotting.plan import plot_plan
+    from ..energy.rangeopt import optimize_range, write_range_curve_csv
+    from ..planning.solve import solve
     from .common import load_from_args, plan_document, positive, prepare_output_dir, warn
 
     positive("iterations", args.iterations)
@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     plan = rr.solution
     # the plan at r* (the solution kept by the running minimum is feasible at r*)
     problem = base.with_ranges(np.full(base.n, max(rr.r_star_m, base.altitude)))
-    from ..solution import Result
+    from ..planning.result import Result
 
     plan = Result.from_path(plan.method, problem, plan.path, plan.order, flops=plan.flops,
                             seconds=plan.seconds, iterations=plan.iterations,

@@ -51,7 +51,7 @@ _ADDRESS = re.compile(r"^[a-z][a-z0-9+.-]*://[^\s/]+$", re.I)
 
 
 def _config(args: argparse.Namespace) -> dict[str, Any]:
-    from ..energy import CostParams, RadioParams, Scenario
+    from ..energy.model import CostParams, RadioParams, Scenario
 
     cfg: dict[str, Any] = {}
     if args.iterations is not None:

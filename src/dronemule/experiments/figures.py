@@ -15,14 +15,14 @@ import json
 import math
 import os
 import tempfile
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 from scipy import stats as sps
 
-from ..energy import Scenario
+from ..energy.model import Scenario
 from .trials import derive_seed, trial_key, trial_params
 
 __all__ = ["Study", "FIGURES", "study_tasks", "write_figures", "mean_ci", "wilson"]

@@ -20,9 +20,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ..energy import RadioParams, Scenario, r_s_max
-from ..problem import Problem
-from ..rangeopt import optimize_range
+from ..energy.model import RadioParams, Scenario, r_s_max
+from ..planning.problem import Problem
+from ..energy.rangeopt import optimize_range
 
 __all__ = ["TRIAL_FORMAT", "derive_seed", "deployment", "trial_params", "trial_key",
            "run_trial", "planner_impl", "make_planner", "range_grid"]
@@ -96,7 +96,7 @@ def make_planner(centers: np.ndarray, start, end, method: str, *, candidates: in
     start = np.asarray(start, float)
     end = np.asarray(end, float)
     if impl == "solve":
-        from ..solve import solve
+        from ..planning.solve import solve
 
         def planner(r: float, warm: Any) -> tuple[float, Any]:
             prob = Problem.from_points(centers, r, start, end, closed=False)

@@ -12,8 +12,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
 
-from .io.atomic import atomic_write
-from .solution import Result
+from ..io.atomic import atomic_write
+from ..planning.result import Result
 
 
 def _nice_length(span: float) -> float:

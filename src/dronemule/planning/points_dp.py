@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .clusters import Cluster
-from .geometry import boundary_candidates
+from .boundaries import boundary_candidates
 
 #: floating-point operations of one candidate-pair evaluation in the DP: the distance
 #: (2 subtractions, 2 multiplications, 1 addition, 1 square root), adding it to the

@@ -19,7 +19,7 @@ can record them; :func:`load_scenario` reads them from a TOML file with tables `
 
 Examples
 --------
->>> from dronemule.energy import RadioParams, r_s_max, sensor_energy
+>>> from dronemule.energy.model import RadioParams, r_s_max, sensor_energy
 >>> round(r_s_max(RadioParams()))            # 6 dB target, defaults of the note
 8207
 >>> round(r_s_max(RadioParams(snr_target_db=15.0)))
@@ -39,7 +39,7 @@ from typing import Any, ClassVar, Iterable, Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = [
     "SPEED_OF_LIGHT", "THERMAL_NOISE_DBM_HZ",

@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ..io.atomic import atomic_write_bytes
+from ...io.atomic import atomic_write_bytes
 from .mission import Mission
 
 __all__ = ["SUFFIX", "render", "write", "items"]

@@ -25,7 +25,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import InputError
+from ...errors import InputError
 
 __all__ = ["MissionSensor", "Mission", "ROLE_TAKEOFF", "ROLE_WAYPOINT", "ROLE_LAND",
            "ROLE_RETURN"]
@@ -234,7 +234,7 @@ class Mission:
 
     def cumulative_distance_m(self) -> np.ndarray:
         """WGS84 geodesic distance flown from the start to each path point."""
-        from ..geo import GEOD
+        from ..projection import GEOD
 
         if self.n < 2:
             return np.zeros(self.n)

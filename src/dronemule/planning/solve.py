@@ -19,13 +19,13 @@ from typing import Any, Callable
 import numpy as np
 
 from .clusters import cluster_in_order, expand
-from .errors import InputError
+from ..errors import InputError
 from .ordering import tsp_order
 from .points_dp import cluster_candidates, layered_dp
 from .points_exact import solve_points
 from .problem import Problem
 from .served import first_service, path_length, prune_waypoints, simplify_path
-from .solution import Result
+from .result import Result
 from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
 
 METHODS = ("paper", "exact", "best")

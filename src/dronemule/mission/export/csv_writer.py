@@ -12,7 +12,7 @@ import csv
 import io
 from pathlib import Path
 
-from ..io.atomic import atomic_write_bytes
+from ...io.atomic import atomic_write_bytes
 from .mission import Mission
 
 __all__ = ["SUFFIX", "COLUMNS", "render", "write"]

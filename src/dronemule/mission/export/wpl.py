@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..io.atomic import atomic_write_bytes
+from ...io.atomic import atomic_write_bytes
 from .mission import Mission
 from .qgc_plan import (CMD_CHANGE_SPEED, CMD_LAND, CMD_RTL, CMD_TAKEOFF, CMD_WAYPOINT,
                        FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION, SPEED_TYPE_GROUND)

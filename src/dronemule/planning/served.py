@@ -9,7 +9,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from .geometry import tol
+from .boundaries import tol
 
 
 def path_length(path: np.ndarray) -> float:

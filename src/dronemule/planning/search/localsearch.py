@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from .coverage import collect_segment, find_uncovered
-from .geometry import dist, path_length, reflection_point, seg_covers
+from ..geometry import dist, path_length, reflection_point, seg_covers
 
 
 @njit(cache=True)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from ..io.atomic import atomic_write_bytes
+from ...io.atomic import atomic_write_bytes
 from .mission import Mission
 
 __all__ = ["SUFFIX", "KML_NS", "render", "write", "xml_id"]

@@ -37,7 +37,7 @@ import numpy as np
 import pyproj
 from pyproj.exceptions import CRSError
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["SCALE_ERROR_BUDGET", "LocalProjection", "geodesic_distance_to_path", "GEOD"]
 

@@ -25,7 +25,7 @@ A planner for one sensor at ``(0, H)`` between ``(-L, 0)`` and ``(L, 0)``, where
 path has the closed form ``D(r) = 2 sqrt(L^2 + max(H - r, 0)^2)``:
 
 >>> import math
->>> from dronemule.rangeopt import optimize_range
+>>> from dronemule.energy.rangeopt import optimize_range
 >>> def planner(r, warm):
 ...     return 2 * math.hypot(10_000.0, max(15_000.0 - r, 0.0)), None
 >>> res = optimize_range(planner, n_sensors=1)
@@ -52,8 +52,8 @@ from typing import Any, Callable, Mapping, NamedTuple, Sequence
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from .energy import CostParams, RadioParams, Scenario, UavParams, r_s_max, sensor_term, uav_energy
-from .errors import InfeasibleError, InputError
+from .model import CostParams, RadioParams, Scenario, UavParams, r_s_max, sensor_term, uav_energy
+from ..errors import InfeasibleError, InputError
 
 __all__ = ["Planner", "CurveRow", "RangeResult", "optimize_range", "write_range_curve_csv",
            "CURVE_COLUMNS"]

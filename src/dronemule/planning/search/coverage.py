@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .geometry import COVER_EPS2, seg_d2
+from ..geometry import COVER_EPS2, seg_d2
 
 
 @dataclass(frozen=True)

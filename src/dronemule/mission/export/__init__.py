@@ -13,9 +13,9 @@ import os
 from pathlib import Path
 from typing import Callable, Iterable, NamedTuple
 
-from ..errors import InputError
+from ...errors import InputError
 from . import csv_writer, geojson_writer, kml, qgc_plan, wpl
-from ..io.atomic import remove_quietly, write_temp
+from ...io.atomic import remove_quietly, write_temp
 from .mission import Mission, MissionSensor
 
 __all__ = ["ExportFormat", "FORMATS", "Mission", "MissionSensor", "parse_export_list",

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .rangeopt import RangeResult
+from ..energy.rangeopt import RangeResult
 
 __all__ = ["plot_range"]
 

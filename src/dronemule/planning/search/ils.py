@@ -27,11 +27,13 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..points_exact import solve_points
 from ..problem import Problem
+from ..stop import StoppingCriterion
 from . import localsearch as ls
 from .construct import essential_disks, hilbert_order, knn_lists
 from .coverage import build_grid, uncovered_disks
-from .geometry import path_length, polyline_length, reflection_point
+from ..geometry import path_length, polyline_length, reflection_point
 
 
 @dataclass(frozen=True)
@@ -69,27 +71,6 @@ class SearchResult:
     seconds: float
     history: list = field(default_factory=list)
     interrupted: bool = False
-
-
-def _time_left(stop) -> float:
-    rem = getattr(stop, "remaining", None)
-    if rem is None:
-        return math.inf
-    try:
-        return float(rem())
-    except Exception:  # pragma: no cover - foreign criterion
-        return math.inf
-
-
-def _start_clock(stop) -> None:
-    """Start the clock of time-based criteria now, so that setup counts against the limit."""
-    if getattr(stop, "start", 0.0) is None and hasattr(stop, "seconds"):
-        try:
-            stop.start = time.perf_counter()
-        except Exception:  # pragma: no cover - frozen foreign criterion
-            pass
-    for c in getattr(stop, "criteria", ()) or ():
-        _start_clock(c)
 
 
 class _State:
@@ -131,14 +112,6 @@ class _Member:
         self.lahc = np.full(max(1, params.lahc_length), length)
         self.iters = 0
         self.last_imp = 0
-
-
-def _solve_points_exact():
-    try:
-        from ..points_exact import solve_points  # type: ignore
-    except Exception:
-        return None
-    return solve_points
 
 
 class _Ctx:
@@ -238,8 +211,12 @@ def _random_construct(ctx: "_Ctx", s: "_State") -> None:
     ctx.initial_improve(s)
 
 
-def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
-    """Order of the essential disks: Hilbert curve, then 2-opt/Or-opt on the centres."""
+def _centre_tour(ctx: _Ctx, stop: StoppingCriterion, budget: float) -> np.ndarray:
+    """Order of the essential disks: Hilbert curve, then 2-opt/Or-opt on the centres.
+
+    The 2-opt/Or-opt rounds stop once half of the time ``budget`` (seconds; ``inf`` without a
+    clock) is spent, so the search proper always gets the other half.
+    """
     K = ctx.K
     order = hilbert_order(ctx.ce)
     s = _State(K, K, ctx.start, ctx.end)
@@ -266,7 +243,7 @@ def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
     zero = np.zeros(K)
     chunk = 20000
     for _ in range(10000):
-        if _time_left(stop) < 0.5 * getattr(stop, "seconds", math.inf):
+        if stop.remaining() < 0.5 * budget:
             break
         g = ctx.g()
         s.act[:] = 1
@@ -285,7 +262,7 @@ def _centre_tour(ctx: _Ctx, stop) -> np.ndarray:
     return s.seq[1: s.m + 1].copy()
 
 
-def _exact_polish(ctx: _Ctx, s: _State, sweeps: int, stop=None) -> None:
+def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
     """Re-optimise all points of s: Gauss-Seidel to convergence, and the exact SOCP if available.
 
     Converged points may leave a crossed disk, so each candidate is repaired and locally
@@ -299,20 +276,18 @@ def _exact_polish(ctx: _Ctx, s: _State, sweeps: int, stop=None) -> None:
     t.copy_from(s)
     ls.reopt(t.P, t.seq, t.act, t.m, ctx.ce, ctx.re, 1, t.m, 1e-13 * ctx.scale, sweeps, False)
     cands.append(t)
-    sp = _solve_points_exact()
-    if sp is not None:
-        try:
-            seq = t.seq[1: t.m + 1]
-            pts, _ = sp(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=t.P[1: t.m + 1].copy())
-            pts = np.asarray(pts, float).reshape(-1, 2)
-            if pts.shape == (t.m, 2) and np.all(np.isfinite(pts)):
-                u = _State(cap, ctx.K, ctx.start, ctx.end)
-                u.copy_from(t)
-                u.P[1: u.m + 1] = pts
-                if u.length() < t.length():
-                    cands.append(u)
-        except Exception:
-            pass
+    try:
+        seq = t.seq[1: t.m + 1]
+        pts, _ = solve_points(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=t.P[1: t.m + 1].copy())
+        pts = np.asarray(pts, float).reshape(-1, 2)
+        if pts.shape == (t.m, 2) and np.all(np.isfinite(pts)):
+            u = _State(cap, ctx.K, ctx.start, ctx.end)
+            u.copy_from(t)
+            u.P[1: u.m + 1] = pts
+            if u.length() < t.length():
+                cands.append(u)
+    except Exception:
+        pass
     for t in cands:
         if not ctx.feasible(t):
             if not ctx.repair(t):
@@ -360,7 +335,7 @@ def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray, order: np.ndar
     return c.copy(), o
 
 
-def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] | None = None,
+def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_order: Sequence[int] | None = None,
            progress: Callable[[float, float, int], None] | None = None,
            params: SearchParams = SearchParams()) -> SearchResult:
     """Shortest path start -> ... -> end that comes within radii[n] of every centre n.
@@ -369,7 +344,8 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
     started here, so setup counts), Ctrl-C returns the best so far with ``interrupted=True``.
     """
     t0 = time.perf_counter()
-    _start_clock(stop)
+    stop.start()
+    budget = stop.remaining()
     history: list = []
     interrupted = False
     it = 0
@@ -384,7 +360,7 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
         if initial_order is not None and len(initial_order):
             init_wp = _initial_from_order(problem, ctx, initial_order)
         if K > 0:
-            order = _centre_tour(ctx, stop)
+            order = _centre_tour(ctx, stop, budget)
             best.m = 0
             ctx.load_order(best, order, params.sweeps * 4)
             ctx.repair(best)
@@ -416,10 +392,10 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
             first = _State(K, K, ctx.start, ctx.end)
             first.copy_from(best)
             pop.append(_Member(first, best_len, params))
-        t_left = _time_left(stop)
+        t_left = stop.remaining()
         # time kept for the final polish (it grows with the number of disks)
         reserve = min(0.05 * t_left, 0.01 * t_left + 1e-4 * K) if math.isfinite(t_left) else 0.0
-        while K > 0 and not stop(best_len) and not (reserve and _time_left(stop) < reserve):
+        while K > 0 and not stop(best_len) and not (reserve and stop.remaining() < reserve):
             if len(pop) < npop:
                 # another trajectory from a random-insertion construction (counts as an iteration)
                 it += 1
@@ -489,7 +465,7 @@ def search(problem: Problem, stop, seed: int = 0, initial_order: Sequence[int] |
         interrupted = True
     try:
         if K > 0 and best.m > 0:
-            _exact_polish(ctx, best, params.final_sweeps, stop)
+            _exact_polish(ctx, best, params.final_sweeps)
     except KeyboardInterrupt:
         interrupted = True
     wp = best.P[1: best.m + 1].copy()
@@ -517,17 +493,15 @@ def _initial_from_order(problem: Problem, ctx: _Ctx, initial_order):
     seq[1: m + 1] = np.arange(m)
     ls.reopt(P, seq, np.ones(m + 1, np.int64), m, c, r, 1, m, 1e-14 * ctx.scale,
              ctx.params.final_sweeps, False)
-    sp = _solve_points_exact()
-    if sp is not None:
-        try:
-            pts, _ = sp(ctx.start, ctx.end, c, r, x0=P[1: m + 1].copy())
-            pts = np.asarray(pts, float).reshape(-1, 2)
-            Q = P.copy()
-            Q[1: m + 1] = pts
-            if np.all(np.isfinite(pts)) and polyline_length(Q[: m + 2]) < polyline_length(P[: m + 2]):
-                P = Q
-        except Exception:
-            pass
+    try:
+        pts, _ = solve_points(ctx.start, ctx.end, c, r, x0=P[1: m + 1].copy())
+        pts = np.asarray(pts, float).reshape(-1, 2)
+        Q = P.copy()
+        Q[1: m + 1] = pts
+        if np.all(np.isfinite(pts)) and polyline_length(Q[: m + 2]) < polyline_length(P[: m + 2]):
+            P = Q
+    except Exception:
+        pass
     wp, oo = _finalise(problem, ctx, P[1: m + 1], o)
     L = polyline_length(np.vstack([problem.start[None], wp, problem.end[None]]))
     return wp, oo, L

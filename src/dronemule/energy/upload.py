@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["a1_check", "segment_disk_length"]
 

@@ -15,10 +15,10 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..problem import Problem
-from .cetsp import MAX_METRES as CETSP_MAX_METRES
-from .cetsp import read_cetsp
-from .sensors_csv import csv_kind, read_metric_csv
+from ..planning.problem import Problem
+from ..io.cetsp import MAX_METRES as CETSP_MAX_METRES
+from ..io.cetsp import read_cetsp
+from ..io.sensors_csv import csv_kind, read_metric_csv
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,8 +141,8 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
                        None if is_closed else np.asarray(end, float), closed=is_closed,
                        altitude=altitude, ids=ms.ids)
         return Deployment(prob, source=str(p), given_ranges=r)
-    from ..geo import LocalProjection
-    from .geojson_reader import read_geojson, read_latlon_csv
+    from .projection import LocalProjection
+    from ..io.geojson_reader import read_geojson, read_latlon_csv
 
     gs = read_geojson(p) if kind == "geojson" else read_latlon_csv(p)
     _check_latlon(start, "start")
