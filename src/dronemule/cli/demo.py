@@ -53,7 +53,9 @@ def run(args: argparse.Namespace) -> int:
     best = results["best"]
     print(f"  straight line {straight / 1000:.3f} km; best saves "
           f"{100 * (1 - best.length / results['paper'].length):.1f}% against the paper's method")
-    atomic_write_json(out / "plan.json", plan_document(best, dep))
+    atomic_write_json(out / "plan.json", doc := plan_document(best, dep))
     plot_plan(best, out / "plan.png")
+    from ..plotting.html import write_plan_html
+    write_plan_html(doc, out / "plan.html")
     print(f"wrote {out / 'plan.json'} and {out / 'plan.png'}")
     return 0

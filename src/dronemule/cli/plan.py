@@ -183,6 +183,8 @@ def write_plan(res: Any, dep: Any, out: Path, args: argparse.Namespace, formats:
         written = export_all(mission, out, formats, stem="plan")
     atomic_write_json(out / "plan.json", doc)
     plot_plan(res, out / "plan.png", geographic=dep.geographic)
+    from ..plotting.html import write_plan_html
+    write_plan_html(doc, out / "plan.html")
     if short:
         warn(f"assumption A1: {short} of {problem.n} sensors are in range for less than the "
              f"{speed * t_c:.1f} m their upload needs (see 'a1' in plan.json; --ensure-a1)")

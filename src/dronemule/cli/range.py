@@ -139,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
     atomic_write_json(out / "plan.json", doc)
     plot_plan(plan, out / "plan.png", title=f"plan at r* = {rr.r_star_m:,.0f} m: "
                                             f"{plan.length:,.0f} m")
+    from ..plotting.html import write_plan_html
+    write_plan_html(doc, out / "plan.html", title=f"plan at r* = {rr.r_star_m:,.0f} m")
     if short:
         warn(f"assumption A1: {short} of {problem.n} sensors are in range for less than "
              f"{scenario.uav.speed_mps * t_c:.1f} m at r* (see 'a1' in plan.json)")

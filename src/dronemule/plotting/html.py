@@ -16,7 +16,8 @@ import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-__all__ = ["map_data", "plan_html", "json_for_script", "asset_path", "ASSETS"]
+__all__ = ["map_data", "plan_html", "write_plan_html", "json_for_script", "asset_text",
+           "ASSETS"]
 
 _HERE = Path(__file__).resolve().parent
 #: files the map needs, by the name ``dronemule serve`` publishes them under
@@ -30,12 +31,8 @@ ASSETS = {
 TILE_ORIGIN = "https://tile.openstreetmap.org"
 
 
-def asset_path(name: str) -> Path:
-    """Path of one of the fixed :data:`ASSETS` (KeyError for any other name)."""
-    return ASSETS[name]
-
-
-def _asset_text(name: str) -> str:
+def asset_text(name: str) -> str:
+    """Text of one of the :data:`ASSETS`, without a source-map comment."""
     text = ASSETS[name].read_text(encoding="utf-8")
     # a source map that is not shipped would only make the browser ask for it
     return "\n".join(ln for ln in text.splitlines()
@@ -206,15 +203,18 @@ def _is_geographic(doc: Mapping[str, Any]) -> bool:
         and _num(s.get("lon")) is not None for s in sensors)
 
 
-def map_data(doc: Mapping[str, Any], title: str | None = None) -> dict[str, Any]:
+def map_data(doc: Mapping[str, Any], title: str | None = None,
+             geographic: bool | None = None) -> dict[str, Any]:
     """The plain data ``plan_map.js`` draws, from a ``plan.json`` document.
 
     Optional fields (``holds_s``, ``schedule``, ``duration_s``, ``energy_j``, ``sorties``,
     ``speed_mps``, ``channels``, per-sensor ``data_bits``) are used when present.
+    ``geographic`` overrides the detection (lat/lon on every sensor and ``path_latlon``).
     """
     if not isinstance(doc, Mapping):
         raise TypeError("plan document must be a mapping")
-    geographic = _is_geographic(doc)
+    if geographic is None:
+        geographic = _is_geographic(doc)
     params = doc.get("parameters") if isinstance(doc.get("parameters"), Mapping) else {}
     h = _num(params.get("altitude_m")) or 0.0
     default_bits = _num(params.get("data_bits"))
@@ -409,8 +409,8 @@ def plan_html(doc: Mapping[str, Any], title: str | None = None) -> str:
     import html as _html
 
     data = map_data(doc, title)
-    leaflet_js = _asset_text("leaflet.js")
-    map_js = _asset_text("plan_map.js")
+    leaflet_js = asset_text("leaflet.js")
+    map_js = asset_text("plan_map.js")
     for name, text in (("leaflet.js", leaflet_js), ("plan_map.js", map_js)):
         if "</script" in text.lower() or "<!--" in text:
             raise ValueError(f"{name} cannot be inlined")  # never expected
@@ -419,8 +419,8 @@ def plan_html(doc: Mapping[str, Any], title: str | None = None) -> str:
            + "; style-src 'unsafe-inline'; img-src data: " + TILE_ORIGIN
            + "; base-uri 'none'; form-action 'none'")
     return _PAGE.format(csp=csp, title=_html.escape(data["title"]),
-                        leaflet_css=_asset_text("leaflet.css"),
-                        map_css=_asset_text("plan_map.css"),
+                        leaflet_css=asset_text("leaflet.css"),
+                        map_css=asset_text("plan_map.css"),
                         data=json_for_script(data), leaflet_js=leaflet_js, map_js=map_js,
                         boot_js=_BOOT)
 
