@@ -1,4 +1,4 @@
-"""Mission export, checked with the real readers.
+"""Flight-plan export, checked with the real readers.
 
 pymavlink's MAVWPLoader reads the .waypoints; MAVSDK (>= 4) MissionRaw imports the .plan and
 the .waypoints (in a child process, with a pymavlink heartbeat over loopback UDP, so that a
@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from dronemule.errors import InputError
-from dronemule.mission.export import FORMATS, Mission, MissionSensor, export_all, parse_export_list
+from dronemule.mission.export import FORMATS, FlightPlan, FlightPlanSensor, export_all, parse_export_list
 from dronemule.mission.export import geojson_writer, kml, qgc_plan, wpl
 from dronemule.mission.projection import LocalProjection, geodesic_distance_to_path
 
@@ -73,7 +73,7 @@ def _plan(closed, include_return=False):
 
 def _mission(closed=False, **kw):
     plan, proj = _plan(closed, **kw)
-    return Mission.from_plan(plan, proj, home_amsl_m=HOME_AMSL), plan, proj
+    return FlightPlan.from_plan(plan, proj, home_amsl_m=HOME_AMSL), plan, proj
 
 
 @pytest.fixture(params=[False, True], ids=["open", "closed"])
@@ -89,7 +89,7 @@ def _expected_items(m):
     return out
 
 
-# --------------------------------------------------------------------------- Mission
+# --------------------------------------------------------------------------- FlightPlan
 
 
 def test_from_plan_attribution_and_normalisation():
@@ -125,13 +125,13 @@ def test_from_plan_attribution_and_normalisation():
                       {"id": "no-seg", "x": 900, "y": 30, "range_m": 100},
                       {"id": "unserved", "x": 5, "y": 900, "range_m": 100, "segment": -1}],
           "parameters": {"altitude": 30}}
-    m0 = Mission.from_plan(p0, proj)
+    m0 = FlightPlan.from_plan(p0, proj)
     assert m0.serves == ((), ("near-start",), ("no-seg",))
     assert m0.served_by("unserved") is None
     # a path without its start gets it prepended, segment numbers shift along
     p1 = dict(p0, path=[[400, 0], [1000, 0]],
               sensors=[{"id": "q", "x": 950, "y": 10, "range_m": 100, "segment": 0}])
-    m1 = Mission.from_plan(p1, proj)
+    m1 = FlightPlan.from_plan(p1, proj)
     assert m1.n == 3 and m1.serves == ((), (), ("q",))
 
 
@@ -151,7 +151,7 @@ def test_from_plan_bad_input(change, message):
     proj = LocalProjection.for_points([-38.15], [144.36])
     base.update(change)
     with pytest.raises(InputError, match=message):
-        Mission.from_plan(base, proj)
+        FlightPlan.from_plan(base, proj)
 
 
 # --------------------------------------------------------------------------- .plan
@@ -556,24 +556,24 @@ def test_export_all_writes_atomically(tmp_path, monkeypatch):
 
 
 def test_mission_validation():
-    s = MissionSensor("a", 0.0, 0.0, -38.15, 144.36, 100.0)
+    s = FlightPlanSensor("a", 0.0, 0.0, -38.15, 144.36, 100.0)
     ok = dict(x=[0, 10], y=[0, 0], lat=[-38.15, -38.15], lon=[144.36, 144.3601],
               serves=[("a",), ()], sensors=(s,), altitude_m=30)
-    m = Mission(**ok)
+    m = FlightPlan(**ok)
     assert m.n == 2 and m.roles == ("takeoff", "land")
     with pytest.raises(InputError, match="unknown sensor"):
-        Mission(**dict(ok, serves=[("b",), ()]))
+        FlightPlan(**dict(ok, serves=[("b",), ()]))
     with pytest.raises(InputError, match="attributed to path points"):
-        Mission(**dict(ok, serves=[("a",), ("a",)]))
+        FlightPlan(**dict(ok, serves=[("a",), ("a",)]))
     with pytest.raises(InputError, match="WGS84"):
-        Mission(**dict(ok, lat=[-38.15, 95.0]))
+        FlightPlan(**dict(ok, lat=[-38.15, 95.0]))
     with pytest.raises(InputError, match="altitude"):
-        Mission(**dict(ok, altitude_m=float("nan")))
+        FlightPlan(**dict(ok, altitude_m=float("nan")))
     with pytest.raises(InputError, match="speed"):
-        Mission(**dict(ok, cruise_speed_mps=0))
+        FlightPlan(**dict(ok, cruise_speed_mps=0))
     with pytest.raises(InputError, match="at least"):
-        Mission(**dict(ok, x=[0], y=[0], lat=[-38.15], lon=[144.36], serves=[()]))
-    closed = Mission(**dict(ok, x=[0], y=[0], lat=[-38.15], lon=[144.36], serves=[()],
+        FlightPlan(**dict(ok, x=[0], y=[0], lat=[-38.15], lon=[144.36], serves=[()]))
+    closed = FlightPlan(**dict(ok, x=[0], y=[0], lat=[-38.15], lon=[144.36], serves=[()],
                             closed=True))
     assert closed.n == 2 and closed.roles == ("takeoff", "return")
     # a closed single-point mission still makes a valid plan: take off, RTL

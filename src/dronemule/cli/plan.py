@@ -174,7 +174,7 @@ def write_plan(res: Any, dep: Any, out: Path, args: argparse.Namespace, formats:
     written = []
     if formats:
         from ..mission.export import export_all
-        from ..mission.export.mission import Mission
+        from ..mission.export.flightplan import FlightPlan as Mission
 
         fw = {"ardupilot": 3, "px4": 12, "generic": 0}[args.firmware]
         mission = Mission.from_plan(doc, dep.projection, altitude_m=args.altitude,

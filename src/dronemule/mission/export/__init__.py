@@ -1,4 +1,4 @@
-"""Export a planned :class:`~dronemule.export.mission.Mission` to ground-control formats.
+"""Export a :class:`~dronemule.mission.export.flightplan.FlightPlan` to ground-control formats.
 
 ``FORMATS`` maps each format name to an :class:`ExportFormat` (file suffix, ``render`` to
 bytes, ``write`` to a path). :func:`parse_export_list` reads a ``--export`` value and
@@ -16,17 +16,17 @@ from typing import Callable, Iterable, NamedTuple
 from ...errors import InputError
 from . import csv_writer, geojson_writer, kml, qgc_plan, wpl
 from ...io.atomic import remove_quietly, write_temp
-from .mission import Mission, MissionSensor
+from .flightplan import FlightPlan, FlightPlanSensor
 
-__all__ = ["ExportFormat", "FORMATS", "Mission", "MissionSensor", "parse_export_list",
+__all__ = ["ExportFormat", "FORMATS", "FlightPlan", "FlightPlanSensor", "parse_export_list",
            "export_all"]
 
 
 class ExportFormat(NamedTuple):
     name: str
     suffix: str
-    render: Callable[[Mission], bytes]
-    write: Callable[[Mission, "str | Path"], Path]
+    render: Callable[[FlightPlan], bytes]
+    write: Callable[[FlightPlan, "str | Path"], Path]
     description: str
 
 
@@ -71,7 +71,7 @@ def parse_export_list(spec: str | Iterable[str]) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def export_all(mission: Mission, outdir: str | os.PathLike[str],
+def export_all(mission: FlightPlan, outdir: str | os.PathLike[str],
                formats: str | Iterable[str] = "all", *, stem: str = "mission") -> list[Path]:
     """Write ``<outdir>/<stem><suffix>`` for each format; return the paths written.
 

@@ -13,7 +13,7 @@ import io
 from pathlib import Path
 
 from ...io.atomic import atomic_write_bytes
-from .mission import Mission
+from .flightplan import FlightPlan
 
 __all__ = ["SUFFIX", "COLUMNS", "render", "write"]
 
@@ -21,7 +21,7 @@ SUFFIX = ".csv"
 COLUMNS = ("seq", "role", "lat", "lon", "alt_rel_home_m", "x", "y", "sensors", "cum_dist_m")
 
 
-def render(m: Mission) -> bytes:
+def render(m: FlightPlan) -> bytes:
     buf = io.StringIO(newline="")
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
@@ -33,6 +33,6 @@ def render(m: Mission) -> bytes:
     return buf.getvalue().encode("utf-8")
 
 
-def write(m: Mission, path: str | Path) -> Path:
+def write(m: FlightPlan, path: str | Path) -> Path:
     """Write the ``.csv`` file atomically."""
     return atomic_write_bytes(path, render(m))

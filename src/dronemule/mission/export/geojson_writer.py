@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ...io.atomic import atomic_write_bytes
-from .mission import Mission
+from .flightplan import FlightPlan
 
 __all__ = ["SUFFIX", "render", "write", "to_dict"]
 
@@ -33,7 +33,7 @@ def _feature(geom: dict[str, Any], props: dict[str, Any], fid: str) -> dict[str,
     return {"type": "Feature", "id": fid, "geometry": geom, "properties": props}
 
 
-def to_dict(m: Mission) -> dict[str, Any]:
+def to_dict(m: FlightPlan) -> dict[str, Any]:
     cum = m.cumulative_distance_m()
     roles = m.roles
     feats = [_feature(
@@ -59,11 +59,11 @@ def to_dict(m: Mission) -> dict[str, Any]:
     return {"type": "FeatureCollection", "features": feats}
 
 
-def render(m: Mission) -> bytes:
+def render(m: FlightPlan) -> bytes:
     return (json.dumps(to_dict(m), indent=1, allow_nan=False, ensure_ascii=False) + "\n"
             ).encode("utf-8")
 
 
-def write(m: Mission, path: str | Path) -> Path:
+def write(m: FlightPlan, path: str | Path) -> Path:
     """Write the ``.geojson`` file atomically."""
     return atomic_write_bytes(path, render(m))

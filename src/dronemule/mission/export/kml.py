@@ -18,7 +18,7 @@ from pathlib import Path
 from lxml import etree
 
 from ...io.atomic import atomic_write_bytes
-from .mission import Mission
+from .flightplan import FlightPlan
 
 __all__ = ["SUFFIX", "KML_NS", "render", "write", "xml_id"]
 
@@ -72,7 +72,7 @@ def _style(doc: etree._Element, sid: str, colour: str, *, line_width: float | No
         _el(ls, "width", f"{line_width:g}")
 
 
-def build(m: Mission) -> etree._Element:
+def build(m: FlightPlan) -> etree._Element:
     """The KML document as an lxml element tree root."""
     used: set[str] = set()
     root = etree.Element(_K + "kml", nsmap={None: KML_NS})
@@ -133,10 +133,10 @@ def build(m: Mission) -> etree._Element:
     return root
 
 
-def render(m: Mission) -> bytes:
+def render(m: FlightPlan) -> bytes:
     return etree.tostring(build(m), xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def write(m: Mission, path: str | Path) -> Path:
+def write(m: FlightPlan, path: str | Path) -> Path:
     """Write the ``.kml`` file atomically."""
     return atomic_write_bytes(path, render(m))

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ...io.atomic import atomic_write_bytes
-from .mission import Mission
+from .flightplan import FlightPlan
 
 __all__ = ["SUFFIX", "render", "write", "items"]
 
@@ -56,7 +56,7 @@ def _plain(cmd: int, jump: int, params: list[Any]) -> dict[str, Any]:
             "params": params, "type": "SimpleItem"}
 
 
-def items(m: Mission) -> list[dict[str, Any]]:
+def items(m: FlightPlan) -> list[dict[str, Any]]:
     """The mission items, in order, as QGC SimpleItems."""
     out: list[dict[str, Any]] = []
     alt = m.altitude_m
@@ -74,7 +74,7 @@ def items(m: Mission) -> list[dict[str, Any]]:
     return out
 
 
-def render(m: Mission) -> bytes:
+def render(m: FlightPlan) -> bytes:
     speed = _num(m.cruise_speed_mps, 3)
     doc = {
         "fileType": "Plan",
@@ -97,6 +97,6 @@ def render(m: Mission) -> bytes:
     return (json.dumps(doc, indent=4, allow_nan=False) + "\n").encode("utf-8")
 
 
-def write(m: Mission, path: str | Path) -> Path:
+def write(m: FlightPlan, path: str | Path) -> Path:
     """Write the ``.plan`` file atomically."""
     return atomic_write_bytes(path, render(m))

@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ...io.atomic import atomic_write_bytes
-from .mission import Mission
+from .flightplan import FlightPlan
 from .qgc_plan import (CMD_CHANGE_SPEED, CMD_LAND, CMD_RTL, CMD_TAKEOFF, CMD_WAYPOINT,
                        FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION, SPEED_TYPE_GROUND)
 
@@ -36,7 +36,7 @@ def _row(i: int, current: int, frame: int, cmd: int, p: tuple[float, float, floa
     return "\t".join(fields)
 
 
-def rows(m: Mission) -> list[str]:
+def rows(m: FlightPlan) -> list[str]:
     out = [_row(0, 1, FRAME_GLOBAL, CMD_WAYPOINT, (0, 0, 0, 0), m.home_lat, m.home_lon,
                 m.home_amsl_m)]
     rel = FRAME_GLOBAL_RELATIVE_ALT
@@ -53,10 +53,10 @@ def rows(m: Mission) -> list[str]:
     return out
 
 
-def render(m: Mission) -> bytes:
+def render(m: FlightPlan) -> bytes:
     return ("\n".join([HEADER, *rows(m)]) + "\n").encode("ascii")
 
 
-def write(m: Mission, path: str | Path) -> Path:
+def write(m: FlightPlan, path: str | Path) -> Path:
     """Write the ``.waypoints`` file atomically."""
     return atomic_write_bytes(path, render(m))

@@ -1,8 +1,11 @@
-"""The flight mission every exporter writes: a planned path in metres and in WGS84 degrees.
+"""The flight plan every exporter writes: a planned path in metres and in WGS84 degrees.
 
-A :class:`Mission` is the path in flight order (``start`` first, ``end`` last; a closed tour
-ends with its start again), the sensors, and which path point serves which sensor. How the
-exporters turn it into vehicle commands:
+A :class:`FlightPlan` is the vehicle-level view of a plan: the path in flight order (``start``
+first, ``end`` last; a closed tour ends with its start again), the sensors, and which path
+point serves which sensor. It is built from a ``plan.json`` document
+(:meth:`FlightPlan.from_plan`), usually through the public
+:meth:`dronemule.mission.mission.Mission.flight_plan`. How the exporters turn it into vehicle
+commands:
 
 * path point 0 (the start) is the home / take-off position: ``NAV_TAKEOFF`` to ``altitude_m``
   above it, then ``DO_CHANGE_SPEED`` to ``cruise_speed_mps``;
@@ -10,7 +13,7 @@ exporters turn it into vehicle commands:
 * the last point is ``NAV_LAND`` (open path) or ``NAV_RETURN_TO_LAUNCH`` (closed tour, the
   point being the start again).
 
-Sensor attribution (:meth:`Mission.from_plan`): a sensor whose plan entry says ``segment``
+Sensor attribution (:meth:`FlightPlan.from_plan`): a sensor whose plan entry says ``segment``
 ``k`` (first within range on the leg ``path[k] -> path[k+1]``) is served by whichever of the
 two ends of that leg is nearer to the sensor (ties: ``path[k+1]``), so a waypoint lists the
 sensors heard best from there. Without a segment, the leg nearest ``served_at`` (or the
@@ -27,7 +30,7 @@ import numpy as np
 
 from ...errors import InputError
 
-__all__ = ["MissionSensor", "Mission", "ROLE_TAKEOFF", "ROLE_WAYPOINT", "ROLE_LAND",
+__all__ = ["FlightPlanSensor", "FlightPlan", "ROLE_TAKEOFF", "ROLE_WAYPOINT", "ROLE_LAND",
            "ROLE_RETURN"]
 
 ROLE_TAKEOFF, ROLE_WAYPOINT, ROLE_LAND, ROLE_RETURN = "takeoff", "waypoint", "land", "return"
@@ -58,7 +61,7 @@ def _finite(v: Any, name: str) -> float:
 
 
 @dataclass(frozen=True)
-class MissionSensor:
+class FlightPlanSensor:
     """One sensor: id, planar position (CRS metres), WGS84 position, slant range (metres)."""
 
     id: str
@@ -83,7 +86,7 @@ class MissionSensor:
 
 
 @dataclass(frozen=True, eq=False)
-class Mission:
+class FlightPlan:
     """A flight path with the sensors it serves, ready for export.
 
     Parameters
@@ -94,7 +97,7 @@ class Mission:
         The same points in WGS84 degrees.
     serves : n tuples of sensor ids
         Sensors served at each path point (may be empty).
-    sensors : tuple of MissionSensor
+    sensors : tuple of FlightPlanSensor
     altitude_m : float
         Flight altitude above the take-off point (home), > 0.
     home_amsl_m : float
@@ -114,7 +117,7 @@ class Mission:
     lat: np.ndarray
     lon: np.ndarray
     serves: tuple[tuple[str, ...], ...]
-    sensors: tuple[MissionSensor, ...]
+    sensors: tuple[FlightPlanSensor, ...]
     altitude_m: float
     home_amsl_m: float = 0.0
     cruise_speed_mps: float = 10.0
@@ -160,10 +163,10 @@ class Mission:
         if x.size < 2:
             raise InputError("an open path needs at least a start and an end point", field="path")
         sensors = tuple(self.sensors)
-        by_id: dict[str, MissionSensor] = {}
+        by_id: dict[str, FlightPlanSensor] = {}
         for s in sensors:
-            if not isinstance(s, MissionSensor):
-                raise InputError(f"sensors must be MissionSensor, got {type(s).__name__}",
+            if not isinstance(s, FlightPlanSensor):
+                raise InputError(f"sensors must be FlightPlanSensor, got {type(s).__name__}",
                                  field="sensors")
             if s.id in by_id:
                 raise InputError(f"duplicate sensor id '{s.id}'", field="id")
@@ -242,7 +245,7 @@ class Mission:
         return np.concatenate([[0.0], np.cumsum(np.asarray(d, float))])
 
     def __repr__(self) -> str:
-        return (f"Mission(n={self.n}, closed={self.closed}, sensors={len(self.sensors)}, "
+        return (f"FlightPlan(n={self.n}, closed={self.closed}, sensors={len(self.sensors)}, "
                 f"altitude_m={self.altitude_m}, crs={self.crs!r})")
 
     # ------------------------------------------------------------------ from plan.json
@@ -250,7 +253,7 @@ class Mission:
     def from_plan(cls, plan: Mapping[str, Any], projection: Any, *,
                   altitude_m: float | None = None, home_amsl_m: float = 0.0,
                   cruise_speed_mps: float | None = None, name: str | None = None,
-                  firmware_type: int = 3, vehicle_type: int = 2) -> "Mission":
+                  firmware_type: int = 3, vehicle_type: int = 2) -> "FlightPlan":
         """Build a mission from dronemule's plan.json dict and the plan's LocalProjection.
 
         ``altitude_m`` and ``cruise_speed_mps`` default to the plan's ``parameters``
@@ -299,7 +302,7 @@ class Mission:
             raise InputError("'sensors' must be a list", field="sensors")
         n = path.shape[0]
         serves: list[list[str]] = [[] for _ in range(n)]
-        sensors: list[MissionSensor] = []
+        sensors: list[FlightPlanSensor] = []
         for j, s in enumerate(raw):
             if not isinstance(s, Mapping):
                 raise InputError(f"sensor {j} is not an object", field="sensors")
@@ -313,7 +316,7 @@ class Mission:
                 slat, slon = (float(v) for v in projection.to_latlon(sx, sy))
             r = s.get("range_m")
             rng = _finite(r, f"sensors[{j}].range_m") if r is not None else 0.0
-            sensors.append(MissionSensor(sid, sx, sy, slat, slon, rng))
+            sensors.append(FlightPlanSensor(sid, sx, sy, slat, slon, rng))
             k = _leg(s, j, path, shift, np.array([sx, sy]))
             if k is None:
                 continue
