@@ -8,23 +8,26 @@ Altitudes: path and waypoints use ``altitudeMode`` ``absolute`` (above mean sea 
 altitude = ``home_amsl_m`` + ``altitude_m`` (the mission flies at a constant height above home,
 so this is right whatever the terrain; with the default home AMSL 0 it is only right for home
 at sea level, as the Document's description says). Element ids are valid ``xs:ID`` values.
+Written with the standard library (:mod:`xml.etree.ElementTree`), so a plain install exports
+KML; text XML 1.0 cannot hold (control characters) is an :class:`~dronemule.errors.InputError`.
 """
 
 from __future__ import annotations
 
 import re
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from lxml import etree
-
+from ...errors import InputError
 from ...io.atomic import atomic_write_bytes
 from .flightplan import FlightPlan
 
-__all__ = ["SUFFIX", "KML_NS", "render", "write", "xml_id"]
+__all__ = ["SUFFIX", "KML_NS", "build", "render", "write", "xml_id"]
 
 SUFFIX = ".kml"
 KML_NS = "http://www.opengis.net/kml/2.2"
-_K = "{%s}" % KML_NS
+#: characters outside XML 1.0's Char production (C0 controls but tab/LF/CR, surrogates, ...)
+_NOT_XML = re.compile("[^\x09\x0a\x0d\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
 
 
 def xml_id(prefix: str, raw: str, used: set[str]) -> str:
@@ -38,11 +41,19 @@ def xml_id(prefix: str, raw: str, used: set[str]) -> str:
     return cand
 
 
-def _el(parent: etree._Element, tag: str, text: str | None = None, **attrs: str
-        ) -> etree._Element:
-    e = etree.SubElement(parent, _K + tag, **attrs)
+def _xml_text(text: str) -> str:
+    """``text`` unchanged, or an InputError if XML 1.0 cannot hold one of its characters."""
+    bad = _NOT_XML.search(text)
+    if bad:
+        raise InputError(f"KML export: text {text[:40]!r} holds character "
+                         f"U+{ord(bad.group()):04X}, which XML cannot hold")
+    return text
+
+
+def _el(parent: ET.Element, tag: str, text: str | None = None, **attrs: str) -> ET.Element:
+    e = ET.SubElement(parent, tag, {k: _xml_text(v) for k, v in attrs.items()})
     if text is not None:
-        e.text = text
+        e.text = _xml_text(text)
     return e
 
 
@@ -52,14 +63,14 @@ def _coord(lon: float, lat: float, alt: float | None = None) -> str:
     return f"{lon:.8f},{lat:.8f},{alt:.3f}"
 
 
-def _data(parent: etree._Element, pairs: list[tuple[str, str]]) -> None:
+def _data(parent: ET.Element, pairs: list[tuple[str, str]]) -> None:
     ext = _el(parent, "ExtendedData")
     for k, v in pairs:
         d = _el(ext, "Data", name=k)
         _el(d, "value", v)
 
 
-def _style(doc: etree._Element, sid: str, colour: str, *, line_width: float | None = None,
+def _style(doc: ET.Element, sid: str, colour: str, *, line_width: float | None = None,
            scale: float | None = None) -> None:
     st = _el(doc, "Style", id=sid)
     if scale is not None:
@@ -72,10 +83,14 @@ def _style(doc: etree._Element, sid: str, colour: str, *, line_width: float | No
         _el(ls, "width", f"{line_width:g}")
 
 
-def build(m: FlightPlan) -> etree._Element:
-    """The KML document as an lxml element tree root."""
+def build(m: FlightPlan) -> ET.Element:
+    """The KML document as an element tree root.
+
+    Tags are unqualified and the root carries ``xmlns`` = :data:`KML_NS`, so the serialised
+    document is in the KML 2.2 default namespace (parse :func:`render` for qualified names).
+    """
     used: set[str] = set()
-    root = etree.Element(_K + "kml", nsmap={None: KML_NS})
+    root = ET.Element("kml", xmlns=KML_NS)
     doc = _el(root, "Document", id=xml_id("mission", "", used))
     _el(doc, "name", m.name)
     amsl = m.altitude_amsl_m
@@ -134,7 +149,11 @@ def build(m: FlightPlan) -> etree._Element:
 
 
 def render(m: FlightPlan) -> bytes:
-    return etree.tostring(build(m), xml_declaration=True, encoding="UTF-8", pretty_print=True)
+    """The ``.kml`` file's bytes: UTF-8 with an XML declaration, indented by two spaces."""
+    root = build(m)
+    ET.indent(root, space="  ")
+    body = ET.tostring(root, encoding="unicode", short_empty_elements=False)
+    return ("<?xml version='1.0' encoding='UTF-8'?>\n" + body + "\n").encode("utf-8")
 
 
 def write(m: FlightPlan, path: str | Path) -> Path:
