@@ -17,7 +17,7 @@ from ..errors import DronemuleError
 #: process start, so that time limits can count the whole process
 T_PROCESS = time.perf_counter()
 
-_COMMANDS = ("plan", "demo", "cetsp", "range", "reproduce")
+_COMMANDS = ("plan", "demo", "cetsp", "range", "reproduce", "serve")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,316 @@
+"""The ASGI app of ``dronemule serve``: the page, its static files and the JSON API.
+
+API (every answer JSON, errors ``{"error": "..."}``):
+
+* ``POST /api/plans`` multipart: a ``sensors`` file and fields named after ``dronemule plan``'s
+  options (dashes as underscores) -> 202 ``{"id"}``; bad input 400 with the CLI's error line,
+  a body over ``--max-upload-mb`` 413.
+* ``GET /api/plans/{id}`` -> ``{"status": queued|running|done|failed|stopped, "progress",
+  "error", "plan", "map", "files", ...}``; 404 for an unknown id; 500 when the worker crashed.
+* ``POST /api/plans/{id}/stop``; ``GET /api/plans/{id}/files/{name}`` for the fixed names only.
+* The same under ``/api/ranges`` for ``optimize-range`` (plus ``"range"``: range.json), and
+  ``POST /api/preview`` (the sensors of a file, to pick start and end), ``GET /api/options``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlsplit
+
+from starlette.applications import Starlette
+from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import UploadFile
+from starlette.exceptions import HTTPException
+from starlette.middleware import Middleware
+from starlette.middleware.trustedhost import TrustedHostMiddleware
+from starlette.requests import Request
+from starlette.responses import FileResponse, JSONResponse, Response
+from starlette.routing import Route
+
+from ..errors import InputError
+from . import forms
+from .jobs import Job, JobManager
+
+__all__ = ["create_app", "LOOPBACK_HOSTS"]
+
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1", "[::1]")
+_STATIC_DIR = Path(__file__).resolve().parent / "static"
+_MEDIA = {".json": "application/json", ".plan": "application/json",
+          ".waypoints": "text/plain; charset=utf-8", ".csv": "text/csv; charset=utf-8",
+          ".kml": "application/vnd.google-earth.kml+xml", ".geojson": "application/geo+json",
+          ".png": "image/png", ".html": "text/html; charset=utf-8",
+          ".js": "text/javascript; charset=utf-8", ".css": "text/css; charset=utf-8"}
+_CSP = ("default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+        "img-src 'self' data: https://tile.openstreetmap.org; connect-src 'self'; "
+        "base-uri 'none'; form-action 'self'; frame-ancestors 'none'")
+
+
+def _static() -> dict[str, tuple[Path, str]]:
+    from ..plotting.html import ASSETS
+
+    files = {name: (path, _MEDIA[path.suffix]) for name, path in ASSETS.items()}
+    for name in ("index.html", "app.js", "app.css"):
+        p = _STATIC_DIR / name
+        files[name] = (p, _MEDIA[p.suffix])
+    return files
+
+
+class _TooLarge(Exception):
+    pass
+
+
+class _BodyLimit:
+    """413 for a request body over ``limit`` bytes (by Content-Length, or while reading)."""
+
+    def __init__(self, app: Any, limit: int) -> None:
+        self.app, self.limit = app, int(limit)
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] != "http" or scope["method"] not in ("POST", "PUT", "PATCH"):
+            await self.app(scope, receive, send)
+            return
+        mb = self.limit / 2 ** 20
+        too_large = JSONResponse({"error": f"the upload is larger than the limit of {mb:g} MB "
+                                           "(dronemule serve --max-upload-mb)"}, 413)
+        for k, v in scope.get("headers", ()):
+            if k == b"content-length":
+                try:
+                    if int(v) > self.limit:
+                        await too_large(scope, receive, send)
+                        return
+                except ValueError:
+                    pass
+        seen = 0
+        started = False
+
+        async def limited_receive() -> Any:
+            nonlocal seen
+            msg = await receive()
+            if msg["type"] == "http.request":
+                seen += len(msg.get("body", b""))
+                if seen > self.limit:
+                    raise _TooLarge
+            return msg
+
+        async def watched_send(msg: Any) -> None:
+            nonlocal started
+            if msg["type"] == "http.response.start":
+                started = True
+            await send(msg)
+
+        try:
+            await self.app(scope, limited_receive, watched_send)
+        except _TooLarge:
+            if not started:
+                await too_large(scope, receive, send)
+
+
+class _Headers:
+    """Security headers on every response (the page's scripts come from this server only)."""
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+
+        async def add(msg: Any) -> None:
+            if msg["type"] == "http.response.start":
+                h = list(msg.get("headers", []))
+                h += [(b"content-security-policy", _CSP.encode()),
+                      (b"x-content-type-options", b"nosniff"),
+                      (b"referrer-policy", b"no-referrer"), (b"cache-control", b"no-store")]
+                msg = {**msg, "headers": h}
+            await send(msg)
+
+        await self.app(scope, receive, add)
+
+
+def _error(status: int, message: str) -> JSONResponse:
+    return JSONResponse({"error": message}, status)
+
+
+def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path | None = None,
+               allowed_hosts: tuple[str, ...] | None = LOOPBACK_HOSTS,
+               kill_after: float = 30.0) -> Starlette:
+    """The Starlette app.
+
+    Parameters
+    ----------
+    jobs : int
+        Plans that run at once (child processes); more wait in a queue.
+    max_upload_mb : float
+        Largest request body accepted (413 above).
+    root : path, optional
+        Folder for uploads and job outputs (default: a new temporary folder, removed at exit).
+    allowed_hosts : tuple of str or None
+        ``Host`` header values accepted (loopback by default, against DNS rebinding); None
+        accepts any host (binding to a non-loopback address).
+    """
+    static = _static()
+    own_root = root is None
+    root_dir = Path(tempfile.mkdtemp(prefix="dronemule-serve-")) if own_root else Path(root)
+    root_dir.mkdir(parents=True, exist_ok=True)
+    manager = JobManager(root_dir, max_running=jobs, kill_after=kill_after)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: Starlette):  # noqa: ANN202
+        await manager.start()
+        try:
+            yield
+        finally:
+            await manager.close()
+
+    def same_origin(request: Request) -> bool:
+        origin = request.headers.get("origin")
+        if not origin or origin == "null":
+            return origin != "null"
+        return urlsplit(origin).netloc == request.headers.get("host", "")
+
+    async def read_upload(request: Request) -> tuple[str, bytes, dict[str, str]]:
+        form = await request.form(max_files=1, max_fields=200, max_part_size=1024 * 1024)
+        try:
+            f = form.get("sensors")
+            if not isinstance(f, UploadFile):
+                raise InputError("a sensors file is required", field="sensors")
+            display = forms.safe_display_name(f.filename)
+            data = await f.read()
+            fields: dict[str, str] = {}
+            for k, v in form.multi_items():
+                if k == "sensors":
+                    continue
+                if not isinstance(v, str):
+                    raise InputError("only the sensors field may be a file", field=str(k)[:60])
+                if k in fields:
+                    raise InputError("given twice", field=str(k)[:60])
+                fields[k] = v
+        finally:
+            await form.close()
+        return display, data, fields
+
+    def store(display: str, data: bytes, suffix: str) -> tuple[Path, Path]:
+        workdir = manager.new_workdir()
+        stored = workdir / f"sensors{suffix}"
+        stored.write_bytes(data)
+        return workdir, stored
+
+    async def create(request: Request, kind: str) -> Response:
+        if not same_origin(request):
+            return _error(403, "cross-origin request refused")
+        workdir = None
+        try:
+            display, data, fields = await read_upload(request)
+            suffix = forms.upload_suffix(display)
+            argv = forms.form_to_argv(kind, fields)
+            workdir, stored = await run_in_threadpool(store, display, data, suffix)
+            info = await run_in_threadpool(forms.validate, kind, stored, display, argv)
+            if kind == "plan" and info["geographic"] and info["altitude"] > 0 and \
+                    not info.get("export"):
+                argv.append("--export=all")  # geographic input gets every export
+        except InputError as exc:
+            if workdir is not None:
+                shutil.rmtree(workdir, ignore_errors=True)
+            return _error(400, " ".join(str(exc).split()))
+        job = manager.submit(Job(kind, workdir, stored, display, argv, info))
+        return JSONResponse({"id": job.id, "status": job.status}, 202)
+
+    def job_or_404(request: Request, kind: str) -> Job:
+        job = manager.get(request.path_params["job_id"], kind)
+        if job is None:
+            raise HTTPException(404, "no such job")
+        return job
+
+    async def status(request: Request, kind: str) -> Response:
+        job = job_or_404(request, kind)
+        body = await run_in_threadpool(job.to_api)
+        return JSONResponse(body, 500 if job.crashed else 200)
+
+    async def stop(request: Request, kind: str) -> Response:
+        if not same_origin(request):
+            return _error(403, "cross-origin request refused")
+        job = job_or_404(request, kind)
+        manager.stop(job)
+        return JSONResponse({"id": job.id, "status": job.status})
+
+    async def file(request: Request, kind: str) -> Response:
+        job = job_or_404(request, kind)
+        p = job.file(request.path_params["name"])
+        if p is None:
+            raise HTTPException(404, "no such file")
+        return FileResponse(p, media_type=_MEDIA.get(p.suffix, "application/octet-stream"),
+                            filename=p.name, content_disposition_type="attachment")
+
+    async def preview(request: Request) -> Response:
+        if not same_origin(request):
+            return _error(403, "cross-origin request refused")
+        workdir = None
+        try:
+            display, data, fields = await read_upload(request)
+            suffix = forms.upload_suffix(display)
+            r = fields.get("range", "").strip()
+            try:
+                range_m = float(r) if r else None
+            except ValueError:
+                raise InputError(f"expected a number, got {r[:40]!r}", field="range") from None
+            workdir, stored = await run_in_threadpool(store, display, data, suffix)
+            body = await run_in_threadpool(forms.preview, stored, display, range_m)
+        except InputError as exc:
+            return _error(400, " ".join(str(exc).split()))
+        finally:
+            if workdir is not None:
+                shutil.rmtree(workdir, ignore_errors=True)
+        return JSONResponse(body)
+
+    async def options(request: Request) -> Response:
+        body = await run_in_threadpool(lambda: {k: forms.options(k) for k in forms.COMMANDS})
+        return JSONResponse(body)
+
+    async def static_file(request: Request) -> Response:
+        entry = static.get(request.path_params["name"])
+        if entry is None:
+            raise HTTPException(404, "no such file")
+        from ..plotting.html import ASSETS, asset_text
+
+        p, media = entry
+        name = request.path_params["name"]
+        text = asset_text(name) if name in ASSETS else p.read_text("utf-8")
+        return Response(text, media_type=media)
+
+    async def index(request: Request) -> Response:
+        p, media = static["index.html"]
+        return Response(p.read_text("utf-8"), media_type=media)
+
+    async def http_error(request: Request, exc: Exception) -> Response:
+        assert isinstance(exc, HTTPException)
+        return _error(exc.status_code, str(exc.detail))
+
+    def bind(fn: Any, kind: str) -> Any:
+        async def endpoint(request: Request) -> Response:
+            return await fn(request, kind)
+        return endpoint
+
+    routes = [Route("/", index), Route("/static/{name}", static_file),
+              Route("/api/options", options), Route("/api/preview", preview, methods=["POST"])]
+    for kind, base in (("plan", "/api/plans"), ("range", "/api/ranges")):
+        routes += [Route(base, bind(create, kind), methods=["POST"]),
+                   Route(base + "/{job_id}", bind(status, kind)),
+                   Route(base + "/{job_id}/stop", bind(stop, kind), methods=["POST"]),
+                   Route(base + "/{job_id}/files/{name}", bind(file, kind))]
+    middleware = [Middleware(_Headers),
+                  Middleware(_BodyLimit, limit=int(max_upload_mb * 2 ** 20))]
+    if allowed_hosts is not None:
+        middleware.insert(0, Middleware(TrustedHostMiddleware,
+                                        allowed_hosts=[h.strip("[]") for h in allowed_hosts]
+                                        + list(allowed_hosts)))
+    app = Starlette(routes=routes, middleware=middleware, lifespan=lifespan,
+                    exception_handlers={HTTPException: http_error})
+    app.state.manager = manager
+    app.state.root = root_dir
+    return app
+

@@ -1,0 +1,335 @@
+"""Planning jobs of the web app: each one a child process of the command line, a bounded
+number at once.
+
+A job runs ``dronemule plan SENSORS ... --output JOBDIR/out`` (or ``optimize-range``) as a
+child process in its own session, so its files are exactly the CLI's, the server's event loop
+never plans, and a crash of the planner cannot take the server down. The child's stderr gives
+the progress line (``best: T s  best L  iteration I``) and the one ``error:`` line; Stop sends
+SIGINT, on which ``dronemule plan`` writes the best plan found so far (a child that does not
+end within ``kill_after`` seconds is killed).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import re
+import secrets
+import shutil
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from .forms import COMMANDS, public_message
+
+__all__ = ["Job", "JobManager", "PLAN_FILES", "RANGE_FILES", "CHILD"]
+
+#: files a plan job may offer, the only names GET .../files/{name} serves
+PLAN_FILES = ("plan.json", "plan.plan", "plan.waypoints", "plan.kml", "plan.geojson",
+              "plan.csv", "plan.png", "plan.html")
+RANGE_FILES = ("range.json", "range_curve.csv", "range.png", "plan.json", "plan.png",
+               "plan.html")
+
+#: the child: the dronemule console entry point, with the non-terminal progress line once a
+#: second instead of every 5 s (the page shows it live); nothing else differs from the CLI
+CHILD = """\
+import sys
+try:
+    import dronemule.progress as _p
+    _init = _p.ProgressPrinter.__init__
+    def _every_second(self, *a, **k):
+        _init(self, *a, **k)
+        self.every = min(self.every, 1.0)
+    _p.ProgressPrinter.__init__ = _every_second
+except Exception:
+    pass
+from dronemule.cli import main
+sys.exit(main())
+"""
+
+_PROGRESS = re.compile(r"^\w+: +[\d.]+ s +best ")
+_KEEP_LINES = 30
+
+
+class Job:
+    """One planning job: its folder, arguments, state and the child's last words."""
+
+    def __init__(self, kind: str, workdir: Path, stored: Path, display: str,
+                 argv: list[str], info: dict[str, Any] | None = None) -> None:
+        self.id = secrets.token_hex(8)
+        self.kind = kind
+        self.workdir = workdir
+        self.stored = stored
+        self.display = display
+        self.argv = list(argv)
+        self.info = dict(info or {})
+        self.status = "queued"
+        self.progress = ""
+        self.error: str | None = None
+        self.crashed = False
+        self.warnings: list[str] = []
+        self.message = ""
+        self.lines: list[str] = []
+        self.proc: asyncio.subprocess.Process | None = None
+        self.stop_requested = False
+        self.created = time.time()
+        self.started: float | None = None
+        self.finished: float | None = None
+        self.returncode: int | None = None
+        self._result: dict[str, Any] | None = None
+
+    @property
+    def out(self) -> Path:
+        """Folder the child writes its files into."""
+        return self.workdir / "out"
+
+    @property
+    def file_names(self) -> tuple[str, ...]:
+        """The fixed list of files this kind of job may offer."""
+        return PLAN_FILES if self.kind == "plan" else RANGE_FILES
+
+    def cli_argv(self) -> list[str]:
+        """Arguments of the child after ``python -c CHILD``."""
+        return [COMMANDS[self.kind][0], str(self.stored), *self.argv, f"--output={self.out}"]
+
+    def file(self, name: str) -> Path | None:
+        """The file ``name`` if it is one of :attr:`file_names` and was written, else None."""
+        if name not in self.file_names or self.status not in ("done", "stopped"):
+            return None
+        p = self.out / self.file_names[self.file_names.index(name)]
+        return p if p.is_file() else None
+
+    def _text(self, line: str) -> str:
+        """A line of the child's output without the server's folder names."""
+        text = public_message(line, self.stored, self.display)
+        return text.replace(str(self.out) + os.sep, "").replace(str(self.workdir), ".")
+
+    def feed(self, line: str) -> None:
+        """One line of the child's stderr."""
+        line = line.strip()
+        if not line:
+            return
+        if _PROGRESS.match(line):
+            self.progress = line
+            return
+        if line.startswith("warning:"):
+            self.warnings.append(self._text(line[len("warning:"):].strip()))
+            del self.warnings[:-20]
+            return
+        self.lines.append(line)
+        del self.lines[:-_KEEP_LINES]
+
+    def finish(self, rc: int, killed_on_stop: bool = False) -> None:
+        """Set the final state from the child's exit code."""
+        self.returncode = rc
+        self.finished = time.time()
+        errors = [ln for ln in self.lines if ln.startswith("error:")]
+        last_error = self._text(errors[-1][len("error:"):].strip()) if errors else None
+        if rc == 0:
+            if (self.out / "plan.json").is_file() or (self.out / "range.json").is_file():
+                self.status = "stopped" if self.stop_requested else "done"
+            else:
+                self.status, self.error = "failed", "the planner ended without writing a plan"
+        elif rc in (2, 3):
+            self.status, self.error = "failed", last_error or f"the planner exited with {rc}"
+        elif self.stop_requested and (rc == 130 or killed_on_stop or rc == -signal.SIGINT):
+            self.status, self.error = "stopped", "stopped before a plan was written"
+        else:
+            how = (f"killed by signal {signal.Signals(-rc).name}" if rc < 0 else
+                   f"exit code {rc}")
+            tail = last_error or (self._text(self.lines[-1]) if self.lines else "")
+            self.status, self.crashed = "failed", True
+            self.error = f"the planner process crashed ({how})" + (f": {tail}" if tail else "")
+
+    def result(self) -> dict[str, Any]:
+        """plan.json (and range.json) with the map data, read once the job has ended."""
+        if self._result is not None:
+            return self._result
+        res: dict[str, Any] = {"plan": None, "map": None, "range": None}
+        if self.status in ("done", "stopped"):
+            from ..plotting.html import map_data
+
+            try:
+                if (self.out / "range.json").is_file():
+                    res["range"] = json.loads((self.out / "range.json").read_text("utf-8"))
+                if (self.out / "plan.json").is_file():
+                    res["plan"] = json.loads((self.out / "plan.json").read_text("utf-8"))
+                    title = None
+                    if res["range"] and res["range"].get("r_star_m") is not None:
+                        title = f"plan at r* = {res['range']['r_star_m']:,.0f} m"
+                    res["map"] = map_data(res["plan"], title=title)
+            except (OSError, ValueError) as exc:
+                self.status, self.crashed = "failed", True
+                self.error = f"cannot read the planner's output: {exc}"
+        if self.finished is not None:
+            self._result = res
+        return res
+
+    def to_api(self) -> dict[str, Any]:
+        """The JSON the API answers for this job."""
+        res = self.result() if self.finished is not None else {"plan": None, "map": None,
+                                                               "range": None}
+        files = [n for n in self.file_names if self.file(n) is not None]
+        out = {"id": self.id, "kind": self.kind, "status": self.status,
+               "progress": self.progress, "error": self.error, "warnings": self.warnings,
+               "message": self.message, "files": files, "input": self.display,
+               "elapsed_s": None if self.started is None else
+               round((self.finished or time.time()) - self.started, 1),
+               "plan": res["plan"], "map": res["map"]}
+        if self.kind == "range":
+            out["range"] = res["range"]
+        return out
+
+
+class JobManager:
+    """Runs at most ``max_running`` jobs at once; the others wait in a queue."""
+
+    def __init__(self, root: Path, max_running: int = 1, keep: int = 50,
+                 kill_after: float = 30.0) -> None:
+        self.root = Path(root)
+        self.max_running = max(1, int(max_running))
+        self.keep = max(1, int(keep))
+        self.kill_after = kill_after
+        self.jobs: dict[str, Job] = {}
+        self._queue: asyncio.Queue[Job] | None = None
+        self._workers: list[asyncio.Task[None]] = []
+
+    def new_workdir(self) -> Path:
+        """A fresh, server-named folder for one job (its upload and its output)."""
+        d = self.root / f"job-{secrets.token_hex(6)}"
+        (d / "out").mkdir(parents=True)
+        return d
+
+    async def start(self) -> None:
+        """Start the worker tasks (in the server's event loop)."""
+        self._queue = asyncio.Queue()
+        self._workers = [asyncio.create_task(self._worker()) for _ in range(self.max_running)]
+
+    async def close(self) -> None:
+        """Kill running children, stop the workers and remove every job folder."""
+        for job in self.jobs.values():
+            if job.proc is not None and job.proc.returncode is None:
+                _kill(job.proc)
+        for w in self._workers:
+            w.cancel()
+        for w in self._workers:
+            try:
+                await w
+            except (asyncio.CancelledError, Exception):  # noqa: BLE001 - shutting down
+                pass
+        shutil.rmtree(self.root, ignore_errors=True)
+
+    def submit(self, job: Job) -> Job:
+        """Queue a job."""
+        assert self._queue is not None, "JobManager.start() first"
+        self.jobs[job.id] = job
+        self._queue.put_nowait(job)
+        self._prune()
+        return job
+
+    def get(self, job_id: str, kind: str | None = None) -> Job | None:
+        """The job with this id (of this kind), or None."""
+        job = self.jobs.get(job_id)
+        return job if job is not None and (kind is None or job.kind == kind) else None
+
+    def stop(self, job: Job) -> None:
+        """Stop a job: a queued one never starts; a running one gets SIGINT (keeps the best)."""
+        if job.finished is not None or job.stop_requested:
+            return
+        job.stop_requested = True
+        if job.status == "queued":
+            job.status, job.error, job.finished = "stopped", "stopped before it started", \
+                time.time()
+            return
+        if job.proc is not None and job.proc.returncode is None:
+            try:
+                job.proc.send_signal(signal.SIGINT)
+            except ProcessLookupError:
+                pass
+
+    def _prune(self) -> None:
+        ended = sorted((j for j in self.jobs.values() if j.finished is not None),
+                       key=lambda j: j.finished or 0.0)
+        while len(self.jobs) > self.keep and ended:
+            old = ended.pop(0)
+            self.jobs.pop(old.id, None)
+            shutil.rmtree(old.workdir, ignore_errors=True)
+
+    async def _worker(self) -> None:
+        assert self._queue is not None
+        while True:
+            job = await self._queue.get()
+            try:
+                if job.status == "queued":
+                    await self._run(job)
+            except asyncio.CancelledError:
+                raise
+            except Exception as exc:  # noqa: BLE001 - a job's failure never ends the worker
+                job.status, job.crashed = "failed", True
+                job.error = f"the job could not run: {type(exc).__name__}: {exc}"
+                job.finished = time.time()
+            finally:
+                self._queue.task_done()
+
+    async def _run(self, job: Job) -> None:
+        job.status, job.started = "running", time.time()
+        proc = await asyncio.create_subprocess_exec(
+            sys.executable, "-c", CHILD, *job.cli_argv(), cwd=str(job.workdir),
+            stdin=asyncio.subprocess.DEVNULL, stdout=asyncio.subprocess.PIPE,
+            stderr=asyncio.subprocess.PIPE, start_new_session=True, env=dict(os.environ))
+        job.proc = proc
+        if job.stop_requested:
+            proc.send_signal(signal.SIGINT)
+        killer = asyncio.create_task(self._kill_if_stuck(job))
+        try:
+            out, _ = await asyncio.gather(proc.stdout.read(), _read_lines(proc.stderr, job.feed))
+            job.message = job._text(out.decode("utf-8", "replace").strip().splitlines()[-1]) \
+                if out.strip() else ""
+            rc = await proc.wait()
+        except asyncio.CancelledError:
+            _kill(proc)
+            raise
+        finally:
+            killer.cancel()
+        job.finish(rc, killed_on_stop=getattr(job, "_killed", False))
+
+    async def _kill_if_stuck(self, job: Job) -> None:
+        while job.proc is not None and job.proc.returncode is None:
+            await asyncio.sleep(0.5)
+            if job.stop_requested:
+                await asyncio.sleep(self.kill_after)
+                if job.proc.returncode is None:
+                    job._killed = True  # type: ignore[attr-defined]
+                    _kill(job.proc)
+                return
+
+
+async def _read_lines(stream: asyncio.StreamReader, feed: Any) -> None:
+    """Feed every line of a stream, split at CR or LF (progress lines may use either)."""
+    buf = ""
+    while True:
+        chunk = await stream.read(4096)
+        if not chunk:
+            break
+        buf += chunk.decode("utf-8", "replace")
+        parts = re.split(r"[\r\n]", buf)
+        buf = parts.pop()
+        for p in parts:
+            feed(p)
+        if len(buf) > 65536:  # a runaway line: keep its end only
+            buf = buf[-4096:]
+    if buf:
+        feed(buf)
+
+
+def _kill(proc: asyncio.subprocess.Process) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        try:
+            proc.kill()
+        except ProcessLookupError:
+            pass
