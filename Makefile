@@ -11,6 +11,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test]'
 	$(BIN)/python -m dronemule.warmup
+	bash scripts/install-browser.sh
 	touch $(STAMP)
 
 setup: $(STAMP)
