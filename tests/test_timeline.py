@@ -305,6 +305,10 @@ def test_properties(case, K, V):
         more = schedule(path, centers, radii, T, V, K + 1)
         if more.exact:
             assert more.hold_total_s <= tl.hold_total_s + 1e-9
+    # tiny upload times: valid, and never more hold than the uploads themselves
+    tiny = schedule(path, centers, radii, T * 1e-9, V, K)
+    assert_valid(tiny, centers, radii, T * 1e-9)
+    assert tiny.hold_total_s <= 1e-9 * T.sum() + 1e-15
     # no upload time: no hold, same path
     z = schedule(path, centers, radii, 0.0, V, K)
     assert z.hold_total_s == 0 and np.array_equal(z.path, np.asarray(path, float))

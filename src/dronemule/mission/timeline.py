@@ -714,8 +714,10 @@ def schedule(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, upload_s: Ar
     win = np.zeros((n, 2))
     for mem, span_lo in gdata:
         off = csum[np.searchsorted(hold_pos, span_lo, side="left")]
+        # b = a + T on the group's clock first, exactly as the chains were solved, so that a
+        # window that starts when its predecessor ends does so to the last bit
+        win[mem, 1] = (win_local[mem] + tt[mem]) + off
         win[mem, 0] = win_local[mem] + off
-    win[:, 1] = win[:, 0] + tt
     zero = np.flatnonzero(tt == 0)
     if zero.size:
         off = csum[np.searchsorted(hold_pos, alpha[zero], side="left")]

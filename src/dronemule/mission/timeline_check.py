@@ -5,7 +5,8 @@ reference note ``shared/reference/mission-timeline.md`` alone). Given the path, 
 speed and the schedule, it rebuilds ``p(t)`` and checks, for every sensor:
 
 * its window is finite, inside ``[0, duration]`` and at least ``T_n`` long (relative tolerance
-  1e-9: ``t_end - t_start >= T_n (1 - 1e-9)``);
+  1e-9, plus 4 units in the last place of the time stamps, which matter only for tiny ``T_n``
+  late in a long flight: ``t_end - t_start >= T_n (1 - 1e-9) - 4 ulp(t_end)``);
 * the UAV is within range for the whole window: positions are computed at ``samples`` evenly
   spaced times, the two end points and every time in the window at which the UAV reaches or
   leaves a vertex. Between those times the UAV moves on a straight line (or hovers), and a disk
@@ -132,7 +133,7 @@ def check_timeline(path: ArrayLike, holds_s: ArrayLike, speed_mps: float, center
         if b < a:
             probs.append(f"{who}: window ends at {b} before it starts at {a}")
             continue
-        if b - a < need[i] * (1.0 - REL_LEN):
+        if b - a < need[i] * (1.0 - REL_LEN) - 4.0 * float(np.spacing(max(abs(a), abs(b)))):
             probs.append(f"{who}: window of {b - a:.6g} s is shorter than the {need[i]:.6g} s "
                          f"its upload needs")
         tol_t = 1e-12 * max(1.0, duration)
