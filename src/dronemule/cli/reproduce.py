@@ -31,7 +31,8 @@ def register(sub: Any) -> None:
     p.add_argument("--workers", type=int, default=None, metavar="W",
                    help="local worker processes (default: all cores; 1 = no pool)")
     p.add_argument("--dask", default=None, metavar="ADDRESS",
-                   help="run the trials on an existing Dask cluster, e.g. tcp://host:8786")
+                   help="run the trials on an existing Dask cluster, e.g. tcp://host:8786 "
+                        "(optional extra: pip install 'dronemule[dask]')")
     p.add_argument("--iterations", type=int, default=None, metavar="N",
                    help="route-search iterations per range for the 'best' method (default "
                         "100; deterministic)")
@@ -76,6 +77,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"--trials must be >= 1, got {args.trials}")
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
+    if args.dask is not None:
+        from ..experiments.runner import require_distributed
+        require_distributed()            # the optional extra first: no trial runs without it
     if args.dask is not None and not _ADDRESS.match(args.dask.strip()):
         raise InputError(f"--dask expects a scheduler address like tcp://host:8786, "
                          f"got {args.dask!r}")

@@ -21,9 +21,23 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from ..errors import InputError
 from .trials import run_trial, trial_key
 
-__all__ = ["TrialCache", "RunStats", "run_trials"]
+__all__ = ["DASK_INSTALL", "TrialCache", "RunStats", "require_distributed", "run_trials"]
+
+#: how to get the optional Dask support (``distributed`` is not a default dependency)
+DASK_INSTALL = "pip install 'dronemule[dask]'"
+
+
+def require_distributed() -> Any:
+    """The ``distributed`` module, or an InputError naming the ``dask`` extra to install."""
+    try:
+        import distributed
+    except ImportError:
+        raise InputError(f"running trials on Dask (--dask) needs the optional Dask support, "
+                         f"which is not installed: {DASK_INSTALL}") from None
+    return distributed
 
 
 class TrialCache:
@@ -163,7 +177,8 @@ def _run_pool(todo, workers: int, func, done) -> None:
 
 
 def _run_dask(todo, dask: Any, func, done) -> None:
-    from distributed import Client, as_completed
+    distributed = require_distributed()
+    Client, as_completed = distributed.Client, distributed.as_completed
 
     own = isinstance(dask, str)
     client = Client(dask) if own else dask
