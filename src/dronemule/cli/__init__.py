@@ -29,7 +29,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``dronemule`` parser with every available sub-command."""
+    """The ``dronemule`` parser with every sub-command of ``_COMMANDS``."""
     from .. import __version__
 
     parser = _Parser(prog="dronemule", description="Plan UAV data-collection flights over IoT "
@@ -37,13 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"dronemule {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in _COMMANDS:
-        try:
-            mod = importlib.import_module(f".{name}", __name__)
-        except ModuleNotFoundError as exc:  # a command whose module is not there yet
-            if exc.name and exc.name.endswith(f"cli.{name}"):
-                continue
-            raise
-        mod.register(sub)
+        importlib.import_module(f".{name}", __name__).register(sub)
     return parser
 
 
