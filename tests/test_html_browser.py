@@ -1,0 +1,184 @@
+"""plan.html in a real headless Chromium, opened from file:// with no network.
+
+The demo's page must draw every region, sensor, waypoint and the path (SVG in Leaflet's
+overlay pane, counted against plan.json, and placed where plan.json says up to one scale and
+offset), log no console error and load nothing from outside; a hostile sensor id shows as text;
+a geographic plan falls back to a plain background when the tiles cannot load.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from browser import (chromium, circle_centre, console_errors, overlay_paths, polyline_points,
+                     require_browser, wait_for)
+from dronemule.cli import main
+
+pytestmark = pytest.mark.timeout(240)
+
+XSS = "<img src=x onerror=alert(1)>"
+BREAKOUT = "</script><script>window.__pwned=1</script><!--"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _browser_present():
+    require_browser()
+
+
+def _run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    return out
+
+
+def _tooltips(driver) -> list[str]:
+    """Text of the open tooltips (textContent: also where the box leaves the viewport)."""
+    return driver.execute_script(
+        "return Array.from(document.querySelectorAll('.leaflet-tooltip-pane .leaflet-tooltip'))"
+        ".map(t => t.textContent);")
+
+
+def _open(driver, path: Path, wait_cls: str = "dm-sensor"):
+    driver.get(path.resolve().as_uri())
+    wait_for(lambda: overlay_paths(driver, wait_cls), 30, f"{wait_cls} drawn")
+
+
+def test_demo_plan_html_offline(tmp_path, capsys):
+    out = tmp_path / "demo"
+    _run(["demo", "--output", out, "--time-limit", 1], capsys)
+    doc = json.loads((out / "plan.json").read_text())
+    page = (out / "plan.html").read_text(encoding="utf-8")
+    assert "<script src=" not in page and "<link rel=\"stylesheet\"" not in page  # inlined
+    with chromium() as d:
+        _open(d, out / "plan.html", "dm-track")
+        sensors = overlay_paths(d, "dm-sensor")
+        regions = overlay_paths(d, "dm-region")
+        waypoints = overlay_paths(d, "dm-waypoint")
+        tracks = overlay_paths(d, "dm-track")
+        assert len(sensors) == len(doc["sensors"]) == 8
+        assert len(regions) == sum(s["range_m"] > 0 for s in doc["sensors"])
+        assert len(waypoints) == len(doc["path"]) - 2
+        assert len(tracks) == 1
+        assert len(overlay_paths(d, "dm-start")) == len(overlay_paths(d, "dm-end")) == 1
+        # the drawing is plan.json up to one scale and offset (y flipped: screen y grows down)
+        px = np.array(polyline_points(tracks[0]))
+        xy = np.array(doc["path"], float)
+        assert px.shape == xy.shape
+        A = np.column_stack([xy[:, 0], np.ones(len(xy))])
+        sx, *_ = np.linalg.lstsq(A, px[:, 0], rcond=None)
+        sy, *_ = np.linalg.lstsq(np.column_stack([-xy[:, 1], np.ones(len(xy))]), px[:, 1],
+                                 rcond=None)
+        assert sx[0] > 0 and sx[0] == pytest.approx(sy[0], rel=1e-3)
+        to_px = lambda p: (sx[0] * p[0] + sx[1], sy[0] * -p[1] + sy[1])  # noqa: E731
+        np.testing.assert_allclose(px, [to_px(p) for p in xy], atol=1.0)
+        np.testing.assert_allclose([circle_centre(w) for w in waypoints],
+                                   [to_px(p) for p in xy[1:-1]], atol=1.0)
+        got = sorted(circle_centre(s) for s in sensors)
+        want = sorted(to_px((s["x"], s["y"])) for s in doc["sensors"])
+        np.testing.assert_allclose(got, want, atol=1.0)
+        # summary box: method and length from plan.json; a scale bar in metres
+        summary = d.find_element("css selector", ".dm-summary").text
+        assert doc["method"] in summary and f"{doc['length_m'] / 1000:,.3f} km" in summary
+        assert "8 of 8" in summary
+        assert d.find_element("css selector", ".leaflet-control-scale-line").text.endswith("km")
+        # offline: nothing but the page itself was loaded; no console error
+        loaded = d.execute_script(
+            "return performance.getEntriesByType('resource').map(e => e.name);")
+        assert [u for u in loaded if not u.startswith(("data:", "file:"))] == []
+        assert console_errors(d) == []
+
+
+def test_tooltips_and_hostile_ids_render_as_text(tmp_path, capsys):
+    from selenium.common.exceptions import NoAlertPresentException
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    ids = [XSS, BREAKOUT, "plain"]
+    f = tmp_path / "x.csv"
+    f.write_text("id,x,y\n" + "".join(f"{i},{x},{y}\n" for i, (x, y) in
+                                      zip(ids, [(2000, 3000), (6000, 500), (9000, 2500)])))
+    out = tmp_path / "o"
+    _run(["plan", f, "--range", 800, "--start", "0,0", "--end", "10000,0", "--method", "exact",
+          "--output", out], capsys)
+    doc = json.loads((out / "plan.json").read_text())
+    assert [s["id"] for s in doc["sensors"]] == ids
+    with chromium() as d:
+        _open(d, out / "plan.html")
+        assert d.execute_script("return window.__pwned === undefined")
+        assert d.execute_script("return document.querySelectorAll('img').length") == 0
+        markers = d.find_elements("css selector", ".leaflet-overlay-pane path.dm-sensor")
+        assert len(markers) == 3
+        texts = []
+        for m in markers:
+            ActionChains(d).move_to_element(m).perform()
+            texts += wait_for(lambda: _tooltips(d), 10, "a tooltip")
+            ActionChains(d).move_by_offset(0, 60).perform()
+        for sid in ids:
+            assert any(f"sensor {sid}" in t for t in texts), (sid, texts)
+        # the tooltip rows: range, served at (a waypoint, the start or the end)
+        assert all("range800 m" in t and "served atwaypoint" in t for t in texts
+                   if t.startswith("sensor ")), texts
+        assert d.execute_script("return document.querySelectorAll('img').length") == 0
+        assert d.execute_script("return window.__pwned === undefined")
+        with pytest.raises(NoAlertPresentException):
+            d.switch_to.alert.text  # noqa: B018 - raises when no alert is open
+        assert console_errors(d) == []
+
+
+def test_waypoint_tooltip_holds_and_serves(tmp_path):
+    """Fields added by other features (holds_s, schedule) appear when present."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    from dronemule.plotting.html import write_plan_html
+
+    doc = {"method": "best", "length_m": 2000.0, "start": [0, 0], "end": [2000, 0],
+           "path": [[0, 0], [1000, 50], [2000, 0]], "holds_s": [0, 12.5, 0],
+           "duration_s": 132.5, "speed_mps": 16.0,
+           "schedule": [{"id": "s1", "t_start_s": 60.0, "t_end_s": 72.5, "channel": 0}],
+           "sensors": [{"id": "s1", "x": 1000, "y": 100, "range_m": 80, "segment": 0,
+                        "served_at": [990, 49.5]}], "parameters": {"altitude_m": 0}}
+    write_plan_html(doc, tmp_path / "plan.html")
+    with chromium() as d:
+        _open(d, tmp_path / "plan.html", "dm-waypoint")
+        wp = d.find_element("css selector", ".leaflet-overlay-pane path.dm-waypoint")
+        assert "dm-hold" in wp.get_attribute("class")
+        ActionChains(d).move_to_element(wp).perform()
+        tip = wait_for(lambda: _tooltips(d), 10, "the waypoint tooltip")[-1]
+        assert "waypoint 1" in tip and "12.5 s" in tip and "s1" in tip
+        ActionChains(d).move_by_offset(0, 80).perform()
+        s = d.find_element("css selector", ".leaflet-overlay-pane path.dm-sensor")
+        ActionChains(d).move_to_element(s).perform()
+        tip = wait_for(lambda: [t for t in _tooltips(d) if "sensor" in t], 10, "sensor tip")[-1]
+        assert "waypoint 1" in tip and "60 s to 72.5 s" in tip and "channel 0" in tip
+        summary = d.find_element("css selector", ".dm-summary").text
+        assert "2 min 12 s" in summary and "16.00 m/s" in summary
+        assert console_errors(d) == []
+
+
+def test_geographic_plan_falls_back_to_plain_background(tmp_path, capsys):
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_geo_cli import geojson_deployment
+
+    f = tmp_path / "farm.geojson"
+    feats = geojson_deployment(f)
+    out = tmp_path / "m"
+    _run(["plan", f, "--range", 600, "--altitude", 60, "--start", "-38.15,144.30", "--end",
+          "-38.10,144.42", "--method", "exact", "--output", out], capsys)
+    page = (out / "plan.html").read_text(encoding="utf-8")
+    # OSM's required attribution goes with the tile layer
+    assert "https://www.openstreetmap.org/copyright" in page
+    with chromium() as d:  # every host but loopback resolves to nothing: tiles fail
+        _open(d, out / "plan.html", "dm-track")
+        assert len(overlay_paths(d, "dm-sensor")) == len(feats)
+        note = wait_for(lambda: d.execute_script(
+            "var n = document.querySelector('.dm-note'); return n && n.textContent;"), 30,
+            "the offline note")
+        assert "plain background" in note
+        assert d.execute_script("return document.querySelectorAll('.leaflet-tile').length") \
+            == 0
+        assert d.find_element("css selector", ".leaflet-control-scale-line").text

@@ -1,0 +1,410 @@
+"""``dronemule serve``: the JSON API (Starlette's TestClient) and the page in a real headless
+Chromium against a server started as ``dronemule serve --port 0`` in a child process.
+
+Plans are checked without the code under test: exports with the export tests' readers
+(MAVSDK's and pymavlink's), coverage with shapely (tests/checks.py) and pyproj's geodesics.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from browser import chromium, console_errors, overlay_paths, require_browser, wait_for  # noqa: E402
+from checks import reaches_all  # noqa: E402
+from dronemule.cli import main  # noqa: E402
+
+pytestmark = pytest.mark.timeout(300)
+XSS = "<img src=x onerror=alert(1)>"
+GEO = dict(range="600", altitude="60", start="-38.15,144.30", end="-38.10,144.42")
+
+
+def _csv(path: Path, rows, header="id,x,y") -> Path:
+    path.write_text(header + "\n" + "".join(",".join(map(str, r)) + "\n" for r in rows))
+    return path
+
+
+def _metric(path: Path, n=8, seed=1, span=8000.0) -> Path:
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(0, span, (n, 2))
+    return _csv(path, [(f"m{i}", f"{x:.1f}", f"{y:.1f}") for i, (x, y) in enumerate(pts)])
+
+
+def _cli_error(argv, capsys) -> str:
+    code = main([str(a) for a in argv])
+    _, err = capsys.readouterr()
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ")
+    return lines[0]
+
+
+# --------------------------------------------------------------------------- API
+
+
+@pytest.fixture()
+def client():
+    from starlette.testclient import TestClient
+
+    from dronemule.web.app import create_app
+
+    with TestClient(create_app(jobs=1, max_upload_mb=0.05, allowed_hosts=None)) as c:
+        yield c
+
+
+def _post(c, base, path: Path, name=None, **fields):
+    with open(path, "rb") as fh:
+        return c.post(base, files={"sensors": (name or path.name, fh.read())},
+                      data={k: str(v) for k, v in fields.items()})
+
+
+def _wait(c, url, statuses=("done", "failed", "stopped"), timeout=120):
+    return wait_for(lambda: (lambda r: r if r.json()["status"] in statuses else None)(
+        c.get(url)), timeout, f"{url} to end", step=0.2)
+
+
+def test_api_plan_same_files_as_cli(client, tmp_path, capsys):
+    f = _metric(tmp_path / "m.csv")
+    args = dict(range=900, start="0,0", end="8000,8000", method="exact")
+    r = _post(client, "/api/plans", f, **args)
+    assert r.status_code == 202, r.text
+    jid = r.json()["id"]
+    body = _wait(client, f"/api/plans/{jid}").json()
+    assert body["status"] == "done", body
+    assert body["files"] == ["plan.json", "plan.png", "plan.html"]  # metric: no exports
+    doc = body["plan"]
+    # the same plan as the command line with the same options
+    out = tmp_path / "cli"
+    assert main(["plan", str(f), "--range", "900", "--start", "0,0", "--end", "8000,8000",
+                 "--method", "exact", "--output", str(out)]) == 0
+    capsys.readouterr()
+    cli = json.loads((out / "plan.json").read_text())
+    assert doc["path"] == cli["path"] and doc["order"] == cli["order"]
+    assert [s["segment"] for s in doc["sensors"]] == [s["segment"] for s in cli["sensors"]]
+    got = client.get(f"/api/plans/{jid}/files/plan.json")
+    assert got.status_code == 200 and json.loads(got.content) == doc
+    assert "attachment" in got.headers["content-disposition"]
+    html = client.get(f"/api/plans/{jid}/files/plan.html")
+    assert html.status_code == 200 and b"plan-data" in html.content
+    centers = [(s["x"], s["y"]) for s in doc["sensors"]]
+    assert reaches_all(doc["path"], centers, [900.0] * len(centers)).all()
+    # names outside the fixed list, and listed names not written for this plan: 404
+    for name in ("plan.plan", "plan.txt", "sensors.csv", "..%2Fsensors.csv", "out",
+                 "%2Fetc%2Fpasswd", "plan.json%00"):
+        assert client.get(f"/api/plans/{jid}/files/{name}").status_code == 404, name
+    assert client.get(f"/api/ranges/{jid}").status_code == 404  # a plan is not a range job
+
+
+def test_api_bad_input_400_with_the_cli_error(client, tmp_path, capsys):
+    bad = _csv(tmp_path / "bad.csv", [("a", "1", "2"), ("b", "x", "3")])
+    r = _post(client, "/api/plans", bad, range=100, start="0,0")
+    assert r.status_code == 400
+    cli = _cli_error(["plan", bad, "--range", 100, "--start", "0,0", "--output",
+                      tmp_path / "o"], capsys)
+    assert "error: " + r.json()["error"] == cli.replace(str(bad), "bad.csv")
+    good = _metric(tmp_path / "g.csv")
+    for fields, argv in (({"range": "abc", "start": "0,0"}, ["--range", "abc", "--start", "0,0"]),
+                         ({"range": "100", "start": "0"}, ["--range", "100", "--start", "0"]),
+                         ({"range": "100", "start": "0,0", "method": "magic"},
+                          ["--range", "100", "--start", "0,0", "--method", "magic"]),
+                         ({"range": "100", "start": "0,0", "time_limit": "-1"},
+                          ["--range", "100", "--start", "0,0", "--time-limit", "-1"])):
+        r = _post(client, "/api/plans", good, **fields)
+        assert r.status_code == 400, fields
+        cli = _cli_error(["plan", good, *argv, "--output", tmp_path / "o"], capsys)
+        assert "error: " + r.json()["error"] == cli.replace(str(good), "g.csv"), fields
+    for fields in ({"nonsense": "1"}, {"output": "/tmp/x"}, {"scenario": "/etc/passwd"},
+                   {"closed": "maybe"}):
+        r = _post(client, "/api/plans", good, range=100, start="0,0", **fields)
+        assert r.status_code == 400 and r.json()["error"], fields
+    r = _post(client, "/api/plans", good, name="g.exe", range=100, start="0,0")
+    assert r.status_code == 400 and "unknown file type '.exe'" in r.json()["error"]
+    assert client.post("/api/plans", data={"range": "100"}).status_code == 400  # no file
+    assert client.get("/api/options").status_code == 200  # still serving
+
+
+def test_api_413_404_and_origin(client, tmp_path):
+    big = _metric(tmp_path / "big.csv", n=3000)  # about 50 kB over the 0.05 MB limit
+    assert big.stat().st_size > 0.05 * 2 ** 20
+    r = _post(client, "/api/plans", big, range=100, start="0,0")
+    assert r.status_code == 413 and "limit" in r.json()["error"]
+    for url in ("/api/plans/nope", "/api/plans/0123456789abcdef", "/api/ranges/nope",
+                "/api/plans/nope/files/plan.json", "/static/app.py", "/static/..%2Fapp.py"):
+        assert client.get(url).status_code == 404, url
+    assert client.post("/api/plans/nope/stop").status_code == 404
+    small = _metric(tmp_path / "s.csv")
+    with open(small, "rb") as fh:
+        r = client.post("/api/plans", files={"sensors": ("s.csv", fh.read())},
+                        data={"range": "900", "start": "0,0"},
+                        headers={"origin": "http://evil.example"})
+    assert r.status_code == 403
+
+
+def test_api_loopback_only_host_header(tmp_path):
+    from starlette.testclient import TestClient
+
+    from dronemule.web.app import create_app
+
+    with TestClient(create_app(), base_url="http://127.0.0.1:8765") as c:
+        assert c.get("/api/options").status_code == 200
+        assert c.get("/api/options", headers={"host": "attacker.example"}).status_code == 400
+
+
+def test_api_crashed_worker_is_500_and_server_keeps_serving(client, tmp_path, monkeypatch):
+    from dronemule.web import jobs
+
+    f = _metric(tmp_path / "m.csv")
+    monkeypatch.setattr(jobs, "CHILD", "import os, signal; os.kill(os.getpid(), signal.SIGKILL)")
+    jid = _post(client, "/api/plans", f, range=900, start="0,0").json()["id"]
+    r = _wait(client, f"/api/plans/{jid}")
+    assert r.status_code == 500
+    assert r.json()["status"] == "failed" and "crashed" in r.json()["error"]
+    assert "SIGKILL" in r.json()["error"]
+    monkeypatch.undo()
+    jid = _post(client, "/api/plans", f, range=900, start="0,0", method="exact").json()["id"]
+    r = _wait(client, f"/api/plans/{jid}")
+    assert r.status_code == 200 and r.json()["status"] == "done"
+
+
+def test_api_queue_and_stop_before_start(client, tmp_path):
+    f = _metric(tmp_path / "m.csv", n=40, span=20000)
+    first = _post(client, "/api/plans", f, range=900, start="0,0", time_limit=60).json()["id"]
+    second = _post(client, "/api/plans", f, range=900, start="0,0", method="exact").json()["id"]
+    wait_for(lambda: client.get(f"/api/plans/{first}").json()["status"] == "running", 60,
+             "the first job to run")
+    assert client.get(f"/api/plans/{second}").json()["status"] == "queued"  # --jobs 1
+    assert client.post(f"/api/plans/{second}/stop").status_code == 200
+    assert client.get(f"/api/plans/{second}").json()["status"] == "stopped"
+    wait_for(lambda: client.get(f"/api/plans/{first}").json()["progress"], 60, "progress")
+    client.post(f"/api/plans/{first}/stop")
+    body = _wait(client, f"/api/plans/{first}").json()
+    assert body["status"] == "stopped" and body["plan"]["stats"]["interrupted"] is True
+    s = client.get(f"/api/plans/{second}").json()
+    assert s["status"] == "stopped" and s["plan"] is None and s["files"] == []
+
+
+def test_api_preview_and_range_job(client, tmp_path):
+    f = _csv(tmp_path / "r.csv", [("a", 3000, 9000), ("b", 9000, 12000), ("c", 15000, 8000)])
+    r = _post(client, "/api/preview", f)
+    assert r.status_code == 200 and r.json()["n"] == 3 and not r.json()["geographic"]
+    assert [s["pos"] for s in r.json()["map"]["sensors"]] == [[9000, 3000], [12000, 9000],
+                                                              [8000, 15000]]
+    r = _post(client, "/api/ranges", f, start="0,10000", end="20000,10000", method="exact",
+              grid=9)
+    assert r.status_code == 202, r.text
+    body = _wait(client, f"/api/ranges/{r.json()['id']}").json()
+    assert body["status"] == "done", body
+    rng = body["range"]
+    assert rng["r_uav_min_m"] <= rng["r_star_m"] <= rng["r_s_max_m"]
+    feas = [c for c in rng["curve"] if c["feasible"] and c["cost_j"] is not None]
+    assert feas and rng["cost_j"] <= min(c["cost_j"] for c in feas) + 1e-6 * rng["cost_j"]
+    assert {"range.json", "range_curve.csv", "plan.json", "plan.html"} <= set(body["files"])
+    doc = body["plan"]
+    assert reaches_all(doc["path"], [(s["x"], s["y"]) for s in doc["sensors"]],
+                       [rng["r_star_m"]] * 3).all()
+
+
+# --------------------------------------------------------------------------- browser
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    """``dronemule serve --port 0`` in a child process; yields its base URL."""
+    require_browser()
+    log = tmp_path_factory.mktemp("serve") / "stderr.txt"
+    with open(log, "w") as err:
+        proc = subprocess.Popen([sys.executable, "-c", "import sys; from dronemule.cli "
+                                 "import main; sys.exit(main())", "serve", "--port", "0"],
+                                stdout=subprocess.PIPE, stderr=err, text=True,
+                                stdin=subprocess.DEVNULL)
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("dronemule serve: http://127.0.0.1:"), (line, log.read_text())
+        yield line.split()[2].rstrip("/")
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, log.read_text()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with chromium(1280, 820) as d:
+        yield d
+
+
+def _http():
+    import httpx
+
+    return httpx.Client(trust_env=False, timeout=30)
+
+
+def _page(d, url, sensors: Path, **fields):
+    d.get(url + "/")
+    d.get_log("browser")  # forget what earlier tests logged
+    wait_for(lambda: d.execute_script("return document.querySelectorAll("
+                                      "'#advanced-fields [data-field]').length"), 20,
+             "the options")
+    d.find_element("id", "sensors").send_keys(str(sensors))
+    for k, v in fields.items():
+        box = d.find_element("id", f"f-{k}")
+        box.clear()
+        box.send_keys(v)
+
+
+def _status(d):
+    return d.find_element("id", "status").text
+
+
+def test_serve_geojson_plan_and_download_plan_file(server, browser, tmp_path):
+    from selenium.webdriver.common.action_chains import ActionChains
+    from test_export import _mavsdk_import
+    from test_geo_cli import dist_to_path_geodesic, geojson_deployment
+
+    f = tmp_path / "farm.geojson"
+    feats = geojson_deployment(f)
+    d = browser
+    _page(d, server, f, range=GEO["range"], altitude=GEO["altitude"], end=GEO["end"],
+          time_limit="3")
+    wait_for(lambda: len(overlay_paths(d, "dm-sensor")) == len(feats), 30, "the preview")
+    # the start by clicking the map, near the middle
+    d.find_element("id", "pick-start").click()
+    m = d.find_element("id", "map")
+    ActionChains(d).move_to_element_with_offset(m, -40, 30).click().perform()
+    start = wait_for(lambda: d.find_element("id", "f-start").get_attribute("value"), 10,
+                     "the start from the click")
+    lat0, lon0 = map(float, start.split(","))
+    assert -38.3 < lat0 < -38.0 and 144.2 < lon0 < 144.5
+    d.find_element("id", "run").click()
+    wait_for(lambda: _status(d).startswith(("done", "stopped")) or
+             d.find_element("id", "error").text, 120, "the plan")
+    assert d.find_element("id", "error").text == ""
+    assert _status(d).startswith("done")
+    assert len(overlay_paths(d, "dm-track")) == 1
+    links = {a.get_attribute("data-file"): a.get_attribute("href")
+             for a in d.find_elements("css selector", "#downloads a")}
+    assert set(links) == {"plan.json", "plan.plan", "plan.waypoints", "plan.kml",
+                          "plan.geojson", "plan.csv", "plan.png", "plan.html"}
+    with _http() as h:
+        for name in ("plan.json", "plan.plan", "plan.waypoints"):
+            r = h.get(links[name])
+            assert r.status_code == 200
+            (tmp_path / name).write_bytes(r.content)
+    doc = json.loads((tmp_path / "plan.json").read_text())
+    assert doc["start_latlon"] == pytest.approx([lat0, lon0], abs=1e-6)
+    assert len(overlay_paths(d, "dm-waypoint")) == len(doc["path"]) - 2
+    # MAVSDK imports the .plan (and the .waypoints): take-off, speed, one waypoint per
+    # collection point at the path's coordinates, landing at the end
+    out = _mavsdk_import(tmp_path / "plan.plan", tmp_path / "plan.waypoints", autopilot=12)
+    items = out["plan"]
+    wps = [it for it in items if it["command"] == 16]
+    assert items[0]["command"] == 22 and items[-1]["command"] == 21
+    assert len(wps) == len(doc["path"]) - 2
+    for it, (la, lo) in zip(wps, doc["path_latlon"][1:-1]):
+        assert abs(it["x"] * 1e-7 - la) <= 1e-7 and abs(it["y"] * 1e-7 - lo) <= 1e-7
+        assert it["z"] == pytest.approx(60.0)
+    # every sensor within its range of the flown path, on the ellipsoid
+    plat = [lat0] + [it["x"] * 1e-7 for it in wps] + [doc["path_latlon"][-1][0]]
+    plon = [lon0] + [it["y"] * 1e-7 for it in wps] + [doc["path_latlon"][-1][1]]
+    for feat in feats:
+        lon, lat = feat["geometry"]["coordinates"]
+        r = feat["properties"].get("range_m", 600.0)
+        assert dist_to_path_geodesic(lat, lon, plat, plon) <= np.sqrt(r * r - 3600.0) + 0.05
+    assert [e for e in console_errors(d) if "tile.openstreetmap.org" not in e["message"]] == []
+
+
+def test_serve_bad_csv_shows_the_error_and_keeps_serving(server, browser, tmp_path, capsys):
+    bad = _csv(tmp_path / "broken.csv", [("a", "1", "2"), ("b", "1e999", "3")])
+    d = browser
+    _page(d, server, bad, range="500", start="0,0")
+    d.find_element("id", "run").click()
+    err = wait_for(lambda: d.find_element("id", "error").text, 30, "the error line")
+    cli = _cli_error(["plan", bad, "--range", 500, "--start", "0,0", "--output",
+                      tmp_path / "o"], capsys)
+    assert err == cli.replace(str(bad), "broken.csv")
+    assert d.find_element("id", "f-range").get_attribute("value") == "500"  # form kept
+    assert d.find_element("id", "run").is_enabled()
+    with _http() as h:
+        assert h.get(server + "/api/options").status_code == 200
+
+
+def test_serve_stop_keeps_a_feasible_plan(server, browser, tmp_path):
+    f = _metric(tmp_path / "many.csv", n=80, seed=4, span=30000)
+    d = browser
+    _page(d, server, f, range="1200", start="0,0", end="30000,30000", time_limit="60")
+    d.find_element("id", "run").click()
+    wait_for(lambda: "best " in _status(d), 60, "a progress line")
+    assert d.find_element("id", "stop").is_enabled()
+    d.find_element("id", "stop").click()
+    wait_for(lambda: _status(d).startswith(("stopped", "done")) or
+             d.find_element("id", "error").text, 60, "the stopped plan")
+    assert _status(d).startswith("stopped"), (_status(d), d.find_element("id", "error").text)
+    href = d.find_element("css selector", "#downloads a[data-file='plan.json']") \
+        .get_attribute("href")
+    with _http() as h:
+        doc = h.get(href).json()
+    assert doc["stats"]["interrupted"] is True
+    rows = [ln.split(",") for ln in f.read_text().splitlines()[1:]]
+    centers = [(float(x), float(y)) for _, x, y in rows]
+    assert reaches_all(doc["path"], centers, [1200.0] * len(centers)).all()
+    assert doc["path"][0] == [0.0, 0.0] and doc["path"][-1] == [30000.0, 30000.0]
+    assert len(overlay_paths(d, "dm-track")) == 1
+
+
+def test_serve_hostile_sensor_id_renders_as_text(server, browser, tmp_path):
+    from selenium.common.exceptions import NoAlertPresentException
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    f = _csv(tmp_path / "xss.csv", [(XSS, 2000, 1000), ("ok", 5000, 3000)])
+    d = browser
+    _page(d, server, f, range="700", start="0,0", end="6000,0", time_limit="2")
+    d.execute_script("window.__alerts = []; window.alert = m => window.__alerts.push(m);")
+    d.find_element("id", "run").click()
+    wait_for(lambda: _status(d).startswith(("done", "stopped")) or
+             d.find_element("id", "error").text, 60, "the plan")
+    cells = [c.text for c in d.find_elements("css selector", "#sensor-table td.sensor-id")]
+    assert cells == [XSS, "ok"]
+    marker = d.find_elements("css selector", ".leaflet-overlay-pane path.dm-sensor")[0]
+    ActionChains(d).move_to_element(marker).perform()
+    tips = wait_for(lambda: d.execute_script(
+        "return Array.from(document.querySelectorAll('.leaflet-tooltip')).map(t => "
+        "t.textContent);"), 10, "the tooltip")
+    assert any(t.startswith("sensor " + XSS) for t in tips), tips
+    assert d.execute_script("return document.querySelectorAll('img').length") == 0
+    assert d.execute_script("return window.__alerts") == []
+    with pytest.raises(NoAlertPresentException):
+        d.switch_to.alert.text  # noqa: B018
+    assert console_errors(d) == []
+
+
+def test_serve_optimize_range_tab_draws_the_curve(server, browser, tmp_path):
+    f = _csv(tmp_path / "r.csv", [("a", 3000, 9000), ("b", 9000, 12000), ("c", 15000, 8000)])
+    d = browser
+    _page(d, server, f, start="0,10000", end="20000,10000")
+    d.find_element("id", "tab-range").click()
+    d.find_element("id", "r-grid").send_keys("9")
+    d.find_element("id", "r-method").send_keys("exact")
+    d.find_element("id", "run").click()
+    wait_for(lambda: _status(d).startswith(("done", "stopped")) or
+             d.find_element("id", "error").text, 120, "the range job")
+    assert _status(d).startswith("done"), d.find_element("id", "error").text
+    svg = d.find_element("id", "curve-svg")
+    assert svg.find_elements("css selector", "polyline.cost")
+    assert svg.find_elements("css selector", "rect.feasible")
+    assert svg.find_elements("css selector", "circle.r-star")
+    assert "r* = " in d.find_element("id", "range-summary").text
+    assert len(overlay_paths(d, "dm-track")) == 1
