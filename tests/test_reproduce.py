@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from dronemule.experiments import FIGURES, reproduce
-from dronemule.experiments.figures import Study, mean_ci, study_tasks, wilson
+from dronemule.experiments.statistics import mean_ci, wilson
+from dronemule.experiments.study import Study, study_tasks
 from dronemule.experiments.trials import deployment, range_grid, run_trial, trial_key
 
 # small grids, paper + best with a tiny iteration budget; the claims must already hold here

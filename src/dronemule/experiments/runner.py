@@ -1,7 +1,7 @@
 """Run independent trials: on-disk cache, local process pool or Dask cluster, progress bar.
 
 * Cache: one JSON file per finished trial, ``cache_dir/<trial_key>.json`` (the key hashes
-  the trial's full parameter dict), written atomically (temporary file + ``os.replace``) by
+  the trial's full parameter dict), written atomically (:mod:`dronemule.io.atomic`) by
   the coordinating process as soon as the trial finishes. An interrupted run resumes where it
   stopped; a changed parameter changes the key of (only) the trials it enters.
 * Local: ``concurrent.futures.ProcessPoolExecutor`` with the ``spawn`` start method (safe
@@ -16,12 +16,12 @@ import json
 import multiprocessing as mp
 import os
 import sys
-import tempfile
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from ..errors import InputError
+from ..io.atomic import atomic_write_text
 from .trials import run_trial, trial_key
 
 __all__ = ["DASK_INSTALL", "TrialCache", "RunStats", "require_distributed", "run_trials"]
@@ -48,6 +48,7 @@ class TrialCache:
         self.dir.mkdir(parents=True, exist_ok=True)
 
     def path(self, key: str) -> Path:
+        """The cache file of trial ``key``."""
         return self.dir / f"{key}.json"
 
     def get(self, key: str) -> dict[str, Any] | None:
@@ -61,30 +62,18 @@ class TrialCache:
         return data if isinstance(data, dict) and data.get("key") == key else None
 
     def put(self, key: str, result: Mapping[str, Any]) -> Path:
-        """Write atomically: a temporary file in the same directory, then ``os.replace``."""
+        """Write ``result`` (with its key) atomically: :mod:`dronemule.io.atomic`."""
         data = dict(result)
         data["key"] = key
-        fd, tmp = tempfile.mkstemp(prefix=f".{key}.", suffix=".tmp", dir=self.dir)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                json.dump(data, fh, sort_keys=True, allow_nan=False)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, self.path(key))
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
-        return self.path(key)
+        return atomic_write_text(self.path(key), json.dumps(data, sort_keys=True,
+                                                            allow_nan=False))
 
 
 class RunStats(dict):
     """``{'total', 'cached', 'computed', 'seconds_computed'}`` of one :func:`run_trials` call."""
 
 
-def _progress_bar(total: int, initial: int, enabled: bool):
+def _progress_bar(total: int, initial: int, enabled: bool) -> Any:
     from tqdm import tqdm
     return tqdm(total=total, initial=initial, desc="trials", unit="trial", file=sys.stderr,
                 disable=not enabled, dynamic_ncols=True, smoothing=0.1)
@@ -148,7 +137,12 @@ def run_trials(tasks: Sequence[Mapping[str, Any]], cache_dir: str | Path, *,
     return results, stats
 
 
-def _run_pool(todo, workers: int, func, done) -> None:
+Todo = list[tuple[str, Mapping[str, Any]]]
+Done = Callable[[str, dict[str, Any]], None]
+
+
+def _run_pool(todo: Todo, workers: int, func: Callable[..., dict[str, Any]], done: Done
+              ) -> None:
     ctx = mp.get_context("spawn")
     with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=ctx) as ex:
         # keep a bounded number of tasks in flight so that an interrupt loses little
@@ -176,7 +170,8 @@ def _run_pool(todo, workers: int, func, done) -> None:
             raise
 
 
-def _run_dask(todo, dask: Any, func, done) -> None:
+def _run_dask(todo: Todo, dask: Any, func: Callable[..., dict[str, Any]], done: Done
+              ) -> None:
     distributed = require_distributed()
     Client, as_completed = distributed.Client, distributed.as_completed
 
