@@ -142,7 +142,7 @@ def test_kml_refuses_text_xml_cannot_hold(tmp_path, capsys):
     doc = json.loads(f.read_text())
     doc["features"][2]["properties"]["id"] = "pump\x01"
     f.write_text(json.dumps(doc))
-    code = main(["plan", str(f), "--range", "600", "--start", "-38.15,144.30",
+    code = main(["plan", str(f), "--range", "600", "--altitude", "60", "--start", "-38.15,144.30",
                  "--method", "exact", "--export", "kml", "--output", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("error:") and "U+0001" in err, err

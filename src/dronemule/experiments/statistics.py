@@ -11,7 +11,7 @@ and the summary recorded in the figure's JSON sidecar. Columns of a method other
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 from scipy import stats as sps
@@ -57,6 +57,15 @@ def wilson(k: int, n: int, level: float = 0.95) -> tuple[float, float, float]:
 def suffix(method: str) -> str:
     """Column suffix of a method: ``''`` for the paper's, ``'_best'`` for ``best``."""
     return "" if method == "paper" else f"_{method}"
+
+
+def _cells(R: Results, rows: list[dict[str, Any]]
+           ) -> Iterator[tuple[str, str, dict[str, Any], list[dict[str, Any]],
+                               list[dict[str, Any]]]]:
+    """``(method, column suffix, CSV row, trials, feasible trials)`` per method and x value."""
+    for m, per_x in R.items():
+        for row, trials in zip(rows, per_x):
+            yield m, suffix(m), row, trials, [t for t in trials if t["feasible"]]
 
 
 def energy_table(R: Results, r_max_m: float) -> Table:
@@ -109,21 +118,17 @@ def rstar_table(xname: str, xs: Sequence[float], R: Results) -> Table:
     """Fig. 3: mean ``r*`` over the feasible draws and the feasible fraction, per x value."""
     rows: list[dict[str, Any]] = [{xname: x} for x in xs]
     summary: dict[str, Any] = {}
-    for m, per_x in R.items():
-        s = suffix(m)
-        summary[m] = []
-        for row, trials in zip(rows, per_x):
-            feas = [t for t in trials if t["feasible"]]
-            _, mu, lo, hi = mean_ci(t["r_star_m"] for t in feas)
-            fr, flo, fhi = wilson(len(feas), len(trials))
-            row.update({f"r_star_m{s}": mu, f"ci_low_m{s}": lo, f"ci_high_m{s}": hi,
-                        f"feasible_fraction{s}": fr, f"feasible_ci_low{s}": flo,
-                        f"feasible_ci_high{s}": fhi, f"n_feasible{s}": len(feas),
-                        f"trials{s}": len(trials),
-                        f"r_uav_min_m{s}": mean_ci(t["r_uav_min_m"] for t in trials)[1],
-                        f"r_s_max_m{s}": trials[0]["r_s_max_m"]})
-            summary[m].append({xname: row[xname], "r_star_m": mu, "feasible": len(feas),
-                               "trials": len(trials)})
+    for m, s, row, trials, feas in _cells(R, rows):
+        _, mu, lo, hi = mean_ci(t["r_star_m"] for t in feas)
+        fr, flo, fhi = wilson(len(feas), len(trials))
+        row.update({f"r_star_m{s}": mu, f"ci_low_m{s}": lo, f"ci_high_m{s}": hi,
+                    f"feasible_fraction{s}": fr, f"feasible_ci_low{s}": flo,
+                    f"feasible_ci_high{s}": fhi, f"n_feasible{s}": len(feas),
+                    f"trials{s}": len(trials),
+                    f"r_uav_min_m{s}": mean_ci(t["r_uav_min_m"] for t in trials)[1],
+                    f"r_s_max_m{s}": trials[0]["r_s_max_m"]})
+        summary.setdefault(m, []).append({xname: row[xname], "r_star_m": mu,
+                                          "feasible": len(feas), "trials": len(trials)})
     cols = [xname]
     for m in R:
         s = suffix(m)
@@ -137,27 +142,23 @@ def saving_table(n_values: Sequence[int], R: Results, e_max_j: float) -> Table:
     """Fig. 4: UAV energy of the conventional TSP (r = 0) against r = r*, and the saving."""
     rows: list[dict[str, Any]] = [{"n": n} for n in n_values]
     summary: dict[str, Any] = {}
-    for m, per_x in R.items():
-        s = suffix(m)
-        summary[m] = []
-        for row, trials in zip(rows, per_x):
-            feas = [t for t in trials if t["feasible"]]
-            _, b, blo, bhi = mean_ci(t["e_uav0_j"] for t in trials)
-            _, p, plo, phi = mean_ci(t["e_uav_j"] for t in feas)
-            _, sv, svlo, svhi = mean_ci(t["e_uav0_j"] - t["e_uav_j"] for t in feas)
-            _, sf, sflo, sfhi = mean_ci(1.0 - t["e_uav_j"] / t["e_uav0_j"] for t in feas)
-            over = float(np.mean([t["e_uav0_j"] > e_max_j for t in trials]))
-            row.update({f"e_baseline_j{s}": b, f"e_baseline_ci_low_j{s}": blo,
-                        f"e_baseline_ci_high_j{s}": bhi, f"e_proposed_j{s}": p,
-                        f"e_proposed_ci_low_j{s}": plo, f"e_proposed_ci_high_j{s}": phi,
-                        f"saving_j{s}": sv, f"saving_ci_low_j{s}": svlo,
-                        f"saving_ci_high_j{s}": svhi, f"saving_fraction{s}": sf,
-                        f"saving_fraction_ci_low{s}": sflo, f"saving_fraction_ci_high{s}": sfhi,
-                        f"baseline_over_emax_fraction{s}": over,
-                        f"feasible_fraction{s}": len(feas) / len(trials),
-                        f"trials{s}": len(trials)})
-            summary[m].append({"n": row["n"], "e_baseline_j": b, "e_proposed_j": p,
-                               "saving_j": sv, "saving_fraction": sf})
+    for m, s, row, trials, feas in _cells(R, rows):
+        _, b, blo, bhi = mean_ci(t["e_uav0_j"] for t in trials)
+        _, p, plo, phi = mean_ci(t["e_uav_j"] for t in feas)
+        _, sv, svlo, svhi = mean_ci(t["e_uav0_j"] - t["e_uav_j"] for t in feas)
+        _, sf, sflo, sfhi = mean_ci(1.0 - t["e_uav_j"] / t["e_uav0_j"] for t in feas)
+        over = float(np.mean([t["e_uav0_j"] > e_max_j for t in trials]))
+        row.update({f"e_baseline_j{s}": b, f"e_baseline_ci_low_j{s}": blo,
+                    f"e_baseline_ci_high_j{s}": bhi, f"e_proposed_j{s}": p,
+                    f"e_proposed_ci_low_j{s}": plo, f"e_proposed_ci_high_j{s}": phi,
+                    f"saving_j{s}": sv, f"saving_ci_low_j{s}": svlo,
+                    f"saving_ci_high_j{s}": svhi, f"saving_fraction{s}": sf,
+                    f"saving_fraction_ci_low{s}": sflo, f"saving_fraction_ci_high{s}": sfhi,
+                    f"baseline_over_emax_fraction{s}": over,
+                    f"feasible_fraction{s}": len(feas) / len(trials),
+                    f"trials{s}": len(trials)})
+        summary.setdefault(m, []).append({"n": row["n"], "e_baseline_j": b, "e_proposed_j": p,
+                                          "saving_j": sv, "saving_fraction": sf})
     cols = ["n"]
     for m in R:
         s = suffix(m)
