@@ -1,10 +1,10 @@
-# dronemule: make setup | demo | test | bench
+# dronemule: make setup | demo | test | bench | constraints
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test bench constraints clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -24,6 +24,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
+
+# after a deliberate upgrade inside .venv: pin the venv's versions again (commit the file)
+constraints: $(STAMP)
+	$(BIN)/python scripts/constraints.py
 
 clean:
 	rm -rf out build src/*.egg-info
