@@ -76,7 +76,7 @@ class SearchResult:
 class _State:
     """A solution in the fixed-capacity array layout of :mod:`localsearch`."""
 
-    __slots__ = ("P", "seq", "pos", "act", "m")
+    __slots__ = ("P", "seq", "pos", "act", "m", "route")
 
     def __init__(self, cap: int, k: int, start: np.ndarray, end: np.ndarray):
         self.P = np.zeros((cap + 2, 2))
@@ -86,6 +86,8 @@ class _State:
         self.m = 0
         self.P[0] = start
         self.P[1] = end
+        # the same arrays as the kernels take them (the arrays are only ever written into)
+        self.route = ls.Route(self.P, self.seq, self.pos, self.act)
 
     def copy_from(self, o: "_State") -> None:
         m = o.m
@@ -127,37 +129,35 @@ class _Ctx:
         self.K = int(self.E.size)
         self.grid = build_grid(self.ce, self.re)
         self.knn = knn_lists(self.ce, params.neighbours) if self.K else np.zeros((0, 0), np.int64)
-        self.mark = np.zeros(max(self.K, 1), np.int64)
-        self.stamp = np.zeros(1, np.int64)
         self.flags = np.zeros(self.K + 2, np.bool_)
         pts = np.vstack([self.ce, self.start[None], self.end[None]]) if self.K else np.vstack([self.start, self.end])
         scale = float(np.ptp(pts, axis=0).max()) if pts.shape[0] > 1 else 1.0
         self.scale = max(scale, float(self.re.max()) if self.K else 0.0, 1e-12)
         self.tol = params.point_tol * self.scale
         self.eps = 1e-10 * self.scale
-
-    def g(self):
         g = self.grid
-        return g.x0, g.y0, g.cs, g.nx, g.ny, g.start, g.items
+        self.dk = ls.Disks(self.ce, self.re, self.knn, float(self.eps), float(self.tol))
+        self.cov = ls.Cover(float(g.x0), float(g.y0), float(g.cs), int(g.nx), int(g.ny), g.start,
+                            g.items, np.zeros(max(self.K, 1), np.int64), np.zeros(1, np.int64))
+        self.prm = ls.Params(int(params.full_insertion_max), int(params.full_moves_max),
+                             int(params.sweeps), int(params.local_sweeps), int(params.ls_rounds),
+                             int(params.drop_max))
 
     def repair(self, s: _State, order_mode: int = 0) -> bool:
-        p = self.params
+        """Insert the disks s misses (up to 50 rounds); True when s then serves every disk."""
         s.act[:] = 1
-        s.m, ok = ls.repair(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, *self.g(), self.mark,
-                            self.stamp, self.knn, p.full_insertion_max, self.tol, p.local_sweeps,
-                            order_mode, 50)
+        s.m, ok = ls.repair(s.route, s.m, self.dk, self.cov, self.prm, order_mode, 50)
         return bool(ok)
 
     def improve(self, s: _State, rounds: int, order_mode: int = 0, safe: bool | None = None,
                 dlb: bool | None = None) -> bool:
+        """Local search on s (at most ``rounds`` rounds); True when s ends feasible."""
         p = self.params
         safe = p.safe_moves if safe is None else safe
         dlb = s.m > p.dlb_above if dlb is None else dlb
         s.act[:] = 1
-        s.m, ok = ls.improve(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, *self.g(),
-                             self.mark, self.stamp, self.knn, p.full_insertion_max, self.tol,
-                             self.eps, p.sweeps, p.local_sweeps, order_mode, rounds, p.drop_max,
-                             safe, dlb, p.full_moves_max)
+        s.m, ok = ls.improve(s.route, s.m, self.dk, self.cov, self.prm, order_mode, rounds,
+                             bool(safe), bool(dlb))
         return bool(ok)
 
     def initial_improve(self, s: _State) -> None:
@@ -170,23 +170,20 @@ class _Ctx:
 
     def step(self, s: _State, seed: int, mode: int, strength: int, order_mode: int,
              safe: bool | None = None):
+        """One ruin-and-recreate iteration on s; returns (feasible, length)."""
         p = self.params
         safe = p.safe_moves if safe is None else safe
-        m, ok, L = ls.step(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, *self.g(), self.mark,
-                           self.stamp, self.knn, p.full_insertion_max, self.tol, self.eps,
-                           p.sweeps, p.local_sweeps, p.ls_rounds, p.drop_max, seed, mode,
-                           strength, order_mode, self.flags, safe, s.m > p.dlb_above,
-                           p.full_moves_max)
+        m, ok, L = ls.step(s.route, s.m, self.dk, self.cov, self.prm, self.flags, seed, mode,
+                           strength, order_mode, bool(safe), bool(s.m > p.dlb_above))
         s.m = int(m)
         return bool(ok), float(L)
 
     def feasible(self, s: _State) -> bool:
-        self.stamp[0] += 1
-        from .coverage import find_uncovered
-        unc = find_uncovered(s.P, s.m, self.ce, self.re, *self.g(), self.mark, self.stamp[0])
-        return unc.size == 0
+        """Does s serve every essential disk (grid test, the search's tolerance)?"""
+        return ls.uncovered(s.P, s.m, self.dk, self.cov).size == 0
 
     def load_order(self, s: _State, order_ess: np.ndarray, sweeps: int) -> None:
+        """Make s the path through the disks order_ess at their reflection points."""
         m = int(order_ess.size)
         s.m = m
         s.P[0] = self.start
@@ -196,8 +193,8 @@ class _Ctx:
         s.seq[0] = -1
         s.seq[m + 1] = -1
         ls.set_pos(s.seq, m, s.pos)
-        ls.reopt(s.P, s.seq, s.act, m, self.ce, self.re, 1, m, self.tol, sweeps, False)
-        s.m = int(ls.drop_collinear(s.P, s.seq, s.pos, s.act, s.m, self.ce, self.re, self.eps))
+        ls.reopt(s.route, m, self.dk, 1, m, self.tol, sweeps, False)
+        s.m = int(ls.drop_collinear(s.route, s.m, self.dk))
 
 
 def _random_construct(ctx: "_Ctx", s: "_State") -> None:
@@ -240,22 +237,18 @@ def _centre_tour(ctx: _Ctx, stop: StoppingCriterion, budget: float) -> np.ndarra
         ls.set_pos(s2.seq, m, s2.pos)
         if s2.length() < L:
             s = s2
-    zero = np.zeros(K)
+    # the same kernels on the centres: radius 0, no coverage test (safe=False)
+    dk0 = ctx.dk._replace(re=np.zeros(K))
     chunk = 20000
     for _ in range(10000):
         if stop.remaining() < 0.5 * budget:
             break
-        g = ctx.g()
         s.act[:] = 1
-        mv = ls.two_opt(s.P, s.seq, s.pos, s.act, s.m, ctx.knn, ctx.eps, chunk, False, ctx.ce,
-                        zero, *g, ctx.mark, ctx.stamp, 0)
+        mv = ls.two_opt(s.route, s.m, dk0, ctx.cov, chunk, False, 0)
         s.act[:] = 1
-        mv += ls.or_opt(s.P, s.seq, s.pos, s.act, s.m, ctx.knn, ctx.eps, 3, False, ctx.ce, zero,
-                        *g, ctx.mark, ctx.stamp, 0)
+        mv += ls.or_opt(s.route, s.m, dk0, ctx.cov, 3, False, 0)
         s.act[:] = 1
-        s.m, mv2 = ls.relocate(s.P, s.seq, s.pos, s.act, s.m, ctx.ce, zero, ctx.knn,
-                               ctx.params.full_insertion_max, ctx.eps, False, *g, ctx.mark,
-                               ctx.stamp)
+        s.m, mv2 = ls.relocate(s.route, s.m, dk0, ctx.cov, ctx.params.full_insertion_max, False)
         mv += mv2
         if mv == 0:
             break
@@ -274,7 +267,7 @@ def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
     cands = []
     t = _State(cap, ctx.K, ctx.start, ctx.end)
     t.copy_from(s)
-    ls.reopt(t.P, t.seq, t.act, t.m, ctx.ce, ctx.re, 1, t.m, 1e-13 * ctx.scale, sweeps, False)
+    ls.reopt(t.route, t.m, ctx.dk, 1, t.m, 1e-13 * ctx.scale, sweeps, False)
     cands.append(t)
     try:
         seq = t.seq[1: t.m + 1]
@@ -491,8 +484,9 @@ def _initial_from_order(problem: Problem, ctx: _Ctx, initial_order):
     P = np.vstack([ctx.start[None], c, ctx.end[None]])
     seq = np.full(m + 2, -1, np.int64)
     seq[1: m + 1] = np.arange(m)
-    ls.reopt(P, seq, np.ones(m + 1, np.int64), m, c, r, 1, m, 1e-14 * ctx.scale,
-             ctx.params.final_sweeps, False)
+    route = ls.Route(P, seq, np.full(max(m, 1), -1, np.int64), np.ones(m + 1, np.int64))
+    dk = ls.Disks(c, r, np.zeros((m, 0), np.int64), ctx.eps, ctx.tol)
+    ls.reopt(route, m, dk, 1, m, 1e-14 * ctx.scale, ctx.params.final_sweeps, False)
     try:
         pts, _ = solve_points(ctx.start, ctx.end, c, r, x0=P[1: m + 1].copy())
         pts = np.asarray(pts, float).reshape(-1, 2)
