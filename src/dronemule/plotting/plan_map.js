@@ -84,12 +84,7 @@
       attributionControl: true, preferCanvas: false
     });
     container.classList.add('dm-map', geographic ? 'dm-geo' : 'dm-metric');
-    var b = boundsOf(data);
-    if (b && b.isValid()) {
-      map.fitBounds(b.pad(0.04), {maxZoom: geographic ? 17 : 2});
-    } else {
-      map.setView(geographic ? [20, 0] : [0, 0], geographic ? 2 : -6);
-    }
+    var summaryBox = null;
     map.attributionControl.setPrefix(
       '<a href="https://leafletjs.com" title="A JavaScript library for interactive maps">Leaflet</a>');
 
@@ -217,6 +212,7 @@
         box.appendChild(tbl);
         L.DomEvent.disableClickPropagation(box);
         L.DomEvent.disableScrollPropagation(box);
+        summaryBox = box;
         return box;
       };
       sum.addTo(map);
@@ -257,6 +253,20 @@
       return box;
     };
     legend.addTo(map);
+
+    /* fit the plan into the part of the map that the summary box and legend leave free */
+    var b = boundsOf(data);
+    if (b && b.isValid()) {
+      var size = map.getSize();
+      var side = 0;
+      if (summaryBox && size.x > 2.2 * summaryBox.offsetWidth) {
+        side = summaryBox.offsetWidth + 10;
+      }
+      map.fitBounds(b, {maxZoom: geographic ? 17 : 2, paddingTopLeft: [24, 24],
+                        paddingBottomRight: [side + 16, 24]});
+    } else {
+      map.setView(geographic ? [20, 0] : [0, 0], geographic ? 2 : -6);
+    }
 
     if (opts.onClick) {
       map.on('click', function (e) { opts.onClick(e.latlng, map); });

@@ -9,7 +9,10 @@
   var state = {kind: 'plan', file: null, options: {plan: [], range: []}, map: null,
                pick: null, job: null, poll: null, geographic: null, pickMarks: {}};
 
-  function setError(msg) { $('error').textContent = msg ? 'error: ' + msg : ''; }
+  function setError(msg) {
+    $('error').textContent = msg ? 'error: ' + msg : '';
+    if (msg) { $('warnings').textContent = ''; }
+  }
   function setStatus(msg) { $('status').textContent = msg || ''; }
 
   function showMap(data) {
@@ -293,8 +296,10 @@
         return;
       }
       var msg = body.status === 'stopped' ? 'stopped: ' : 'done: ';
-      setStatus(msg + (body.message || body.error || ''));
-      (body.warnings || []).forEach(function (w) { setStatus($('status').textContent + '\nwarning: ' + w); });
+      setStatus(msg + String(body.message || body.error || '').split('; wrote ')[0]);
+      var warn = $('warnings');
+      warn.textContent = '';
+      (body.warnings || []).forEach(function (w) { warn.appendChild(el('div', null, 'warning: ' + w)); });
       showResult(kind, body);
     }).catch(function (e) {
       running(false);
@@ -316,6 +321,7 @@
     fd.append('sensors', state.file, state.file.name);
     fields(kind).forEach(function (f) { fd.append(f[0], f[1]); });
     running(true);
+    $('warnings').textContent = '';
     setStatus('uploading...');
     fetch(API[kind], {method: 'POST', body: fd}).then(function (resp) {
       return resp.json().then(function (b) { return [resp, b]; });
