@@ -12,7 +12,7 @@ from dronemule.mission.timeline import mission_energy, upload_times
 from dronemule.mission.timeline_check import check_timeline
 from dronemule.planning.problem import Problem
 from dronemule.planning.solve import solve
-from dronemule.planning.upload_aware import plan_upload_aware, shrunk_problem
+from dronemule.planning.upload_aware import plan_upload_aware, shrink_depths, shrunk_problem
 
 V = 1000 / 60
 
@@ -45,6 +45,9 @@ def test_never_worse_than_ideal_or_shrink(seed, bits, K, cluster):
     plan = plan_upload_aware(pr, exact, T, V, channels=K)
     names = [c.name for c in plan.candidates]
     assert names[:2] == ["ideal", "shrink"]
+    # chord depths differ from the full shrink unless every region is smaller than V T / 2
+    full = shrink_depths(pr.radii, T, V, "full")
+    assert ("chord" in names) == (not np.array_equal(full, shrink_depths(pr.radii, T, V, "chord")))
     for cand in plan.candidates:
         assert independent_ok(pr, cand, T)
         # energies recomputed from the timeline with the UAV model
@@ -98,7 +101,14 @@ def test_shrunk_problem_radii_and_what_solve_fn_sees():
     assert seen[0] == pytest.approx(pr.radii)                            # (a) ideal
     assert seen[1] == pytest.approx(np.where(T > 0, np.maximum(pr.radii - V * T / 2, 0),
                                              pr.radii), abs=1e-9)         # (b) shrink
+    chord = np.sqrt(np.maximum(pr.radii ** 2 - (V * T / 2) ** 2, 0))
+    assert seen[2] == pytest.approx(np.where(T > 0, chord, pr.radii), abs=1e-9)  # chord
+    # a straight pass tangent to the chord-shrunk disk is in range for exactly V T
+    for i in np.flatnonzero((T > 0) & (chord > 0)):
+        half = np.sqrt(pr.radii[i] ** 2 - chord[i] ** 2)
+        assert 2 * half == pytest.approx(V * T[i], rel=1e-9)
     assert len(seen) == len(plan.candidates)
+    assert [c.name for c in plan.candidates][:3] == ["ideal", "shrink", "chord"]
 
 
 def test_ideal_result_reused_and_bad_input():

@@ -3,25 +3,31 @@
 A path that merely touches a region (assumption A1) leaves a sensor no time to upload; the
 timeline (:mod:`dronemule.mission.timeline`) then holds the UAV there. Holding costs hover power
 (168.5 W with the defaults), flying costs ``c`` J/m (118.6 W at 60 km/h for the linear model),
-so it is often cheaper to fly deeper into a region, so that a crossing chord of length
-``V T_n`` carries the upload, than to hover; but not where sensors cluster on few channels, where
-the holds come from contention and shrinking only lengthens the path. :func:`plan_upload_aware`
-builds candidates and keeps the one of least energy:
+so it is usually cheaper to fly deeper into a region, so that a chord carries the upload, than
+to hover; but not where sensors cluster on few channels, where the holds come from contention.
+:func:`plan_upload_aware` plans with each region shrunk by a depth ``delta_n`` (radius
+``rho_n - delta_n``) and keeps the candidate of least energy:
 
-(a) ``ideal``: the A1-ideal path, with the least holds computed afterwards;
-(b) ``shrink``: every region shrunk by ``V T_n / 2`` (a point of the path that deep in the
-    region lies on a chord of at least ``V T_n``), then holds for what is left (contention,
-    start and end);
-(c) ``mixed-*``: only some regions shrunk. From a plan, sensor ``n`` has the own deficit
-    ``d_n = max(0, T_n - len_n / V)`` (``len_n`` its longest pass), of which shrinking can remove
-    all but ``r_n = max(0, T_n - 2 rho_n / V)`` (a pass over the sensor). Its group of
+(a) ``ideal``: no shrinking, the A1-ideal path with the least holds computed afterwards;
+(b) ``shrink``: ``delta = min(rho, V T / 2)`` (the old ``--ensure-a1``): a point of the path that
+    deep lies on at least ``V T`` of path in range whatever the path does, so only contention,
+    the start and the end (and regions smaller than ``V T / 2``) still need holds;
+(c) ``chord``: ``delta = rho - sqrt(rho^2 - (V T / 2)^2)``: a straight pass touching the
+    shrunk region crosses the true one along exactly ``V T`` (a path turning there gets less);
+    and ``mixed-*``: per-sensor depths proposed from a plan. Sensor ``n`` has the own deficit
+    ``d_n = max(0, T_n - len_n / V)`` (``len_n`` its longest pass), of which shrinking can
+    remove all but ``r_n = max(0, T_n - 2 rho_n / V)`` (a pass over the sensor). Its group of
     overlapping passes holds ``H`` and would keep about ``L = max(sum T / K - X / V, max r)``
     however deep the path went (``X`` the larger of the span and the longest chord
-    ``min(V T_n, 2 rho_n)``). ``n`` is worth shrinking when its share
-    ``P_hover (H - L) (d_n - r_n) / sum (d - r)`` of the hover that shrinking could remove exceeds
-    the flight ``c (min(V T_n, 2 rho_n) - len_n)`` it costs (estimates); shrunk sensors whose
-    group's holds are all kept (``H <= L``) are released again. Starting from (a) and from (b),
-    then from the best so far, for ``rounds`` rounds.
+    ``min(V T_n, 2 rho_n)``). Where its share ``P_hover (H - L) (d_n - r_n) / sum (d - r)`` of
+    the hover that shrinking could remove exceeds the flight ``c (min(V T_n, 2 rho_n) - len_n)``
+    it costs (estimates), the depth grows by ``(V T_n - len_n) / 2`` (a point that much deeper
+    adds at least that much path in range on either side). A second proposal sets depth 0 in
+    groups whose holds are mostly kept anyway (``H - L <= H / 20`` with ``L > 0``: contention),
+    a third one pulls the path through the middle of groups of several sensors that hold
+    (depth ``rho_n - |s_n - centroid|``, so the passes are long together). Proposals start from
+    (a), (b) and ``chord``, then from the two best candidates not yet expanded, for ``rounds``
+    rounds.
 
 Every candidate's timeline is verified by the independent check
 (:mod:`dronemule.mission.timeline_check`) before it is compared. The result is never worse in
@@ -42,7 +48,7 @@ from ..errors import InputError
 from ..mission.timeline import Timeline, in_range_intervals, mission_energy, schedule
 from ..mission.timeline_check import check_or_raise
 
-__all__ = ["Candidate", "UploadAwarePlan", "plan_upload_aware", "shrunk_problem"]
+__all__ = ["Candidate", "UploadAwarePlan", "plan_upload_aware", "shrink_depths", "shrunk_problem"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,8 +66,8 @@ class Candidate:
         Holds and windows for the true (unshrunk) radii.
     energy_j : dict
         ``{"flight", "hover", "total"}`` in J.
-    shrunk : ndarray (N,) of bool
-        Sensors whose region was shrunk for planning.
+    shrunk : ndarray (N,)
+        Depth ``delta_n`` (m) each region was shrunk by for planning (0: not shrunk).
     """
 
     name: str
@@ -75,7 +81,7 @@ class Candidate:
         tl = self.timeline
         return {"name": self.name, "length_m": tl.length_m, "holds_s": tl.hold_total_s,
                 "duration_s": tl.duration_s, "energy_j": dict(self.energy_j),
-                "shrunk": int(np.count_nonzero(self.shrunk)), "exact_holds": bool(tl.exact)}
+                "shrunk": int(np.count_nonzero(self.shrunk > 0)), "exact_holds": bool(tl.exact)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,16 +100,34 @@ class UploadAwarePlan:
         return [dict(c.summary(), best=c is self.best) for c in self.candidates]
 
 
-def shrunk_problem(problem: Any, upload_s: np.ndarray, speed_mps: float,
-                   mask: np.ndarray) -> Any:
-    """The problem with the regions in ``mask`` shrunk by ``V T_n / 2`` (at least to 0).
+def shrink_depths(radii: ArrayLike, upload_s: ArrayLike, speed_mps: float,
+                  kind: str = "full") -> np.ndarray:
+    """Depths of candidates (b) (``kind='full'``: ``min(rho, V T / 2)``) and ``chord``
+    (``rho - sqrt(rho^2 - (V T / 2)^2)``, ``rho`` where ``V T / 2 > rho``)."""
+    rho = np.asarray(radii, dtype=float)
+    half = float(speed_mps) * np.asarray(upload_s, dtype=float) / 2.0
+    if kind == "full":
+        return np.minimum(rho, half)
+    if kind == "chord":
+        return rho - np.sqrt(np.maximum((rho - half) * (rho + half), 0.0))
+    raise ValueError(f"unknown kind {kind!r}")
 
-    As ``--ensure-a1`` did: the slant range becomes ``sqrt(rho'^2 + h^2)``.
+
+def shrunk_problem(problem: Any, upload_s: ArrayLike, speed_mps: float,
+                   depth: ArrayLike) -> Any:
+    """The problem with region ``n`` shrunk to radius ``max(rho_n - depth_n, 0)``.
+
+    ``depth`` may be a boolean mask: True means the full shrink ``V T_n / 2`` (candidate (b)).
+    As ``--ensure-a1`` did, the slant range becomes ``sqrt(rho'^2 + h^2)``.
     """
     rho = np.asarray(problem.radii, dtype=float)
-    shrink = np.where(mask, np.maximum(rho - speed_mps * upload_s / 2.0, 0.0), rho)
+    d = np.asarray(depth)
+    if d.dtype == bool:
+        d = np.where(d, shrink_depths(rho, upload_s, speed_mps, "full"), 0.0)
+    d = np.broadcast_to(d.astype(float), rho.shape)
+    new = np.maximum(rho - d, 0.0)
     h = float(problem.altitude)
-    ranges = np.where(mask, np.sqrt(shrink ** 2 + h * h), np.asarray(problem.ranges, float))
+    ranges = np.where(d > 0, np.sqrt(new ** 2 + h * h), np.asarray(problem.ranges, float))
     return problem.with_ranges(ranges)
 
 
@@ -152,8 +176,9 @@ def _groups(path: np.ndarray, centers: np.ndarray, radii: np.ndarray, tt: np.nda
 
 
 def _propose(cand: Candidate, centers: np.ndarray, radii: np.ndarray, tt: np.ndarray, v: float,
-             k: int, p_hover: float, c_m: float) -> np.ndarray:
-    """The next set of sensors to shrink, from a candidate (see the module notes)."""
+             k: int, p_hover: float, c_m: float) -> list[np.ndarray]:
+    """The next depths to try from a candidate: deeper where it pays, and 0 in
+    contention-bound groups (see the module notes)."""
     tl = cand.timeline
     deficit, ln, chord, resid, gid, g_hold, g_after = _groups(tl.path, centers, radii, tt,
                                                               tl, v, k)
@@ -161,23 +186,34 @@ def _propose(cand: Candidate, centers: np.ndarray, radii: np.ndarray, tt: np.nda
     g_rem = np.zeros(len(g_hold))
     need = np.flatnonzero(tt > 0)
     np.add.at(g_rem, gid[need], removable[need])
-    mask = cand.shrunk.copy()
+    up = cand.shrunk.copy()
     for i in need:
         g = gid[i]
         if removable[i] > 0:
             gain = p_hover * max(0.0, g_hold[g] - g_after[g]) * removable[i] / g_rem[g]
             cost = c_m * max(0.0, chord[i] - ln[i])
             if gain > cost:
-                mask[i] = True
-        if mask[i] and cand.shrunk[i] and g_after[g] > 0 and g_hold[g] <= g_after[g] * (1 + 1e-9):
-            mask[i] = False   # its group keeps its holds anyway: shrinking buys nothing
-    return mask
+                up[i] = min(radii[i], up[i] + max(0.0, v * tt[i] - ln[i]) / 2.0)
+    down = cand.shrunk.copy()
+    bound = (g_after > 0) & (g_hold - g_after <= 0.05 * g_hold)
+    members = np.bincount(gid[need], minlength=len(g_hold))
+    for i in need:
+        if bound[gid[i]] and members[gid[i]] > 1:
+            down[i] = 0.0
+    # contention: through the middle of the group, where the passes are longest together
+    through = cand.shrunk.copy()
+    for g in np.flatnonzero((members > 1) & (g_hold > 0)):
+        mem = need[gid[need] == g]
+        mid = centers[mem].mean(axis=0)
+        reach = np.hypot(*(centers[mem] - mid).T) + 1e-3 * radii[mem]
+        through[mem] = np.maximum(through[mem], np.maximum(radii[mem] - reach, 0.0))
+    return [up, down, through]
 
 
 def plan_upload_aware(problem: Any, solve_fn: Callable[[Any], Any], upload_s: ArrayLike,
                       speed_mps: float, *, channels: int = 1, uav: Any = None,
-                      hover_power_w: float | None = None, rounds: int = 2,
-                      ideal: Any = None) -> UploadAwarePlan:
+                      hover_power_w: float | None = None, rounds: int = 3,
+                      max_solves: int = 12, ideal: Any = None) -> UploadAwarePlan:
     """Plan of least mission energy (flight + hover) among ideal, shrunk and mixed candidates.
 
     Parameters
@@ -198,8 +234,11 @@ def plan_upload_aware(problem: Any, solve_fn: Callable[[Any], Any], upload_s: Ar
     hover_power_w : float, optional
         Hover power; default the rotary model's ``P(0)``.
     rounds : int
-        Rounds of the mixed search after the two seeds (0: only (a), (b) and one mixed
-        candidate from each).
+        Rounds of proposals after the first (from (a), (b) and ``chord``); each round expands
+        the two best candidates not expanded yet (up to 6 solves).
+    max_solves : int
+        Most candidates in all, each one call of ``solve_fn`` ((a), (b) and ``chord`` always
+        run).
     ideal : result, optional
         A result of ``solve_fn(problem)`` already at hand (saves one solve).
 
@@ -230,38 +269,44 @@ def plan_upload_aware(problem: Any, solve_fn: Callable[[Any], Any], upload_s: Ar
     cands: list[Candidate] = []
     seen: dict[bytes, Candidate] = {}
 
-    def build(name: str, mask: np.ndarray, res: Any = None) -> Candidate:
-        key = np.packbits(mask).tobytes()
-        if key in seen:
-            return seen[key]
+    def key(depth: np.ndarray) -> bytes:
+        return np.where(tt > 0, depth, 0.0).astype(np.float64).tobytes()
+
+    def build(name: str, depth: np.ndarray, res: Any = None) -> Candidate:
+        depth = np.where(tt > 0, depth, 0.0).astype(np.float64)
+        if key(depth) in seen:
+            return seen[key(depth)]
         if res is None:
-            res = solve_fn(shrunk_problem(problem, tt, v, mask) if mask.any() else problem)
+            res = solve_fn(shrunk_problem(problem, tt, v, depth) if depth.any() else problem)
         path = np.asarray(res.path, dtype=float)
         tl = schedule(path, centers, radii, tt, v, k)
         check_or_raise(tl.path, tl.holds_s, tl.speed_mps, centers, radii, tt, tl.windows,
                        tl.channels, tl.channel, ids=getattr(problem, "ids", None))
         en = mission_energy(tl.length_m, tl.hold_total_s, uav, hover_power_w=hover_power_w)
-        cand = Candidate(name, res, tl, en, mask.copy())
+        cand = Candidate(name, res, tl, en, depth)
         cands.append(cand)
-        seen[key] = cand
+        seen[key(depth)] = cand
         return cand
 
-    none = np.zeros(n, dtype=bool)
-    a = build("ideal", none, ideal)
-    b = build("shrink", tt > 0)
-    frontier = [a, b]
+    a = build("ideal", np.zeros(n), ideal)
+    b = build("shrink", shrink_depths(radii, tt, v, "full"))
+    ch = build("chord", shrink_depths(radii, tt, v, "chord"))
+    frontier = [a, b, ch]
+    expanded: set[int] = set()
     mixed = 0
     for _ in range(max(0, int(rounds)) + 1):
-        nxt = []
         for src in frontier:
-            mask = _propose(src, centers, radii, tt, v, k, p_hover, c_m)
-            if np.packbits(mask).tobytes() in seen:
-                continue
-            mixed += 1
-            nxt.append(build(f"mixed-{mixed}", mask))
-        if not nxt:
+            expanded.add(id(src))
+            for depth in _propose(src, centers, radii, tt, v, k, p_hover, c_m):
+                if key(depth) in seen or len(cands) >= max(3, int(max_solves)):
+                    continue
+                mixed += 1
+                build(f"mixed-{mixed}", depth)
+        # next: the two best candidates not expanded yet
+        frontier = sorted((c for c in cands if id(c) not in expanded),
+                          key=lambda c: c.energy_j["total"])[:2]
+        if not frontier or len(cands) >= max(3, int(max_solves)):
             break
-        frontier = [min(cands, key=lambda c: c.energy_j["total"])]
     e_min = min(c.energy_j["total"] for c in cands)
     close = [c for c in cands if c.energy_j["total"] <= e_min + 1e-9 * max(1.0, abs(e_min))]
     best = min(close, key=lambda c: (c.timeline.hold_total_s, c.energy_j["total"]))
