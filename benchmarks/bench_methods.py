@@ -53,7 +53,7 @@ def main() -> int:
             miss = independent_misses(pr.start, res.path[1:-1], pr.end, pr.centers, pr.radii)
             length = float(np.linalg.norm(np.diff(res.path, axis=0), axis=1).sum())
             gap = 100 * (length / bk[f.stem] - 1) if f.stem in bk else float("nan")
-            t_order = float(res.stats.get("order_seconds", 0.0))
+            t_order = float(res.stats.order_seconds or 0.0)
             row[3] = f"{t_order:.2f}"
             row += [f"{length:.3f}", f"{gap:.2f}",
                     f"{sec - t_order:.3f}" + ("" if miss == 0 else " MISS")]

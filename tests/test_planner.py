@@ -12,6 +12,7 @@ from dronemule.planning.boundaries import boundary_candidates, common_point, int
 from dronemule.planning.points_dp import layered_dp
 from dronemule.planning.problem import Problem
 from dronemule.planning.solve import solve, visiting_order
+from dronemule.planning.stop import MaxIterations
 
 
 def random_problem(seed: int, n: int = 10, closed: bool = False, r: float | None = None):
@@ -36,7 +37,7 @@ def test_methods_feasible_and_ordered(seed, closed):
     pr = random_problem(seed, n=12, closed=closed)
     paper = solve(pr, "paper", candidates=16)
     exact = solve(pr, "exact")
-    best = solve(pr, "best", max_iterations=200, seed=1)
+    best = solve(pr, "best", stop=MaxIterations(200), seed=1)
     for res in (paper, exact, best):
         check(res)
     # exact solves the same order in the continuum: never longer than the K-point DP
@@ -55,8 +56,8 @@ def test_more_candidates_never_worse_on_nested_grids():
 
 def test_same_seed_same_plan():
     pr = random_problem(5, n=15)
-    a = solve(pr, "best", max_iterations=150, seed=4)
-    b = solve(pr, "best", max_iterations=150, seed=4)
+    a = solve(pr, "best", stop=MaxIterations(150), seed=4)
+    b = solve(pr, "best", stop=MaxIterations(150), seed=4)
     assert np.array_equal(a.path, b.path)
     assert np.array_equal(solve(pr, "paper").path, solve(pr, "paper").path)
 
@@ -76,7 +77,7 @@ def test_start_and_end_inside_regions():
     c = np.array([[0.0, 0.0], [500.0, 300.0], [1000.0, 0.0]])
     pr = Problem.from_points(c, 100.0, (10.0, 5.0), (990.0, -20.0))
     for m in ("paper", "exact", "best"):
-        res = solve(pr, m, max_iterations=50)
+        res = solve(pr, m, stop=MaxIterations(50))
         check(res)
         assert res.segment[0] == 0 and res.segment[2] == len(res.path) - 2
 
@@ -197,7 +198,7 @@ def test_small_radii_reached_to_1e9_relative(seed):
     r = rng.uniform(0.01, 0.8, 120)
     pr = Problem.from_points(c, r, (0.0, 0.0), None)
     for m in ("paper", "exact", "best"):
-        res = solve(pr, m, max_iterations=40)
+        res = solve(pr, m, stop=MaxIterations(40))
         assert reaches_all(res.path, pr.centers, pr.radii, rel=1e-9).all(), m
 
 

@@ -1,39 +1,51 @@
 """dronemule: plan UAV data-collection flights over IoT sensors with communication ranges.
 
 The flight must come within each sensor's range (the close-enough TSP with disk
-neighbourhoods). Typical use::
+neighbourhoods). From a sensors file to the files a ground-control station loads::
 
-    from dronemule import Problem, solve
-    problem = Problem.from_points(centers, 2000.0, start=(0, 10_000), end=(20_000, 10_000))
-    result = solve(problem, "best", time_limit=10, seed=1)
-    result.length, result.path, result.segment, result.served_at
+    from dronemule import load_deployment, solve, Mission, MaxRuntime
+    dep = load_deployment("farm.geojson", range_m=600, altitude=60,
+                          start=(-38.15, 144.30), end=(-38.10, 144.42))
+    res = solve(dep.problem, "best", stop=MaxRuntime(5), seed=1)
+    mission = Mission.from_result(res, dep)   # geodesic check, A1 / upload data, energy
+    mission.to_dict()                         # plan.json, as the CLI writes it
+    mission.write("out/", formats=["plan", "waypoints", "kml", "geojson", "csv"])
+
+or, in the plane: ``solve(Problem.from_points(centers, 2000.0, start=(0, 10_000),
+end=(20_000, 10_000)), "best", stop=MaxIterations(200))``.
 """
 
 from .errors import DronemuleError, InfeasibleError, InputError
 from .io.cetsp import read_cetsp
 from .mission.deployment import Deployment, load_deployment
+from .mission.mission import Mission, UploadModel
 from .planning.problem import Problem
-from .planning.result import Result
+from .planning.result import Result, SolveStats
 from .planning.solve import METHODS, solve, visiting_order
 from .planning.stop import MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Problem", "Result", "solve", "METHODS", "visiting_order",
+    "Problem", "Result", "SolveStats", "solve", "METHODS", "visiting_order", "SearchParams",
     "MaxRuntime", "MaxIterations", "NoImprovement", "MultipleCriteria",
-    "load_deployment", "Deployment", "read_cetsp",
+    "load_deployment", "Deployment", "Mission", "UploadModel", "read_cetsp",
     "DronemuleError", "InputError", "InfeasibleError",
-    "optimize_range", "reproduce",
+    "optimize_range", "range_planner", "reproduce",
 ]
 
 
-def __getattr__(name: str):
-    """Lazy access to the heavier parts of the API (range optimisation, experiments)."""
-    if name == "optimize_range":
-        from .energy.rangeopt import optimize_range
+def __getattr__(name: str) -> object:
+    """Lazy access to the heavier parts of the API (search tuning, range optimisation,
+    experiments): importing them compiles or loads more than planning needs."""
+    if name == "SearchParams":
+        from .planning.search import SearchParams
 
-        return optimize_range
+        return SearchParams
+    if name in ("optimize_range", "range_planner"):
+        from .energy import rangeopt
+
+        return getattr(rangeopt, name)
     if name == "reproduce":
         from .experiments import reproduce
 

@@ -15,6 +15,7 @@ def warm_up() -> float:
     """Solve a few tiny problems with every method and backend; returns the seconds taken."""
     from .planning.problem import Problem
     from .planning.solve import solve
+    from .planning.stop import MaxIterations
 
     t = time.perf_counter()
     rng = np.random.default_rng(0)
@@ -26,9 +27,9 @@ def warm_up() -> float:
                                  closed=closed)
         for method in ("paper", "exact", "best"):
             for backend in ("ortools", "greedy"):
-                solve(pr, method, max_iterations=30, tsp_backend=backend)
+                solve(pr, method, stop=MaxIterations(30), tsp_backend=backend)
     big = rng.uniform(0, 1000, (400, 2))
-    solve(Problem.from_points(big, 15.0, (0.0, 0.0), None), "best", max_iterations=20)
+    solve(Problem.from_points(big, 15.0, (0.0, 0.0), None), "best", stop=MaxIterations(20))
     return time.perf_counter() - t
 
 

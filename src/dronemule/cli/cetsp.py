@@ -1,4 +1,8 @@
-"""``dronemule cetsp``: solve a Mennell CETSP benchmark instance (closed tour from the depot)."""
+"""``dronemule cetsp``: solve a Mennell CETSP benchmark instance (closed tour from the depot).
+
+The paper's model (instant uploads, no mission annotation): ``solve`` with a time limit that
+counts the whole process, then the tour as JSON.
+"""
 
 from __future__ import annotations
 
@@ -29,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
     from ..io.atomic import atomic_write_json
     from ..io.cetsp import read_cetsp
     from ..planning.solve import solve
+    from ..planning.stop import MaxRuntime
     from . import T_PROCESS
     from .common import positive
 
@@ -43,8 +48,8 @@ def run(args: argparse.Namespace) -> int:
         progress = ProgressPrinter(label=Path(args.instance).stem)
     budget = max(0.05 * args.time_limit,
                  0.96 * args.time_limit - (time.perf_counter() - T_PROCESS) - 0.2)
-    res = solve(problem, args.method, candidates=args.candidates, seed=args.seed,
-                time_limit=budget, progress=progress)
+    res = solve(problem, args.method, stop=MaxRuntime(budget), seed=args.seed,
+                candidates=args.candidates, progress=progress)
     if progress is not None:
         progress.close()
     if not res.feasible:

@@ -1,4 +1,6 @@
-"""Options and output shared by the sub-commands (points, deployment loading, plan output)."""
+"""Options shared by the sub-commands: points, the deployment options and their loading,
+value checks, warnings and the output folder (the plan document itself is
+:meth:`dronemule.mission.mission.Mission.to_dict`)."""
 
 from __future__ import annotations
 
@@ -7,8 +9,6 @@ import math
 import sys
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from ..errors import InputError
 
@@ -48,8 +48,8 @@ def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) 
                    help="projected CRS for geographic input (default: UTM zone of the centre)")
 
 
-def load_from_args(args: argparse.Namespace, range_m: float | None = None):
-    """Build the :class:`~dronemule.io.deployment.Deployment` the options describe."""
+def load_from_args(args: argparse.Namespace, range_m: float | None = None) -> Any:
+    """Build the :class:`~dronemule.mission.deployment.Deployment` the options describe."""
     from ..mission.deployment import load_deployment
 
     r = getattr(args, "range", None) if range_m is None else range_m
@@ -84,28 +84,3 @@ def prepare_output_dir(path: str | Path) -> Path:
         raise InputError(f"cannot create the output folder: {exc.strerror}",
                          file=str(out), field="output") from None
     return out
-
-
-def plan_document(result: Any, dep: Any, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """``plan.json`` for a result, with lat/lon and the CRS for geographic input."""
-    doc = result.to_dict()
-    doc["parameters"].update({"input": dep.source, **(extra or {})})
-    if dep.geographic:
-        proj = dep.projection
-        doc["crs"] = proj.crs
-        path = np.asarray(result.path)
-        lat, lon = proj.to_latlon(path[:, 0], path[:, 1])
-        doc["path_latlon"] = [[float(a), float(b)] for a, b in zip(np.atleast_1d(lat),
-                                                                   np.atleast_1d(lon))]
-        slat, slon = proj.to_latlon(result.problem.start[0], result.problem.start[1])
-        elat, elon = proj.to_latlon(result.problem.end[0], result.problem.end[1])
-        doc["start_latlon"] = [float(slat), float(slon)]
-        doc["end_latlon"] = [float(elat), float(elon)]
-        for i, s in enumerate(doc["sensors"]):
-            s["lat"], s["lon"] = float(dep.lat[i]), float(dep.lon[i])
-            s["range_m"] = float(dep.given_ranges[i])
-            s["planning_range_m"] = float(result.problem.ranges[i])
-            if s["served_at"] is not None:
-                a, b = proj.to_latlon(*s["served_at"])
-                s["served_at_latlon"] = [float(a), float(b)]
-    return doc

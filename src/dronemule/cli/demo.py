@@ -1,4 +1,9 @@
-"""``dronemule demo``: the paper's default case, planned with all three methods."""
+"""``dronemule demo``: the paper's default case, planned with all three methods.
+
+Eight sensors placed with a fixed seed in 20 km x 20 km, range 2 km; prints the three lengths
+and writes the ``best`` plan (``plan.json``, ``plan.png``, ``plan.html``) through
+:class:`~dronemule.mission.mission.Mission`.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,7 @@ from typing import Any
 import numpy as np
 
 
-def demo_problem(seed: int = 7, n: int = 8, range_m: float = 2000.0):
+def demo_problem(seed: int = 7, n: int = 8, range_m: float = 2000.0) -> Any:
     """The paper's case: 20 km x 20 km, ``n`` sensors placed with a fixed seed, range 2 km,
     start (0, 10) km and end (20, 10) km."""
     from ..planning.problem import Problem
@@ -31,11 +36,11 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; returns the exit code."""
-    from ..io.atomic import atomic_write_json
     from ..mission.deployment import Deployment
-    from ..plotting.plan import plot_plan
+    from ..mission.mission import Mission
     from ..planning.solve import solve
-    from .common import plan_document, positive, prepare_output_dir
+    from ..planning.stop import MaxRuntime
+    from .common import positive, prepare_output_dir
 
     positive("time-limit", args.time_limit)
     out = prepare_output_dir(args.output)
@@ -45,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
           f"start (0, 10) km -> end (20, 10) km")
     results = {}
     for m in ("paper", "exact", "best"):
-        results[m] = solve(problem, m, candidates=16, seed=0, time_limit=args.time_limit)
+        results[m] = solve(problem, m, stop=MaxRuntime(args.time_limit), candidates=16, seed=0)
         r = results[m]
         print(f"  {m:6s} {r.length / 1000:8.3f} km  {len(r.path) - 2:3d} waypoints  "
               f"{r.seconds:6.2f} s  all sensors reached: {r.feasible}")
@@ -53,9 +58,6 @@ def run(args: argparse.Namespace) -> int:
     best = results["best"]
     print(f"  straight line {straight / 1000:.3f} km; best saves "
           f"{100 * (1 - best.length / results['paper'].length):.1f}% against the paper's method")
-    atomic_write_json(out / "plan.json", doc := plan_document(best, dep))
-    plot_plan(best, out / "plan.png")
-    from ..plotting.html import write_plan_html
-    write_plan_html(doc, out / "plan.html")
-    print(f"wrote {out / 'plan.json'} and {out / 'plan.png'}")
+    written = Mission.from_result(best, dep).write(out)  # plan.json, plan.png, plan.html
+    print(f"wrote {written[0]} and {written[1]}")
     return 0

@@ -1,17 +1,20 @@
-"""``dronemule plan``: plan one flight and write ``plan.json``, ``plan.png`` and exports."""
+"""``dronemule plan``: plan one flight and write ``plan.json``, ``plan.png``, ``plan.html`` and
+the ground-control exports.
+
+Argparse around the library: :func:`~dronemule.mission.deployment.load_deployment`,
+:func:`~dronemule.planning.solve.solve` with a stopping criterion built from ``--time-limit``
+and ``--max-iterations``, :meth:`Mission.from_result <dronemule.mission.mission.Mission.from_result>`
+and :meth:`Mission.write <dronemule.mission.mission.Mission.write>`.
+"""
 
 from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ..errors import InfeasibleError, InputError
-from .common import (add_deployment_args, load_from_args, plan_document, positive,
-                     prepare_output_dir, warn)
+from ..errors import InputError
+from .common import add_deployment_args, load_from_args, positive, prepare_output_dir, warn
 
 
 def register(sub: Any) -> None:
@@ -55,25 +58,42 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _a1_params(args: argparse.Namespace) -> tuple[float, float, dict[str, Any]]:
-    from ..energy.model import RadioParams, Scenario, load_scenario, transmit_time
+def _a1_params(args: argparse.Namespace) -> Any:
+    """The scenario and upload model of the options (checked: exit 2 on bad values)."""
+    from ..energy.model import Scenario, load_scenario
+    from ..mission.mission import UploadModel
 
     sc = load_scenario(args.scenario) if args.scenario else Scenario()
-    radio = sc.radio
-    if args.data_bits is not None:
-        positive("data-bits", args.data_bits, allow_zero=True)
-        radio = RadioParams.from_dict({**radio.to_dict(), "bits": args.data_bits})
-    speed = args.speed if args.speed is not None else sc.uav.speed_mps
-    positive("speed", speed)
-    t_c = float(transmit_time(radio))
-    return float(speed), t_c, {"speed_mps": float(speed), "t_c_s": t_c,
-                               "data_bits": float(radio.bits)}
+    positive("data-bits", args.data_bits, allow_zero=True)
+    positive("speed", args.speed if args.speed is not None else sc.uav.speed_mps)
+    return sc, UploadModel.from_scenario(sc, speed_mps=args.speed, data_bits=args.data_bits)
+
+
+def stop_from_args(time_limit: float | None, max_iterations: int | None, n: int) -> Any:
+    """The stopping criterion of ``--time-limit`` / ``--max-iterations`` (None: 10 s).
+
+    The time limit counts the whole process: reading, planning and writing; 5% is kept back
+    plus what writing the outputs takes (about 2.5 s at 10,000 sensors).
+    """
+    from ..planning.stop import MaxIterations, MaxRuntime, MultipleCriteria
+    from . import T_PROCESS
+
+    if time_limit is None and max_iterations is None:
+        time_limit = 10.0
+    crit: list[Any] = []
+    if time_limit is not None:
+        reserve = min(0.2 * time_limit, 0.05 * time_limit + 0.3 + 2.5e-4 * n)
+        crit.append(MaxRuntime(max(0.05 * time_limit,
+                                   time_limit - reserve - (time.perf_counter() - T_PROCESS))))
+    if max_iterations is not None:
+        crit.append(MaxIterations(max_iterations))
+    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``plan``; returns the exit code."""
+    from ..mission.mission import Mission, check_exportable
     from ..planning.solve import solve
-    from . import T_PROCESS
 
     positive("time-limit", args.time_limit)
     positive("candidates", args.candidates)
@@ -84,112 +104,36 @@ def run(args: argparse.Namespace) -> int:
         from ..mission.export import parse_export_list
 
         formats = parse_export_list(args.export)
-    speed, t_c, a1_par = _a1_params(args)
+    scenario, upload = _a1_params(args)
     dep = load_from_args(args)
-    if formats and not dep.geographic:
-        raise InputError("--export needs geographic input (GeoJSON, or CSV with lat,lon)",
-                         field="export")
-    if formats and args.altitude <= 0:
-        raise InputError("--export needs a flight --altitude above 0 m", field="altitude")
+    check_exportable(dep, formats)
     out = prepare_output_dir(args.output)
     problem = dep.problem
-    plan_problem = problem
-    if args.ensure_a1:
-        # a point of the path at most r - need/2 from the sensor lies on two pieces of path
-        # that each fly at least need/2 before leaving the region: in range for >= need
-        need = speed * t_c
-        r = problem.radii
-        shrink = np.maximum(r - need / 2, 0.0)
-        h = problem.altitude
-        plan_problem = problem.with_ranges(np.sqrt(shrink ** 2 + h * h))
+    plan_problem = upload.a1_problem(problem) if args.ensure_a1 else problem
     progress = None
     if args.method == "best" and not args.quiet:
         from ..progress import ProgressPrinter
 
         progress = ProgressPrinter(label="best")
-    time_limit = args.time_limit
-    if time_limit is None and args.max_iterations is None:
-        time_limit = 10.0
-    remaining = None
-    if time_limit is not None:
-        # the limit counts the whole process: reading, planning and writing; keep back 5%
-        # plus what writing the outputs takes (about 2.5 s at 10,000 sensors)
-        reserve = min(0.2 * time_limit, 0.05 * time_limit + 0.3 + 2.5e-4 * problem.n)
-        remaining = max(0.05 * time_limit,
-                        time_limit - reserve - (time.perf_counter() - T_PROCESS))
-    res = solve(plan_problem, args.method, candidates=args.candidates, seed=args.seed,
-                time_limit=remaining, max_iterations=args.max_iterations, progress=progress,
-                tsp_backend=args.tsp_backend)
+    stop = stop_from_args(args.time_limit, args.max_iterations, problem.n)
+    res = solve(plan_problem, args.method, stop=stop, seed=args.seed,
+                candidates=args.candidates, progress=progress, tsp_backend=args.tsp_backend)
     if progress is not None:
         progress.close()
-    if plan_problem is not problem:
-        from ..planning.result import Result
-
-        res = Result.from_path(res.method, problem, res.path, res.order, flops=res.flops,
-                               seconds=res.seconds, iterations=res.iterations,
-                               interrupted=res.interrupted, stats=res.stats,
-                               parameters=res.parameters)
-    if not res.feasible:  # never expected: the planners only return covering paths
-        bad = problem.ids[int(np.flatnonzero(res.segment < 0)[0])]
-        raise InfeasibleError(f"the planned path misses sensor '{bad}'")
-    write_plan(res, dep, out, args, formats, speed, t_c, a1_par)
+    mission = Mission.from_result(res, dep, scenario=scenario, speed_mps=args.speed,
+                                  data_bits=args.data_bits, ensure_a1=args.ensure_a1,
+                                  home_amsl_m=args.home_amsl, firmware=args.firmware)
+    written = mission.write(out, formats)
+    if mission.a1_flagged:
+        warn(f"assumption A1: {mission.a1_flagged} of {problem.n} sensors are in range for "
+             f"less than the {upload.need_m:.1f} m their upload needs (see 'a1' in plan.json; "
+             f"--ensure-a1)")
+    msg = (f"{res.method}: {mission.length_m:,.2f} m through {len(res.path) - 2} waypoints, "
+           f"{problem.n} sensors served; wrote {written[0]}, {written[1]}")
+    exports = [w for w in written[2:] if w.name != "plan.html"]
+    if exports:
+        msg += ", " + ", ".join(str(w) for w in exports)
+    print(msg)
     if res.interrupted:
         warn("interrupted: wrote the best plan found so far")
     return 0
-
-
-def write_plan(res: Any, dep: Any, out: Path, args: argparse.Namespace, formats: list[str],
-               speed: float, t_c: float, a1_par: dict[str, Any]) -> None:
-    """Write plan.json, plan.png and the exports (each file atomically)."""
-    from ..energy.upload import a1_check
-    from ..io.atomic import atomic_write_json
-    from ..plotting.plan import plot_plan
-
-    problem = res.problem
-    extra = {"range_m": args.range, "start": args.start, "end": args.end,
-             "ensure_a1": bool(args.ensure_a1), **a1_par}
-    doc = plan_document(res, dep, extra)
-    a1 = a1_check(res.path, problem.centers, problem.radii, speed, t_c)
-    short = 0
-    for s, chk in zip(doc["sensors"], a1):
-        s["a1"] = {"in_range_m": float(chk["in_range_m"]), "needed_m": float(chk["needed_m"]),
-                   "ok": bool(chk["ok"])}
-        short += not chk["ok"]
-    doc["a1_flagged"] = int(short)
-    if dep.geographic:
-        from ..mission.projection import geodesic_distance_to_path
-
-        lat = np.asarray([q[0] for q in doc["path_latlon"]])
-        lon = np.asarray([q[1] for q in doc["path_latlon"]])
-        d = geodesic_distance_to_path(dep.lat, dep.lon, lat, lon)
-        h = problem.altitude
-        ground = np.sqrt(np.maximum(dep.given_ranges ** 2 - h * h, 0.0))
-        miss = np.flatnonzero(d > ground + 1e-3)
-        doc["geodesic_check"] = {"max_excess_m": float(np.max(d - ground)) if len(d) else 0.0,
-                                 "ok": bool(miss.size == 0)}
-        if miss.size:
-            raise InfeasibleError(f"sensor '{problem.ids[int(miss[0])]}' is "
-                                  f"{d[miss[0]]:.3f} m from the path on the ellipsoid, beyond "
-                                  f"its {ground[miss[0]]:.3f} m range")
-    written = []
-    if formats:
-        from ..mission.export import export_all
-        from ..mission.export.flightplan import FlightPlan as Mission
-
-        fw = {"ardupilot": 3, "px4": 12, "generic": 0}[args.firmware]
-        mission = Mission.from_plan(doc, dep.projection, altitude_m=args.altitude,
-                                    home_amsl_m=args.home_amsl, cruise_speed_mps=speed,
-                                    firmware_type=fw)
-        written = export_all(mission, out, formats, stem="plan")
-    atomic_write_json(out / "plan.json", doc)
-    plot_plan(res, out / "plan.png", geographic=dep.geographic)
-    from ..plotting.html import write_plan_html
-    write_plan_html(doc, out / "plan.html")
-    if short:
-        warn(f"assumption A1: {short} of {problem.n} sensors are in range for less than the "
-             f"{speed * t_c:.1f} m their upload needs (see 'a1' in plan.json; --ensure-a1)")
-    msg = (f"{res.method}: {res.length:,.2f} m through {len(res.path) - 2} waypoints, "
-           f"{problem.n} sensors served; wrote {out / 'plan.json'}, {out / 'plan.png'}")
-    if written:
-        msg += ", " + ", ".join(str(w) for w in written)
-    print(msg)

@@ -1,5 +1,10 @@
 """``dronemule optimize-range``: the communication range r* that minimises the weighted
-energy of UAV and sensors (paper, section V), with the curve, its plot and the plan at r*."""
+energy of UAV and sensors (paper, section V), with the curve, its plot and the plan at r*.
+
+Argparse around :func:`~dronemule.energy.rangeopt.optimize_range` with a planner from
+:func:`~dronemule.energy.rangeopt.range_planner`, and :class:`~dronemule.mission.mission.Mission`
+for the plan at r*.
+"""
 
 from __future__ import annotations
 
@@ -51,7 +56,8 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _scenario(args: argparse.Namespace):
+def _scenario(args: argparse.Namespace) -> Any:
+    """The scenario of ``--scenario`` with the options' overrides (checked)."""
     from ..energy.model import CostParams, RadioParams, Scenario, UavParams, load_scenario
 
     sc = load_scenario(args.scenario) if args.scenario else Scenario()
@@ -78,16 +84,15 @@ def _scenario(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``optimize-range``; returns the exit code (3 when no range is feasible)."""
+    import dataclasses
+
     import numpy as np
 
-    from ..energy.upload import a1_check
-    from ..energy.model import transmit_time
+    from ..energy.rangeopt import optimize_range, range_planner, write_range_curve_csv
     from ..io.atomic import atomic_write, atomic_write_json
+    from ..mission.mission import Mission
     from ..plotting.range import plot_range
-    from ..plotting.plan import plot_plan
-    from ..energy.rangeopt import optimize_range, write_range_curve_csv
-    from ..planning.solve import solve
-    from .common import load_from_args, plan_document, positive, prepare_output_dir, warn
+    from .common import load_from_args, positive, prepare_output_dir, warn
 
     positive("iterations", args.iterations)
     positive("grid", args.grid)
@@ -96,16 +101,11 @@ def run(args: argparse.Namespace) -> int:
     dep = load_from_args(args, range_m=max(args.altitude, 0.0))
     base = dep.problem
     out = prepare_output_dir(args.output)
-
-    def planner(r: float, warm: Any) -> tuple[float, Any]:
-        res = solve(base.with_ranges(np.full(base.n, max(r, base.altitude))), args.method,
-                    candidates=args.candidates, seed=args.seed,
-                    max_iterations=args.iterations, warm=warm)
-        return res.length, res
-
+    planner = range_planner(base, args.method, max_iterations=args.iterations, seed=args.seed,
+                            candidates=args.candidates)
     extra = {"input": dep.source, "method": args.method, "iterations": args.iterations,
              "candidates": args.candidates, "seed": args.seed, "altitude_m": base.altitude,
-             "start": args.start, "end": args.end}
+             "start": dep.inputs.get("start"), "end": dep.inputs.get("end")}
     try:
         rr = optimize_range(planner, base.n, scenario=scenario, n_grid=args.grid,
                             r_min_m=base.altitude, params_extra=extra)
@@ -119,31 +119,17 @@ def run(args: argparse.Namespace) -> int:
     atomic_write_json(out / "range.json", rr.to_dict())
     atomic_write(out / "range_curve.csv", lambda p: write_range_curve_csv(rr, p))
     plot_range(rr, out / "range.png")
-    plan = rr.solution
     # the plan at r* (the solution kept by the running minimum is feasible at r*)
     problem = base.with_ranges(np.full(base.n, max(rr.r_star_m, base.altitude)))
-    from ..planning.result import Result
-
-    plan = Result.from_path(plan.method, problem, plan.path, plan.order, flops=plan.flops,
-                            seconds=plan.seconds, iterations=plan.iterations,
-                            stats=plan.stats, parameters=plan.parameters)
-    doc = plan_document(plan, type(dep)(problem, dep.projection, dep.lat, dep.lon, dep.source,
-                                        dep.geographic, problem.ranges), extra)
-    t_c = float(transmit_time(scenario.radio))
-    chk = a1_check(plan.path, problem.centers, problem.radii, scenario.uav.speed_mps, t_c)
-    for s, c in zip(doc["sensors"], chk):
-        s["a1"] = {"in_range_m": float(c["in_range_m"]), "needed_m": float(c["needed_m"]),
-                   "ok": bool(c["ok"])}
-    short = sum(not c["ok"] for c in chk)
-    doc["a1_flagged"] = short
-    atomic_write_json(out / "plan.json", doc)
-    plot_plan(plan, out / "plan.png", title=f"plan at r* = {rr.r_star_m:,.0f} m: "
-                                            f"{plan.length:,.0f} m")
-    from ..plotting.html import write_plan_html
-    write_plan_html(doc, out / "plan.html", title=f"plan at r* = {rr.r_star_m:,.0f} m")
-    if short:
-        warn(f"assumption A1: {short} of {problem.n} sensors are in range for less than "
-             f"{scenario.uav.speed_mps * t_c:.1f} m at r* (see 'a1' in plan.json)")
+    at_star = dataclasses.replace(dep, problem=problem, given_ranges=problem.ranges)
+    mission = Mission.from_result(rr.solution, at_star, scenario=scenario,
+                                  parameters={**extra, "range_m": rr.r_star_m},
+                                  check_geodesic=False)
+    mission.write(out, title=f"plan at r* = {rr.r_star_m:,.0f} m: {mission.length_m:,.0f} m",
+                  html_title=f"plan at r* = {rr.r_star_m:,.0f} m")
+    if mission.a1_flagged:
+        warn(f"assumption A1: {mission.a1_flagged} of {problem.n} sensors are in range for "
+             f"less than {mission.upload.need_m:.1f} m at r* (see 'a1' in plan.json)")
     print(f"r* = {rr.r_star_m:,.1f} m in [{rr.r_uav_min_m:,.1f}, {rr.r_s_max_m:,.1f}] m; "
           f"D = {rr.distance_m:,.1f} m, E_uav = {rr.e_uav_j:,.0f} J, "
           f"E_s = {rr.e_sensors_j:.4g} J, cost = {rr.cost_j:,.0f} J; wrote {out}/")

@@ -32,12 +32,15 @@ path has the closed form ``D(r) = 2 sqrt(L^2 + max(H - r, 0)^2)``:
 >>> round(res.r_uav_min_m), round(res.r_s_max_m), res.r_uav_min_m <= res.r_star_m <= res.r_s_max_m
 (3820, 8207, True)
 
-With the real planner the CLI call is a few lines (sketch)::
+With the real planner, :func:`range_planner` builds it from a problem (each range gets a
+fresh iteration budget, so the sweep is deterministic)::
 
-    scenario = load_scenario(args.params) if args.params else Scenario()
-    res = optimize_range(lambda r, warm: solve(problem.with_ranges(r), warm=warm),
-                         problem.n, scenario=scenario, params_extra={"input": str(path)})
-    write_range_curve_csv(res, out / "range_curve.csv"); plot_range(res, out / "range.png")
+    from dronemule.energy.rangeopt import optimize_range, range_planner, write_range_curve_csv
+
+    rr = optimize_range(range_planner(problem, "exact"), problem.n, scenario=scenario,
+                        r_min_m=problem.altitude)
+    write_range_curve_csv(rr, "range_curve.csv")
+    rr.r_star_m, rr.solution  # the plan at r*: a Result, feasible at r*
 """
 
 from __future__ import annotations
@@ -55,8 +58,8 @@ from scipy.optimize import minimize_scalar
 from .model import CostParams, RadioParams, Scenario, UavParams, r_s_max, sensor_term, uav_energy
 from ..errors import InfeasibleError, InputError
 
-__all__ = ["Planner", "CurveRow", "RangeResult", "optimize_range", "write_range_curve_csv",
-           "CURVE_COLUMNS"]
+__all__ = ["Planner", "CurveRow", "RangeResult", "optimize_range", "range_planner",
+           "write_range_curve_csv", "CURVE_COLUMNS"]
 
 Planner = Callable[[float, Any], tuple[float, Any]]
 """``planner(r_m, warm) -> (distance_m, solution)``; see the module docstring."""
@@ -64,6 +67,43 @@ Planner = Callable[[float, Any], tuple[float, Any]]
 CURVE_COLUMNS = ("r_m", "distance_m", "e_uav_j", "e_sensors_j", "cost_j", "planner_distance_m",
                  "feasible")
 """Columns of :func:`write_range_curve_csv`, in order."""
+
+
+def range_planner(problem: Any, method: str = "best", *, max_iterations: int | None = 300,
+                  seed: int = 0, candidates: int = 16, params: Any = None,
+                  tsp_backend: str = "auto") -> Planner:
+    """A :data:`Planner` that solves ``problem`` with every sensor's range set to ``r``.
+
+    Parameters
+    ----------
+    problem : Problem
+        The deployment; its own ranges are ignored. Ranges below the flight altitude are
+        raised to it (a slant range cannot be shorter).
+    method : str
+        ``best`` (default), ``exact`` or ``paper`` (see :func:`dronemule.planning.solve.solve`).
+    max_iterations : int or None
+        Route-search iterations per range for ``best`` (a new
+        :class:`~dronemule.planning.stop.MaxIterations` each call, so the sweep is
+        deterministic); None gives ``solve``'s default time budget.
+    seed, candidates, params, tsp_backend
+        Passed to ``solve``.
+
+    Returns
+    -------
+    callable
+        ``planner(r_m, warm) -> (length_m, Result)``, warm-started with ``warm``.
+    """
+    from ..planning.solve import solve
+    from ..planning.stop import MaxIterations
+
+    def planner(r: float, warm: Any) -> tuple[float, Any]:
+        pr = problem.with_ranges(np.full(problem.n, max(float(r), problem.altitude)))
+        stop = MaxIterations(max_iterations) if max_iterations is not None else None
+        res = solve(pr, method, stop=stop, seed=seed, params=params, candidates=candidates,
+                    warm=warm, tsp_backend=tsp_backend)
+        return res.length, res
+
+    return planner
 
 
 class CurveRow(NamedTuple):

@@ -25,7 +25,7 @@ from ..planning.problem import Problem
 from ..energy.rangeopt import optimize_range
 
 __all__ = ["TRIAL_FORMAT", "derive_seed", "deployment", "trial_params", "trial_key",
-           "run_trial", "planner_impl", "make_planner", "range_grid"]
+           "run_trial", "PLANNER", "make_planner", "range_grid"]
 
 TRIAL_FORMAT = 1
 """Bumped when the meaning of a cached trial result changes (invalidates the cache)."""
@@ -70,7 +70,7 @@ def trial_params(*, seed: int, rep: int, n: int, snr_db: float, method: str,
         "scenario": sc.to_dict(), "area_m": float(area_m),
         "start": [float(start[0]), float(start[1])], "end": [float(end[0]), float(end[1])],
         "grid_step_m": float(grid_step_m), "grid_fine_max_m": float(grid_fine_max_m),
-        "tol_m": float(tol_m), "planner": planner_impl() if planner is None else planner,
+        "tol_m": float(tol_m), "planner": PLANNER if planner is None else planner,
     }
 
 
@@ -81,34 +81,24 @@ def trial_key(params: Mapping[str, Any]) -> str:
 
 
 # --------------------------------------------------------------------------- planners
-def planner_impl() -> str:
-    """Name of the planner implementation recorded in every trial's key: ``'solve'``."""
-    return "solve"
+#: name of the planner recorded in every trial's key (kept so that cached trials stay valid)
+PLANNER = "solve"
 
 
-def make_planner(centers: np.ndarray, start, end, method: str, *, candidates: int,
-                 max_iterations: int | None, seed: int, impl: str
+def make_planner(centers: np.ndarray, start: Any, end: Any, method: str, *, candidates: int,
+                 max_iterations: int | None, seed: int
                  ) -> Callable[[float, Any], tuple[float, Any]]:
-    """``planner(r, warm) -> (length, result)`` for :func:`dronemule.rangeopt.optimize_range`.
+    """``planner(r, warm) -> (length, result)`` for :func:`dronemule.energy.rangeopt.optimize_range`.
 
-    ``impl='solve'`` (the only one) calls :func:`dronemule.solve.solve`.
+    :func:`~dronemule.energy.rangeopt.range_planner` on the open path ``start -> end`` at
+    altitude 0 (``max_iterations`` applies to ``best``; ``candidates`` to ``paper``).
     """
-    start = np.asarray(start, float)
-    end = np.asarray(end, float)
-    if impl == "solve":
-        from ..planning.solve import solve
+    from ..energy.rangeopt import range_planner
 
-        def planner(r: float, warm: Any) -> tuple[float, Any]:
-            prob = Problem.from_points(centers, r, start, end, closed=False)
-            kw: dict[str, Any] = {"method": method, "seed": seed, "warm": warm}
-            if method == "paper":
-                kw["candidates"] = candidates
-            else:
-                kw["max_iterations"] = max_iterations
-            res = solve(prob, **kw)
-            return float(res.length), res
-        return planner
-    raise ValueError(f"unknown planner implementation {impl!r}")
+    prob = Problem.from_points(centers, 0.0, np.asarray(start, float), np.asarray(end, float),
+                               closed=False)
+    return range_planner(prob, method, seed=seed, candidates=candidates,
+                         max_iterations=None if method == "paper" else max_iterations)
 
 
 # --------------------------------------------------------------------------- one trial
@@ -141,10 +131,12 @@ def run_trial(params: Mapping[str, Any]) -> dict[str, Any]:
     sc = Scenario.from_dict(p["scenario"])
     n = int(p["n"])
     centers = deployment(p["seed"], p["rep"], n, p["area_m"])
+    if p["planner"] != PLANNER:
+        raise ValueError(f"unknown planner implementation {p['planner']!r}")
     pseed = derive_seed("planner", p["seed"], p["rep"], n, p["method"])
     base = make_planner(centers, p["start"], p["end"], p["method"],
                         candidates=p["candidates"] or 16, max_iterations=p["max_iterations"],
-                        seed=pseed % (2 ** 31 - 1), impl=p["planner"])
+                        seed=pseed % (2 ** 31 - 1))
     flops: dict[float, int] = {}
 
     def planner(r: float, warm: Any) -> tuple[float, Any]:

@@ -1,16 +1,17 @@
-"""Load a deployment from any supported file into a :class:`~dronemule.problem.Problem`.
+"""Load a deployment from any supported file into a :class:`~dronemule.planning.problem.Problem`.
 
 Formats: metric CSV (``id,x,y[,range_m]``), geographic CSV (``id,lat,lon``), GeoJSON
 FeatureCollection of Points, and Mennell ``.cetsp`` (its depot is start and end). With
 geographic input the points are projected to a local metric CRS and the projection is kept
-so that the plan can be transformed back.
+so that the plan can be transformed back; the :class:`Deployment` also records how it was
+loaded (``inputs``), which ``plan.json`` reports.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -23,16 +24,48 @@ from ..io.sensors_csv import csv_kind, read_metric_csv
 
 @dataclass(frozen=True, eq=False)
 class Deployment:
-    """A problem plus what is needed to report it: the projection and sensors' lat/lon."""
+    """A problem plus what is needed to report it: the projection and sensors' lat/lon.
+
+    Attributes
+    ----------
+    problem : Problem
+        What the planners solve (metres; for geographic input in the local projection, with
+        the ranges shrunk by the projection's scale error).
+    projection : LocalProjection or None
+        WGS84 <-> plane, for geographic input.
+    lat, lon : arrays (N,) or None
+        The sensors' WGS84 positions as read.
+    source : str
+        The file read.
+    geographic : bool
+        Whether the input was latitude/longitude.
+    given_ranges : array (N,)
+        The ranges as given.
+    inputs : dict
+        ``range_m``, ``start`` and ``end`` as passed to :func:`load_deployment` (points as
+        ``"A,B"`` text), recorded in ``plan.json``'s ``parameters``.
+    """
 
     problem: Problem
-    projection: object | None = None
+    projection: Any = None
     lat: np.ndarray | None = None
     lon: np.ndarray | None = None
     source: str = ""
     geographic: bool = False
-    #: the ranges as given (the problem's ranges may be shrunk for projection scale)
     given_ranges: np.ndarray | None = None
+    inputs: Mapping[str, Any] = field(default_factory=dict)
+
+
+def point_text(pt: Sequence[float] | None) -> str | None:
+    """``(a, b)`` as ``"a,b"`` with the shortest exact decimals (``(0.0, 1e4)`` -> ``"0,10000"``)."""
+    if pt is None:
+        return None
+
+    def num(v: float) -> str:
+        t = repr(float(v))
+        return t[:-2] if t.endswith(".0") else t
+
+    return ",".join(num(v) for v in pt)
 
 
 #: largest coordinate magnitude, range and altitude accepted, in metres (a million km: far
@@ -111,6 +144,8 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
     if range_m is not None and range_m > MAX_METRES:
         raise InputError(f"--range {range_m:g} m exceeds the supported maximum {MAX_METRES:g} m",
                          field="range")
+    inputs = {"range_m": None if range_m is None else float(range_m),
+              "start": point_text(start), "end": point_text(end)}
     if not (np.isfinite(altitude) and altitude >= 0):
         raise InputError(f"--altitude must be a finite number >= 0, got {altitude}",
                          field="altitude")
@@ -128,7 +163,7 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         prob = Problem(pr.centers, rc, s, None if is_closed else end,
                        closed=is_closed, altitude=altitude, ids=pr.ids)
         _check_altitude(prob.ranges, altitude, prob.ids, str(p))
-        return Deployment(prob, source=str(p), given_ranges=prob.ranges)
+        return Deployment(prob, source=str(p), given_ranges=prob.ranges, inputs=inputs)
     if start is None:
         raise InputError("--start is required for this input", field="start")
     is_closed = closed or end is None or tuple(end) == tuple(start)
@@ -140,7 +175,7 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         prob = Problem(ms.xy, r, np.asarray(start, float),
                        None if is_closed else np.asarray(end, float), closed=is_closed,
                        altitude=altitude, ids=ms.ids)
-        return Deployment(prob, source=str(p), given_ranges=r)
+        return Deployment(prob, source=str(p), given_ranges=r, inputs=inputs)
     from .projection import LocalProjection
     from ..io.geojson_reader import read_geojson, read_latlon_csv
 
@@ -166,7 +201,7 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
     prob = Problem(np.column_stack([x, y]), r_plan, np.array([sx, sy], float), e,
                    closed=is_closed, altitude=altitude, ids=gs.ids)
     return Deployment(prob, projection=proj, lat=lat, lon=lon, source=str(p), geographic=True,
-                      given_ranges=r)
+                      given_ranges=r, inputs=inputs)
 
 
 def _check_altitude(r: np.ndarray, h: float, ids: Sequence[str], src: str) -> None:

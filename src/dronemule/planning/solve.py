@@ -1,4 +1,4 @@
-"""``solve(problem, method, ...)``: the planner's single entry point.
+"""``solve(problem, method, stop=..., seed=...)``: the planner's single entry point.
 
 Methods
 -------
@@ -8,12 +8,18 @@ paper
 exact
     The same order, with the collection points solved exactly in the continuum (SOCP).
 best
-    Route search over order and points together (anytime; never longer than ``exact``).
+    Route search over order and points together (anytime; never longer than ``exact``); the
+    default, as on the command line.
+
+The budget of ``best`` is one stopping criterion (:mod:`dronemule.planning.stop`); its clock
+starts when ``solve`` starts, so the visiting order and the exact start count against it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
+import warnings
 from typing import Any, Callable
 
 import numpy as np
@@ -25,10 +31,16 @@ from .points_dp import cluster_candidates, layered_dp
 from .points_exact import solve_points
 from .problem import Problem
 from .served import first_service, path_length, prune_waypoints, simplify_path
-from .result import Result
+from .result import Result, SolveStats
 from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
 
+__all__ = ["METHODS", "DEFAULT_SECONDS", "solve", "visiting_order", "served_at_ends",
+           "budget_of"]
+
 METHODS = ("paper", "exact", "best")
+
+#: budget of ``best`` when no criterion is given: seconds for the whole call
+DEFAULT_SECONDS = 10.0
 
 
 def served_at_ends(problem: Problem) -> np.ndarray:
@@ -57,14 +69,53 @@ def visiting_order(problem: Problem, *, tsp_backend: str = "auto") -> tuple[np.n
     return order, clusters
 
 
+def budget_of(stop: StoppingCriterion | None) -> tuple[float | None, int | None]:
+    """``(time_limit_s, max_iterations)`` a criterion sets, for the record in ``parameters``.
+
+    Only reads the two budget criteria (also inside :class:`MultipleCriteria`); other
+    criteria leave None.
+    """
+    seconds: float | None = None
+    iters: int | None = None
+    for c in (stop.criteria if isinstance(stop, MultipleCriteria) else [stop]):
+        if isinstance(c, MaxRuntime) and seconds is None:
+            seconds = c.seconds
+        elif isinstance(c, MaxIterations) and iters is None:
+            iters = c.iterations
+    return seconds, iters
+
+
+def _criterion(stop: StoppingCriterion | None, time_limit: float | None,
+               max_iterations: int | None) -> StoppingCriterion | None:
+    """The one criterion from ``stop`` or from the deprecated shorthands (never both)."""
+    if time_limit is None and max_iterations is None:
+        if stop is not None and not isinstance(stop, StoppingCriterion):
+            raise InputError("stop must be a stopping criterion (start(), remaining(), "
+                             "__call__(best_length)), e.g. MaxRuntime(10)", field="stop")
+        return stop
+    if stop is not None:
+        raise InputError("give the budget either as stop=... or as time_limit / "
+                         "max_iterations (deprecated), not both", field="stop")
+    warnings.warn("solve(time_limit=..., max_iterations=...) is deprecated: pass "
+                  "stop=MaxRuntime(s), MaxIterations(n) or MultipleCriteria([...])",
+                  DeprecationWarning, stacklevel=3)
+    crit: list[StoppingCriterion] = []
+    if time_limit is not None:
+        crit.append(MaxRuntime(time_limit))
+    if max_iterations is not None:
+        crit.append(MaxIterations(max_iterations))
+    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
+
+
 def _finish(method: str, problem: Problem, pts: np.ndarray, order: np.ndarray, t0: float,
-            **kw: Any) -> Result:
+            params: dict[str, Any], **stats: Any) -> Result:
     path = simplify_path(np.vstack([problem.start[None, :], pts.reshape(-1, 2),
                                     problem.end[None, :]]))
     if method != "paper":  # the paper's method is reported as the paper defines it
         path = prune_waypoints(path, problem.centers, problem.radii)
     return Result.from_path(method, problem, path, order,
-                            seconds=time.perf_counter() - t0, **kw)
+                            stats=SolveStats(seconds=time.perf_counter() - t0, **stats),
+                            parameters=params)
 
 
 def _accept_warm(res: Result, warm: Result | None) -> Result:
@@ -79,44 +130,62 @@ def _accept_warm(res: Result, warm: Result | None) -> Result:
     seg, _ = first_service(wp, res.problem.centers, res.problem.radii)
     if np.any(seg < 0):
         return res
-    stats = dict(res.stats, warm_start_kept=True)
-    return Result.from_path(res.method, res.problem, wp, warm.order, flops=res.flops,
-                            seconds=res.seconds, iterations=res.iterations,
-                            interrupted=res.interrupted, stats=stats,
-                            parameters=res.parameters)
+    return res.with_path(wp, warm.order, warm_start_kept=True)
 
 
-def solve(problem: Problem, method: str = "exact", *, candidates: int = 16, seed: int = 0,
-          time_limit: float | None = None, max_iterations: int | None = None,
-          stop: StoppingCriterion | None = None, warm: Result | None = None,
+def solve(problem: Problem, method: str = "best", *, stop: StoppingCriterion | None = None,
+          seed: int = 0, params: Any = None, candidates: int = 16, warm: Result | None = None,
           progress: Callable[[float, float, int], None] | None = None,
-          tsp_backend: str = "auto") -> Result:
-    """Plan the flight for ``problem`` with ``method`` (``paper``, ``exact`` or ``best``).
+          tsp_backend: str = "auto", time_limit: float | None = None,
+          max_iterations: int | None = None) -> Result:
+    """Plan the flight for ``problem`` with ``method`` (``best``, ``exact`` or ``paper``).
 
     Parameters
     ----------
-    candidates : int
-        K, the candidate points per region boundary of the ``paper`` method.
+    method : str
+        ``best`` (default, as on the command line), ``exact`` or ``paper``.
+    stop : StoppingCriterion, optional
+        Budget of the ``best`` search: :class:`MaxRuntime`, :class:`MaxIterations`,
+        :class:`NoImprovement` or :class:`MultipleCriteria` (default ``MaxRuntime(10)``).
+        Its clock starts with this call; a criterion is stateful, so use a new one per call.
     seed : int
         Seed of the route search; the same seed and iteration budget give the same plan.
-    time_limit, max_iterations, stop
-        Budget of the ``best`` search (a criterion from :mod:`dronemule.stop`, or the
-        shorthands); with none given, 10 s.
+    params : SearchParams, optional
+        Tuning of the route search (:class:`dronemule.planning.search.SearchParams`).
+    candidates : int
+        K, the candidate points per region boundary of the ``paper`` method.
     warm : Result, optional
         A plan for the same deployment with smaller ranges; kept if still shorter.
     progress : callable, optional
         ``progress(elapsed_s, best_length, iteration)`` during the ``best`` search.
+    tsp_backend : str
+        Visiting order: ``auto``, ``ortools`` or ``greedy``.
+    time_limit, max_iterations
+        Deprecated shorthands for ``stop=MaxRuntime(...)`` / ``MaxIterations(...)``;
+        giving them together with ``stop`` is an :class:`InputError`.
     """
     if method not in METHODS:
         raise InputError(f"unknown method {method!r} (choose from {', '.join(METHODS)})",
                          field="method")
     if candidates < 1:
         raise InputError(f"candidates must be >= 1, got {candidates}", field="candidates")
+    stop = _criterion(stop, time_limit, max_iterations)
+    if params is not None:
+        from .search import SearchParams
+
+        if not isinstance(params, SearchParams):
+            raise InputError(f"params must be a SearchParams, got {type(params).__name__}",
+                             field="params")
     t0 = time.perf_counter()
-    params: dict[str, Any] = {"method": method, "candidates": int(candidates), "seed": int(seed),
+    if stop is not None:
+        stop.start()  # set-up (order, exact points) counts against a time limit
+    t_lim, n_it = budget_of(stop)
+    record: dict[str, Any] = {"method": method, "candidates": int(candidates), "seed": int(seed),
                               "altitude_m": problem.altitude, "closed": problem.closed,
-                              "time_limit_s": time_limit, "max_iterations": max_iterations,
+                              "time_limit_s": t_lim, "max_iterations": n_it,
                               "tsp_backend": tsp_backend}
+    if params is not None:
+        record["search_params"] = dataclasses.asdict(params)
     order, clusters = visiting_order(problem, tsp_backend=tsp_backend)
     c, r = problem.centers, problem.radii
     t_order = time.perf_counter() - t0
@@ -125,48 +194,34 @@ def solve(problem: Problem, method: str = "exact", *, candidates: int = 16, seed
 
         layers = cluster_candidates(c, r, [Cluster(tuple(m)) for m in clusters], candidates)
         dp = layered_dp(problem.start, problem.end, layers)
-        res = _finish("paper", problem, dp.points, order, t0, flops=dp.flops,
-                      stats={"clusters": len(clusters), "order_seconds": t_order},
-                      parameters=params)
+        res = _finish("paper", problem, dp.points, order, t0, record, flops=dp.flops,
+                      clusters=len(clusters), order_seconds=t_order)
         return _accept_warm(res, warm)
     pts, _ = solve_points(problem.start, problem.end, c[order], r[order])
-    exact = _finish("exact", problem, pts, order, t0,
-                    stats={"clusters": len(clusters), "order_seconds": t_order},
-                    parameters=params)
+    exact = _finish("exact", problem, pts, order, t0, record, clusters=len(clusters),
+                    order_seconds=t_order)
     if method == "exact":
         return _accept_warm(exact, warm)
-    return _solve_best(problem, exact, t0, seed, time_limit, max_iterations, stop, warm,
-                       progress, params)
+    if stop is None:
+        stop = MaxRuntime(max(0.0, DEFAULT_SECONDS - (time.perf_counter() - t0)))
+    return _solve_best(problem, exact, t0, seed, stop, params, warm, progress, record)
 
 
 def _solve_best(problem: Problem, exact: Result, t0: float, seed: int,
-                time_limit: float | None, max_iterations: int | None,
-                stop: StoppingCriterion | None, warm: Result | None,
+                stop: StoppingCriterion, params: Any, warm: Result | None,
                 progress: Callable[[float, float, int], None] | None,
-                params: dict[str, Any]) -> Result:
-    from .search import search
+                record: dict[str, Any]) -> Result:
+    from .search import SearchParams, search
 
-    if stop is None:
-        crit: list[StoppingCriterion] = []
-        if time_limit is not None:
-            elapsed = time.perf_counter() - t0
-            crit.append(MaxRuntime(max(0.0, time_limit - elapsed)))
-        if max_iterations is not None:
-            crit.append(MaxIterations(max_iterations))
-        if not crit:
-            crit.append(MaxRuntime(10.0))
-        stop = crit[0] if len(crit) == 1 else MultipleCriteria(crit)
     init = exact.order
     if warm is not None and len(warm.order):
         init = warm.order
-    sr = search(problem, stop, seed=seed, initial_order=init, progress=progress)
+    sr = search(problem, stop, seed=seed, initial_order=init, progress=progress,
+                params=SearchParams() if params is None else params)
     res = _finish("best", problem, sr.waypoints, np.asarray(sr.order, dtype=np.int64), t0,
-                  iterations=int(sr.iterations), interrupted=bool(sr.interrupted),
-                  stats={"exact_length_m": exact.length, "history": sr.history[-50:]},
-                  parameters=params)
+                  record, iterations=int(sr.iterations), interrupted=bool(sr.interrupted),
+                  exact_length_m=exact.length, history=tuple(sr.history[-50:]))
     if not res.feasible or res.length > exact.length:
-        res = Result.from_path("best", problem, exact.path, exact.order,
-                               seconds=time.perf_counter() - t0, iterations=res.iterations,
-                               interrupted=res.interrupted,
-                               stats=dict(res.stats, kept_exact=True), parameters=params)
+        res = res.with_path(exact.path, exact.order, seconds=time.perf_counter() - t0,
+                            kept_exact=True)
     return _accept_warm(res, warm)

@@ -30,8 +30,8 @@ import numpy as np
 
 from ...errors import InputError
 
-__all__ = ["FlightPlanSensor", "FlightPlan", "ROLE_TAKEOFF", "ROLE_WAYPOINT", "ROLE_LAND",
-           "ROLE_RETURN"]
+__all__ = ["FlightPlanSensor", "FlightPlan", "nearer_end", "ROLE_TAKEOFF", "ROLE_WAYPOINT",
+           "ROLE_LAND", "ROLE_RETURN"]
 
 ROLE_TAKEOFF, ROLE_WAYPOINT, ROLE_LAND, ROLE_RETURN = "takeoff", "waypoint", "land", "return"
 
@@ -320,9 +320,7 @@ class FlightPlan:
             k = _leg(s, j, path, shift, np.array([sx, sy]))
             if k is None:
                 continue
-            a, b = path[k], path[k + 1]
-            c = np.array([sx, sy])
-            serves[k if np.hypot(*(a - c)) < np.hypot(*(b - c)) else k + 1].append(sid)
+            serves[nearer_end(path, k, np.array([sx, sy]))].append(sid)
         return cls(path[:, 0], path[:, 1], lat, lon, tuple(tuple(v) for v in serves),
                    tuple(sensors), altitude_m=altitude_m, home_amsl_m=home_amsl_m,
                    cruise_speed_mps=cruise_speed_mps, closed=closed,
@@ -330,6 +328,13 @@ class FlightPlan:
                    name=name or f"dronemule {plan.get('method', 'mission')}",
                    method=str(plan.get("method", "")), firmware_type=firmware_type,
                    vehicle_type=vehicle_type)
+
+
+def nearer_end(path: np.ndarray, k: int, centre: np.ndarray) -> int:
+    """The end of leg ``path[k] -> path[k+1]`` nearer to ``centre`` (ties: ``k + 1``): the
+    path point a sensor first served on that leg is attributed to."""
+    a, b = path[k], path[k + 1]
+    return k if np.hypot(*(a - centre)) < np.hypot(*(b - centre)) else k + 1
 
 
 def _first(params: Mapping[str, Any], keys: tuple[str, ...]) -> Any:

@@ -1,0 +1,420 @@
+"""The mission: a plan tied to its deployment, checked, annotated and ready to write.
+
+:meth:`Mission.from_result` takes a :class:`~dronemule.planning.result.Result` and the
+:class:`~dronemule.mission.deployment.Deployment` it was planned for, re-judges the path
+against the deployment's own ranges (a plan made on shrunk ranges, ``--ensure-a1``, is checked
+on the true ones), checks geographic plans geodesically on the WGS84 ellipsoid (an
+:class:`~dronemule.errors.InfeasibleError` before anything is written), annotates every sensor
+with the assumption-A1 upload check, and prices the flight with the UAV model.
+:meth:`Mission.to_dict` is ``plan.json`` exactly as ``dronemule plan`` writes it,
+:meth:`Mission.write` writes ``plan.json``, ``plan.png``, ``plan.html`` and the chosen
+ground-control exports, each file atomically. The command line is argparse around these calls.
+
+Extension points: :attr:`Mission.schedule` (an upload timeline: holds and one window per
+sensor, issue 11; its fields join ``plan.json`` and its holds the energy) and
+:attr:`Mission.sorties` (the flights of a mission split to fit the battery, issue 12; listed
+under ``sorties`` in ``plan.json``). Both are empty for a plan under assumption A1.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from ..energy.model import RadioParams, Scenario, transmit_time
+from ..errors import InfeasibleError, InputError
+from ..planning.problem import Problem
+from ..planning.result import Result
+from .deployment import Deployment
+
+__all__ = ["Mission", "UploadModel", "A1Check", "GeodesicCheck", "FIRMWARE",
+           "check_exportable"]
+
+#: autopilot names of the ``.plan`` export and their MAV_AUTOPILOT numbers
+FIRMWARE = {"ardupilot": 3, "px4": 12, "generic": 0}
+
+#: a sensor may be this much (metres) beyond its ground range on the ellipsoid (the plan is
+#: made in a projection whose scale error was taken off the ranges; this is rounding only)
+GEODESIC_SLACK_M = 1e-3
+
+
+@dataclass(frozen=True)
+class UploadModel:
+    """How long an upload takes and how far the UAV flies meanwhile (assumption A1's check).
+
+    Attributes
+    ----------
+    speed_mps : float
+        Cruise speed ``V`` (also the cruise speed of the exports).
+    t_c_s : float
+        Upload time ``T_c = B / (W log2(1 + SNR))`` of one sensor.
+    data_bits : float
+        ``B``, the bits each sensor uploads.
+    """
+
+    speed_mps: float
+    t_c_s: float
+    data_bits: float
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario | None = None, *, speed_mps: float | None = None,
+                      data_bits: float | None = None) -> "UploadModel":
+        """The scenario's radio and UAV (default :class:`Scenario`), with optional overrides."""
+        sc = Scenario() if scenario is None else scenario
+        radio = sc.radio
+        if data_bits is not None:
+            if not (math.isfinite(data_bits) and data_bits >= 0):
+                raise InputError(f"data_bits must be a finite number >= 0, got {data_bits}",
+                                 field="data_bits")
+            radio = RadioParams.from_dict({**radio.to_dict(), "bits": data_bits})
+        speed = sc.uav.speed_mps if speed_mps is None else speed_mps
+        if not (math.isfinite(speed) and speed > 0):
+            raise InputError(f"speed must be a finite number > 0, got {speed}", field="speed")
+        return cls(float(speed), float(transmit_time(radio)), float(radio.bits))
+
+    @property
+    def need_m(self) -> float:
+        """Distance ``V T_c`` flown during one upload."""
+        return self.speed_mps * self.t_c_s
+
+    def a1_problem(self, problem: Problem) -> Problem:
+        """The problem to plan on so that every sensor is in range for ``V T_c`` (``--ensure-a1``).
+
+        A point of the path at most ``r - V T_c / 2`` from the sensor lies on two pieces of
+        path that each fly at least ``V T_c / 2`` before leaving the region.
+        """
+        shrink = np.maximum(problem.radii - self.need_m / 2, 0.0)
+        h = problem.altitude
+        return problem.with_ranges(np.sqrt(shrink ** 2 + h * h))
+
+    def to_dict(self) -> dict[str, float]:
+        """The ``parameters`` entries of ``plan.json``."""
+        return {"speed_mps": self.speed_mps, "t_c_s": self.t_c_s, "data_bits": self.data_bits}
+
+
+@dataclass(frozen=True)
+class A1Check:
+    """Assumption A1 for one sensor: path length in range against the length its upload needs."""
+
+    in_range_m: float
+    needed_m: float
+    ok: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """The sensor's ``a1`` entry of ``plan.json``."""
+        return {"in_range_m": self.in_range_m, "needed_m": self.needed_m, "ok": self.ok}
+
+
+@dataclass(frozen=True)
+class GeodesicCheck:
+    """Largest excess of a sensor's geodesic distance to the path over its ground range."""
+
+    max_excess_m: float
+    ok: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """``geodesic_check`` of ``plan.json``."""
+        return {"max_excess_m": self.max_excess_m, "ok": self.ok}
+
+
+def check_exportable(deployment: Deployment, formats: Sequence[str]) -> None:
+    """Refuse exports a deployment cannot have (InputError): planar input, or altitude 0."""
+    if formats and not deployment.geographic:
+        raise InputError("--export needs geographic input (GeoJSON, or CSV with lat,lon)",
+                         field="export")
+    if formats and deployment.problem.altitude <= 0:
+        raise InputError("--export needs a flight --altitude above 0 m", field="altitude")
+
+
+def _geodesic(result: Result, dep: Deployment) -> GeodesicCheck:
+    """Every sensor within its ground range of the path measured on the WGS84 ellipsoid."""
+    from .projection import geodesic_distance_to_path
+
+    path = np.asarray(result.path)
+    lat, lon = dep.projection.to_latlon(path[:, 0], path[:, 1])  # type: ignore[union-attr]
+    d = geodesic_distance_to_path(dep.lat, dep.lon, np.atleast_1d(np.asarray(lat, float)),
+                                  np.atleast_1d(np.asarray(lon, float)))
+    h = result.problem.altitude
+    ground = np.sqrt(np.maximum(np.asarray(dep.given_ranges) ** 2 - h * h, 0.0))
+    miss = np.flatnonzero(d > ground + GEODESIC_SLACK_M)
+    if miss.size:
+        i = int(miss[0])
+        raise InfeasibleError(f"sensor '{result.problem.ids[i]}' is {d[i]:.3f} m from the path "
+                              f"on the ellipsoid, beyond its {ground[i]:.3f} m range")
+    return GeodesicCheck(float(np.max(d - ground)) if len(d) else 0.0, True)
+
+
+@dataclass(frozen=True, eq=False)
+class Mission:
+    """A checked plan for a deployment, with its upload check, energy and output files.
+
+    Build it with :meth:`from_result`. Attributes
+    ----------
+    result : Result
+        The plan, judged against ``deployment.problem`` (the true ranges).
+    deployment : Deployment
+        The sensors as read (projection, lat/lon, given ranges).
+    upload : UploadModel
+        Speed and upload time of the A1 check (and cruise speed of the exports).
+    scenario : Scenario
+        Radio and UAV model (energy).
+    a1 : tuple of A1Check
+        Per sensor, in the deployment's order.
+    geodesic : GeodesicCheck or None
+        Geographic plans only.
+    parameters : dict
+        What ``plan.json`` records beside the planner's parameters (input, ranges, start,
+        end, upload model ...).
+    home_amsl_m : float
+        Take-off altitude above mean sea level, for the exports.
+    firmware : str
+        Autopilot named in the ``.plan`` export (``ardupilot``, ``px4`` or ``generic``).
+    schedule : optional
+        Extension point (issue 11): an upload timeline with ``holds_s``, ``hold_total_s`` and
+        ``to_dict(ids)`` giving the ``plan.json`` fields (``speed_mps``, ``channels``,
+        ``holds_s``, ``schedule``, ``duration_s``); None under assumption A1.
+    sorties : tuple
+        Extension point (issue 12): the flights of a split mission, each with ``to_dict()``;
+        empty for a single flight, whose fields stay at the top level of ``plan.json``.
+    """
+
+    result: Result
+    deployment: Deployment
+    upload: UploadModel
+    scenario: Scenario
+    a1: tuple[A1Check, ...]
+    geodesic: GeodesicCheck | None = None
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    home_amsl_m: float = 0.0
+    firmware: str = "ardupilot"
+    schedule: Any = None
+    sorties: tuple[Any, ...] = ()
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_result(cls, result: Result, deployment: Deployment, *,
+                    scenario: Scenario | None = None, speed_mps: float | None = None,
+                    data_bits: float | None = None, ensure_a1: bool = False,
+                    parameters: Mapping[str, Any] | None = None, home_amsl_m: float = 0.0,
+                    firmware: str = "ardupilot", check_geodesic: bool = True) -> "Mission":
+        """Check and annotate a plan for ``deployment``.
+
+        Parameters
+        ----------
+        result : Result
+            A plan for ``deployment.problem`` or for the same sensors with other ranges (it is
+            judged against the deployment's ranges).
+        scenario, speed_mps, data_bits
+            Radio and UAV model of the upload check and the energy (default
+            :class:`~dronemule.energy.model.Scenario`), with overrides of the cruise speed
+            and the bits per sensor.
+        ensure_a1 : bool
+            Recorded in ``parameters``: ``result`` was planned on
+            ``UploadModel.a1_problem(deployment.problem)``.
+        parameters : mapping, optional
+            More entries for ``plan.json``'s ``parameters`` (they win over the defaults).
+        home_amsl_m, firmware
+            For the exports (``.plan`` home altitude and autopilot).
+        check_geodesic : bool
+            Check geographic plans on the ellipsoid (the range sweep, whose ranges are not the
+            deployment's, turns it off).
+
+        Raises
+        ------
+        InfeasibleError
+            The path misses a sensor (never expected from the planners), in the plane or on
+            the ellipsoid.
+        InputError
+            Bad speed, bits, home altitude or firmware.
+        """
+        if firmware not in FIRMWARE:
+            raise InputError(f"unknown firmware {firmware!r} (choose from "
+                             f"{', '.join(FIRMWARE)})", field="firmware")
+        if not math.isfinite(home_amsl_m):
+            raise InputError(f"home altitude must be finite, got {home_amsl_m}",
+                             field="home-amsl")
+        problem = deployment.problem
+        if result.problem is not problem:
+            if result.problem.n != problem.n or not np.array_equal(result.problem.centers,
+                                                                   problem.centers):
+                raise InputError("the result is for other sensors than the deployment",
+                                 field="result")
+            result = result.for_problem(problem)
+        if not result.feasible:
+            bad = problem.ids[int(np.flatnonzero(result.segment < 0)[0])]
+            raise InfeasibleError(f"the planned path misses sensor '{bad}'")
+        sc = Scenario() if scenario is None else scenario
+        upload = UploadModel.from_scenario(sc, speed_mps=speed_mps, data_bits=data_bits)
+        from ..energy.upload import a1_check
+
+        chk = a1_check(result.path, problem.centers, problem.radii, upload.speed_mps,
+                       upload.t_c_s)
+        a1 = tuple(A1Check(float(c["in_range_m"]), float(c["needed_m"]), bool(c["ok"]))
+                   for c in chk)
+        geo = None
+        if deployment.geographic and check_geodesic:
+            geo = _geodesic(result, deployment)
+        params: dict[str, Any] = {"input": deployment.source, **deployment.inputs,
+                                  "ensure_a1": bool(ensure_a1), **upload.to_dict(),
+                                  **dict(parameters or {})}
+        return cls(result, deployment, upload, sc, a1, geo, params, float(home_amsl_m),
+                   firmware)
+
+    def replace(self, **changes: Any) -> "Mission":
+        """A copy with some fields changed (e.g. ``schedule=...`` once computed)."""
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------ derived values
+    @property
+    def problem(self) -> Problem:
+        """The deployment's problem (true ranges)."""
+        return self.deployment.problem
+
+    @property
+    def length_m(self) -> float:
+        """Length of the flight in the planning plane (metres)."""
+        return self.result.length
+
+    @property
+    def a1_flagged(self) -> int:
+        """Number of sensors in range for less than their upload needs."""
+        return sum(not c.ok for c in self.a1)
+
+    @property
+    def holds_s(self) -> np.ndarray:
+        """Hover time at each path vertex (zeros without a :attr:`schedule`)."""
+        if self.schedule is not None:
+            return np.asarray(self.schedule.holds_s, float)
+        return np.zeros(len(self.result.path))
+
+    @property
+    def duration_s(self) -> float:
+        """Flight time ``length / V + sum(holds)`` (s)."""
+        return self.length_m / self.upload.speed_mps + float(np.sum(self.holds_s))
+
+    def energy_j(self) -> dict[str, float]:
+        """Flight, hover and total energy (J): UAV model for the length, ``P(0)`` for holds."""
+        from ..energy.model import propulsion_power, uav_energy
+
+        uav = self.scenario.uav
+        flight = float(uav_energy(self.length_m, uav))
+        hold = float(np.sum(self.holds_s))
+        hover = float(propulsion_power(0.0, uav)) * hold if hold > 0 else 0.0
+        return {"flight": flight, "hover": hover, "total": flight + hover}
+
+    def serves(self) -> tuple[tuple[str, ...], ...]:
+        """Sensor ids served at each path point: the nearer end of each sensor's first leg
+        in range (the attribution of the exports)."""
+        from .export.flightplan import nearer_end
+
+        path, pr = self.result.path, self.problem
+        out: list[list[str]] = [[] for _ in range(len(path))]
+        for i, k in enumerate(self.result.segment):
+            out[nearer_end(path, int(k), pr.centers[i])].append(pr.ids[i])
+        return tuple(tuple(v) for v in out)
+
+    # ------------------------------------------------------------------ plan.json
+    def to_dict(self) -> dict[str, Any]:
+        """``plan.json``, exactly as ``dronemule plan`` writes it (the README lists the fields)."""
+        res, dep = self.result, self.deployment
+        doc = res.to_dict()
+        doc["parameters"].update(self.parameters)
+        if dep.geographic:
+            proj = dep.projection
+            doc["crs"] = proj.crs  # type: ignore[union-attr]
+            path = np.asarray(res.path)
+            lat, lon = proj.to_latlon(path[:, 0], path[:, 1])  # type: ignore[union-attr]
+            doc["path_latlon"] = [[float(a), float(b)] for a, b in zip(np.atleast_1d(lat),
+                                                                       np.atleast_1d(lon))]
+            slat, slon = proj.to_latlon(res.problem.start[0], res.problem.start[1])  # type: ignore[union-attr]
+            elat, elon = proj.to_latlon(res.problem.end[0], res.problem.end[1])  # type: ignore[union-attr]
+            doc["start_latlon"] = [float(slat), float(slon)]
+            doc["end_latlon"] = [float(elat), float(elon)]
+            for i, s in enumerate(doc["sensors"]):
+                s["lat"], s["lon"] = float(dep.lat[i]), float(dep.lon[i])  # type: ignore[index]
+                s["range_m"] = float(dep.given_ranges[i])  # type: ignore[index]
+                s["planning_range_m"] = float(res.problem.ranges[i])
+                if s["served_at"] is not None:
+                    a, b = proj.to_latlon(*s["served_at"])  # type: ignore[union-attr]
+                    s["served_at_latlon"] = [float(a), float(b)]
+        for s, chk in zip(doc["sensors"], self.a1):
+            s["a1"] = chk.to_dict()
+        doc["a1_flagged"] = int(self.a1_flagged)
+        if self.geodesic is not None:
+            doc["geodesic_check"] = self.geodesic.to_dict()
+        if self.schedule is not None:
+            doc.update(self.schedule.to_dict(list(self.problem.ids)))
+            doc["energy_j"] = self.energy_j()
+        if self.sorties:
+            doc["sorties"] = [s.to_dict() for s in self.sorties]
+        return doc
+
+    # ------------------------------------------------------------------ files
+    def flight_plan(self, doc: Mapping[str, Any] | None = None) -> Any:
+        """The :class:`~dronemule.mission.export.flightplan.FlightPlan` the exporters write."""
+        from .export.flightplan import FlightPlan
+
+        check_exportable(self.deployment, ["export"])
+        return FlightPlan.from_plan(self.to_dict() if doc is None else doc,
+                                    self.deployment.projection,
+                                    altitude_m=self.problem.altitude,
+                                    home_amsl_m=self.home_amsl_m,
+                                    cruise_speed_mps=self.upload.speed_mps,
+                                    firmware_type=FIRMWARE[self.firmware])
+
+    def write(self, out_dir: str | Path, formats: str | Iterable[str] = (), *,
+              title: str | None = None, html: bool = True,
+              html_title: str | None = None) -> list[Path]:
+        """Write ``plan.json``, ``plan.png``, the exports ``formats`` and ``plan.html``.
+
+        Parameters
+        ----------
+        out_dir : path
+            Folder (created if missing).
+        formats : str or list of str
+            Ground-control exports beside ``plan.json`` (``plan``, ``waypoints``, ``kml``,
+            ``geojson``, ``csv`` or ``all``; geographic input only). Default none.
+        title : str, optional
+            Title of ``plan.png`` (default: method, length, sensors).
+        html : bool
+            Also write the interactive map ``plan.html``.
+        html_title : str, optional
+            Title of ``plan.html``.
+
+        Returns
+        -------
+        list of Path
+            ``plan.json``, ``plan.png``, the exports in ``formats`` order, then ``plan.html``.
+            Every file is written atomically (temporary file, then rename); the exports are
+            all rendered before the first is written.
+        """
+        from ..io.atomic import atomic_write_json
+        from ..plotting.plan import plot_plan
+        from .export import export_all, parse_export_list
+
+        names = parse_export_list(formats) if formats else []
+        check_exportable(self.deployment, names)
+        out = Path(out_dir)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"cannot create the output folder: {exc.strerror}",
+                             file=str(out), field="output") from None
+        doc = self.to_dict()
+        exports: list[Path] = []
+        if names:
+            exports = export_all(self.flight_plan(doc), out, names, stem="plan")
+        written = [atomic_write_json(out / "plan.json", doc),
+                   plot_plan(self.result, out / "plan.png", title=title,
+                             geographic=self.deployment.geographic)]
+        written += exports
+        if html:
+            from ..plotting.html import write_plan_html
+
+            written.append(write_plan_html(doc, out / "plan.html", title=html_title))
+        return written
