@@ -185,6 +185,17 @@ def test_hold_at_an_existing_vertex_in_range():
     assert_valid(tl, [[500, 0]], [50], [30.0])
 
 
+def test_turning_vertex_on_the_boundary_holds_there():
+    # CETSP paths turn on region boundaries: the hold goes to that very vertex
+    path = [[-10, 0], [0, 5], [10, 0]]
+    for c, r in (([0.0, 10.0], 5.0), ([0.0, 10.0 + 4e-9], 5.0)):   # on it, within the slack
+        d = float(np.hypot(*(np.asarray(path[1]) - c)))
+        assert d <= r + 1e-9 * max(1, r)
+        tl = schedule(path, [c], [r], [2.0], 1.0)
+        assert not tl.inserted.any() and tl.holds_s[1] == pytest.approx(2.0, abs=1e-6)
+        assert_valid(tl, [c], [r], [2.0])
+
+
 def test_dense_cluster_needs_holds_one_and_three_channels():
     rng = np.random.default_rng(0)
     centers = 5000 + rng.uniform(-50, 50, (8, 2))

@@ -270,6 +270,7 @@ def _intervals_flat(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
     hi = np.where(in_b, ln, hi)
     keep |= in_a | in_b
     lo = np.where(keep & ~in_a & (lo > hi), hi, lo)
+    hi = np.maximum(hi, lo)          # a vertex on the boundary: at least the point itself
     glo = s[k] + lo
     ghi = np.where(hi >= ln, s[k + 1], s[k] + hi)
     glo = np.where(lo <= 0.0, s[k], np.minimum(glo, ghi))
