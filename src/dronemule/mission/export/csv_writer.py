@@ -22,6 +22,7 @@ COLUMNS = ("seq", "role", "lat", "lon", "alt_rel_home_m", "x", "y", "sensors", "
 
 
 def render(m: FlightPlan) -> bytes:
+    """The CSV file as bytes: one row per path point (UTF-8, LF)."""
     buf = io.StringIO(newline="")
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)

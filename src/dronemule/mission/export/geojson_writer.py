@@ -34,6 +34,7 @@ def _feature(geom: dict[str, Any], props: dict[str, Any], fid: str) -> dict[str,
 
 
 def to_dict(m: FlightPlan) -> dict[str, Any]:
+    """The FeatureCollection: the path, its waypoints and the sensors."""
     cum = m.cumulative_distance_m()
     roles = m.roles
     feats = [_feature(
@@ -60,6 +61,7 @@ def to_dict(m: FlightPlan) -> dict[str, Any]:
 
 
 def render(m: FlightPlan) -> bytes:
+    """The GeoJSON file as bytes (UTF-8, indented, strict JSON)."""
     return (json.dumps(to_dict(m), indent=1, allow_nan=False, ensure_ascii=False) + "\n"
             ).encode("utf-8")
 

@@ -75,6 +75,7 @@ def items(m: FlightPlan) -> list[dict[str, Any]]:
 
 
 def render(m: FlightPlan) -> bytes:
+    """The QGroundControl ``.plan`` file as bytes (JSON)."""
     speed = _num(m.cruise_speed_mps, 3)
     doc = {
         "fileType": "Plan",

@@ -37,6 +37,7 @@ def _row(i: int, current: int, frame: int, cmd: int, p: tuple[float, float, floa
 
 
 def rows(m: FlightPlan) -> list[str]:
+    """The WPL rows: home, take-off, speed, waypoints and the land / RTL row."""
     out = [_row(0, 1, FRAME_GLOBAL, CMD_WAYPOINT, (0, 0, 0, 0), m.home_lat, m.home_lon,
                 m.home_amsl_m)]
     rel = FRAME_GLOBAL_RELATIVE_ALT
@@ -54,6 +55,7 @@ def rows(m: FlightPlan) -> list[str]:
 
 
 def render(m: FlightPlan) -> bytes:
+    """The ``.waypoints`` file as bytes (header, tab-separated rows, LF)."""
     return ("\n".join([HEADER, *rows(m)]) + "\n").encode("ascii")
 
 
