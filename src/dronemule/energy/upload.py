@@ -5,7 +5,8 @@ A1 says the upload time ``T_c`` is negligible, so the UAV may merely touch each 
 :func:`a1_check` measures, for each sensor, the length of the planned polyline inside its
 disk and compares it with ``V T_c``.
 
-The in-range length is exact (segment-disk intersection, summed over all segments, so
+The in-range length is exact (the core's segment-disk intersection,
+:func:`dronemule.planning.geometry.segment_disk_interval`, summed over all segments, so
 separate passes through the same disk add up). A k-d tree on sub-segment midpoints
 restricts the exact test to nearby segments, so large inputs cost about
 ``O((N + P) log P)`` instead of ``O(N P)``.
@@ -21,6 +22,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
+from ..planning.geometry import segment_disk_lengths
 
 __all__ = ["a1_check", "segment_disk_length"]
 
@@ -47,22 +49,13 @@ def segment_disk_length(a: ArrayLike, b: ArrayLike, centers: ArrayLike,
     ndarray (...)
         Intersection lengths, 0 for disjoint or tangent segments.
     """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    c = np.asarray(centers, dtype=float)
-    rr = np.asarray(radii, dtype=float)
-    d = b - a
-    seg = np.hypot(d[..., 0], d[..., 1])
-    ok = seg > 0
-    u = d / np.where(ok, seg, 1.0)[..., None]
-    w = c - a
-    along = w[..., 0] * u[..., 0] + w[..., 1] * u[..., 1]      # projection of the centre
-    perp = w[..., 0] * u[..., 1] - w[..., 1] * u[..., 0]       # distance to the line (signed)
-    h2 = rr * rr - perp * perp                                  # (cross product: no cancellation)
-    ok &= h2 > 0
-    h = np.sqrt(np.where(ok, h2, 0.0))
-    inside = np.minimum(seg, along + h) - np.maximum(0.0, along - h)
-    return np.where(ok, np.maximum(inside, 0.0), 0.0)
+    a, b, c = (np.asarray(v, dtype=np.float64) for v in (a, b, centers))
+    rr = np.asarray(radii, dtype=np.float64)
+    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1], c.shape[:-1], rr.shape)
+    flat = [np.ascontiguousarray(np.broadcast_to(v, shape + (2,))).reshape(-1, 2)
+            for v in (a, b, c)]
+    r = np.ascontiguousarray(np.broadcast_to(rr, shape)).reshape(-1)
+    return segment_disk_lengths(flat[0], flat[1], flat[2], r).reshape(shape)
 
 
 def a1_check(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, speed_mps: float,

@@ -1,5 +1,12 @@
-"""Exact disk geometry: point-segment distances, circle intersections, common points of
-several disks and the arcs that bound their intersection (paper, Theorem 2)."""
+"""Intersections of disks: common points and the arcs that bound them (paper, Theorem 2).
+
+The paper's method collects a cluster of sensors at one point of the intersection of their
+disks; :func:`common_point` decides whether that intersection is empty (exactly, from O(k^2)
+candidates), :func:`intersection_boundary` finds the arcs bounding it and
+:func:`boundary_candidates` spreads the method's K candidate points over them. Circle
+crossings and point membership come from the core (:mod:`dronemule.planning.geometry`), so
+membership has the planners' one tolerance ``COVER_TOL``.
+"""
 
 from __future__ import annotations
 
@@ -7,45 +14,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: relative tolerance used when deciding membership of a point in a disk
-EPS = 1e-9
-
-
-def tol(r: float | np.ndarray) -> float | np.ndarray:
-    """Absolute slack accepted for a disk of radius ``r`` (relative, with a floor)."""
-    return EPS * np.maximum(1.0, r)
-
-
-def point_segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance of each of ``points`` (..., 2) to the segment ``a``-``b``."""
-    p = np.asarray(points, dtype=float)
-    ab = np.asarray(b, float) - np.asarray(a, float)
-    denom = float(ab @ ab)
-    ap = p - a
-    t = np.zeros(p.shape[:-1]) if denom == 0.0 else np.clip((ap @ ab) / denom, 0.0, 1.0)
-    proj = a + t[..., None] * ab
-    return np.linalg.norm(p - proj, axis=-1)
+from .geometry import circle_crossings, in_disks
 
 
 def circle_intersections(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float) -> np.ndarray:
     """Intersection points (0, 1 or 2 rows) of the circles ``(c1, r1)`` and ``(c2, r2)``."""
-    d_vec = np.asarray(c2, float) - np.asarray(c1, float)
-    d = float(np.hypot(*d_vec))
-    if d == 0.0 or d > r1 + r2 or d < abs(r1 - r2):
-        return np.empty((0, 2))
-    a = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
-    h2 = r1 * r1 - a * a
-    h = np.sqrt(max(h2, 0.0))
-    m = c1 + a * d_vec / d
-    perp = np.array([-d_vec[1], d_vec[0]]) / d
-    if h == 0.0:
-        return m[None, :]
-    return np.vstack([m + h * perp, m - h * perp])
+    k, ax, ay, bx, by = circle_crossings(float(c1[0]), float(c1[1]), float(r1),
+                                         float(c2[0]), float(c2[1]), float(r2))
+    return np.array([[ax, ay], [bx, by]])[:k]
 
 
 def in_all_disks(x: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> bool:
-    """Whether the point ``x`` lies in every disk, up to :func:`tol`."""
-    return bool(np.all(np.linalg.norm(centers - x, axis=1) <= radii + tol(radii)))
+    """Whether the point ``x`` lies in every disk (the core's :func:`serves`, with its slack)."""
+    return bool(np.all(in_disks(x, centers, radii)))
 
 
 def common_point(centers: np.ndarray, radii: np.ndarray) -> np.ndarray | None:
@@ -64,16 +45,11 @@ def common_point(centers: np.ndarray, radii: np.ndarray) -> np.ndarray | None:
     for i in range(k):
         for j in range(i + 1, k):
             cands.extend(circle_intersections(c[i], r[i], c[j], r[j]))
-    best = None
-    for x in cands:
-        if in_all_disks(x, c, r):
-            best = x
-            break
-    if best is None:
-        return None
     # move to a more central point of the intersection (still feasible): average of the
     # feasible candidates is inside the convex intersection
     feas = [x for x in cands if in_all_disks(x, c, r)]
+    if not feas:
+        return None
     return np.mean(feas, axis=0)
 
 
@@ -170,6 +146,4 @@ def boundary_candidates(centers: np.ndarray, radii: np.ndarray, k: int) -> np.nd
     pts = np.vstack([a.points(m) for a, m in zip(arcs, counts)])
     # drop repeated arc endpoints
     _, idx = np.unique(np.round(pts, 9), axis=0, return_index=True)
-    pts = pts[np.sort(idx)]
-    # points exactly on arc ends may sit a rounding error outside the other disks: pull in
-    return pts
+    return pts[np.sort(idx)]

@@ -2,7 +2,9 @@
 
 A cluster's region is the intersection of its members' disks; the UAV collects all members
 at one point of it. Pairwise overlap is not enough: every cluster is checked to have a
-non-empty common intersection (:func:`dronemule.geometry.common_point`).
+non-empty common intersection, with the same candidates as
+:func:`dronemule.planning.boundaries.common_point` and the core's coverage predicate
+(:func:`dronemule.planning.geometry.serves`, so the tolerance is ``COVER_TOL``).
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
+
+from .geometry import circle_crossings, serves
 
 #: largest cluster considered (the exact emptiness test is O(k^3) in the cluster size)
 MAX_CLUSTER = 24
@@ -28,17 +32,13 @@ class Cluster:
 #: sensor, and the memory, when very many regions overlap)
 NEAR_CANDIDATES = 4 * MAX_CLUSTER
 
-_EPS = 1e-9  # dronemule.geometry.EPS (kept equal; the kernel cannot import it at run time)
-
 
 @njit(cache=True, nogil=True)
 def _in_all(x: float, y: float, cx: np.ndarray, cy: np.ndarray, r: np.ndarray, idx: np.ndarray,
             m: int) -> bool:
     for t in range(m):
         i = idx[t]
-        dx = cx[i] - x
-        dy = cy[i] - y
-        if np.sqrt(dx * dx + dy * dy) > r[i] + _EPS * max(1.0, r[i]):
+        if not serves(x, y, x, y, cx[i], cy[i], r[i]):
             return False
     return True
 
@@ -46,7 +46,7 @@ def _in_all(x: float, y: float, cx: np.ndarray, cy: np.ndarray, r: np.ndarray, i
 @njit(cache=True, nogil=True)
 def _has_common_point(cx: np.ndarray, cy: np.ndarray, r: np.ndarray, idx: np.ndarray,
                       m: int) -> bool:
-    """``geometry.common_point(...) is not None`` for the disks ``idx[:m]`` (same candidates:
+    """``boundaries.common_point(...) is not None`` for the disks ``idx[:m]`` (same candidates:
     leftmost disk points, then the circle crossings of every pair)."""
     for t in range(m):
         i = idx[t]
@@ -56,26 +56,10 @@ def _has_common_point(cx: np.ndarray, cy: np.ndarray, r: np.ndarray, idx: np.nda
         i = idx[t]
         for u in range(t + 1, m):
             j = idx[u]
-            dvx = cx[j] - cx[i]
-            dvy = cy[j] - cy[i]
-            d = np.hypot(dvx, dvy)
-            r1 = r[i]
-            r2 = r[j]
-            if d == 0.0 or d > r1 + r2 or d < abs(r1 - r2):
-                continue
-            a = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
-            h = np.sqrt(max(r1 * r1 - a * a, 0.0))
-            mx = cx[i] + a * dvx / d
-            my = cy[i] + a * dvy / d
-            px = -dvy / d
-            py = dvx / d
-            if h == 0.0:
-                if _in_all(mx, my, cx, cy, r, idx, m):
-                    return True
-                continue
-            if _in_all(mx + h * px, my + h * py, cx, cy, r, idx, m):
+            k, ax, ay, bx, by = circle_crossings(cx[i], cy[i], r[i], cx[j], cy[j], r[j])
+            if k >= 1 and _in_all(ax, ay, cx, cy, r, idx, m):
                 return True
-            if _in_all(mx - h * px, my - h * py, cx, cy, r, idx, m):
+            if k == 2 and _in_all(bx, by, cx, cy, r, idx, m):
                 return True
     return False
 

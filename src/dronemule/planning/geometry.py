@@ -1,4 +1,20 @@
-"""Numba geometric kernels: point-segment distance and the exact reflection point in a disk."""
+"""The disk-geometry core: numba kernels every planner, check and export uses.
+
+A sensor's region is a closed disk ``(c, r)``; a path serves it when one of its segments
+comes within ``r`` of ``c``. This module holds the only implementations of the quantities
+that decision rests on -- the point-segment distance, the segment-disk intersection, the
+reflection point (the best point of a disk between two points), the polyline length -- and
+the single coverage predicate :func:`serves` with its one tolerance :data:`COVER_TOL`.
+
+Soundness of the tolerance: the final check (:func:`serves`, used by
+:func:`dronemule.planning.served.first_service` and so by ``Result.feasible``) accepts a
+distance ``d <= r + cover_slack(r, scale)``, i.e. ``COVER_TOL r`` plus 64 ulps of the
+coordinates' magnitude, which bounds the rounding error of any of the distance computations
+here. The route search decides with the stricter :func:`seg_covers` (``d <= r (1 +
+SEARCH_TOL)``, ``SEARCH_TOL = COVER_TOL / 10``): the gap, ``0.9 COVER_TOL r`` plus the rounding
+term, exceeds the rounding errors of the two computations together, so every path the search
+accepts passes the final check (and the independent ``r (1 + 1e-9)`` check of the benchmark).
+"""
 
 from __future__ import annotations
 
@@ -7,14 +23,40 @@ import math
 import numpy as np
 from numba import njit
 
-# a disk counts as served inside the search when d^2 <= r^2 * (1 + COVER_EPS2); the final
-# check allows r * (1 + 1e-9), so paths accepted inside the search always pass it
-COVER_EPS2 = 2e-10
+#: The coverage tolerance: a disk of radius ``r`` counts as served at distance
+#: ``r (1 + COVER_TOL)`` (plus the rounding term of :func:`cover_slack`).
+COVER_TOL = 1e-9
+
+#: Rounding bound of a distance computed from coordinates of magnitude ``s``: ``ROUND_REL s``
+#: (64 ulps; the kernels here err by at most ~10).
+ROUND_REL = 64.0 * 2.0 ** -52
+
+#: The search's stricter margin, relative to ``r`` (see the module docstring for why).
+SEARCH_TOL = 0.1 * COVER_TOL
+
+#: Deprecated alias (squared form of :data:`SEARCH_TOL`) for code not yet using seg_covers.
+COVER_EPS2 = 2.0 * SEARCH_TOL
 
 
-@njit(cache=True)
-def seg_d2(ax, ay, bx, by, cx, cy):
-    """Squared distance from point c to segment ab."""
+@njit(cache=True, nogil=True)
+def cover_slack(r: float, scale: float) -> float:
+    """Absolute slack of the coverage test for a disk of radius ``r``.
+
+    ``scale`` is the magnitude of the coordinates compared (any upper bound will do): the
+    rounding error of a distance grows with it, not with ``r``. Works on arrays too.
+    """
+    return COVER_TOL * r + ROUND_REL * scale
+
+
+@njit(cache=True, nogil=True)
+def dist(ax: float, ay: float, bx: float, by: float) -> float:
+    """Euclidean distance of two points."""
+    return math.sqrt((ax - bx) * (ax - bx) + (ay - by) * (ay - by))
+
+
+@njit(cache=True, nogil=True)
+def seg_param(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
+    """Parameter ``t`` in [0, 1] of the point ``a + t (b - a)`` of segment ab closest to c."""
     dx = bx - ax
     dy = by - ay
     l2 = dx * dx + dy * dy
@@ -25,60 +67,200 @@ def seg_d2(ax, ay, bx, by, cx, cy):
             t = 0.0
         elif t > 1.0:
             t = 1.0
-    ex = ax + t * dx - cx
-    ey = ay + t * dy - cy
+    return t
+
+
+@njit(cache=True, nogil=True)
+def seg_d2(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
+    """Squared distance from point c to segment ab (a point when a == b)."""
+    t = seg_param(ax, ay, bx, by, cx, cy)
+    ex = ax + t * (bx - ax) - cx
+    ey = ay + t * (by - ay) - cy
     return ex * ex + ey * ey
 
 
-@njit(cache=True)
-def seg_covers(ax, ay, bx, by, cx, cy, r):
-    return seg_d2(ax, ay, bx, by, cx, cy) <= r * r * (1.0 + COVER_EPS2)
+@njit(cache=True, nogil=True)
+def seg_dist(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
+    """Distance from point c to segment ab."""
+    return math.sqrt(seg_d2(ax, ay, bx, by, cx, cy))
 
 
-@njit(cache=True)
-def dist(ax, ay, bx, by):
-    return math.sqrt((ax - bx) * (ax - bx) + (ay - by) * (ay - by))
+@njit(cache=True, nogil=True)
+def _scale(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
+    return max(max(abs(ax), abs(ay)), max(abs(bx), abs(by)), max(abs(cx), abs(cy)))
 
 
-@njit(cache=True)
-def _gprime(t, px, py, qx, qy, cx, cy, r):
-    s = math.sin(t)
-    c = math.cos(t)
-    x = cx + r * c
-    y = cy + r * s
-    tx = -s
-    ty = c
-    ux = px - x
-    uy = py - y
-    vx = qx - x
-    vy = qy - y
-    nu = math.sqrt(ux * ux + uy * uy)
-    nv = math.sqrt(vx * vx + vy * vy)
-    g = 0.0
-    if nu > 0.0:
-        g -= (ux * tx + uy * ty) / nu
-    if nv > 0.0:
-        g -= (vx * tx + vy * ty) / nv
-    return g
+@njit(cache=True, nogil=True)
+def serve_radius(ax: float, ay: float, bx: float, by: float, cx: float, cy: float,
+                 r: float) -> float:
+    """``r`` plus the slack :func:`serves` grants for segment ab and the disk at c."""
+    return r + cover_slack(r, _scale(ax, ay, bx, by, cx, cy))
 
 
-@njit(cache=True)
-def reflection_point(px, py, qx, qy, cx, cy, r):
-    """The point x of disk (c, r) minimising |p - x| + |x - q|."""
+@njit(cache=True, nogil=True)
+def serves(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, r: float) -> bool:
+    """THE coverage predicate: does segment ab (a point when a == b) serve disk (c, r)?
+
+    True when the distance is at most :func:`serve_radius` (``r`` with the tolerance
+    :data:`COVER_TOL` and the rounding term of :func:`cover_slack`).
+    """
+    rr = serve_radius(ax, ay, bx, by, cx, cy, r)
+    return seg_d2(ax, ay, bx, by, cx, cy) <= rr * rr
+
+
+@njit(cache=True, nogil=True)
+def seg_covers(ax: float, ay: float, bx: float, by: float, cx: float, cy: float,
+               r: float) -> bool:
+    """The search's stricter predicate: distance at most ``r (1 + SEARCH_TOL)``.
+
+    Implies :func:`serves` (module docstring), so the search never accepts a near miss.
+    """
+    rr = r * (1.0 + SEARCH_TOL)
+    return seg_d2(ax, ay, bx, by, cx, cy) <= rr * rr
+
+
+@njit(cache=True, nogil=True)
+def _in_disks(x: float, y: float, centers: np.ndarray, radii: np.ndarray,
+              search: bool) -> np.ndarray:
+    out = np.empty(radii.shape[0], dtype=np.bool_)
+    for i in range(radii.shape[0]):
+        cx = centers[i, 0]
+        cy = centers[i, 1]
+        if search:
+            out[i] = seg_covers(x, y, x, y, cx, cy, radii[i])
+        else:
+            out[i] = serves(x, y, x, y, cx, cy, radii[i])
+    return out
+
+
+def in_disks(x: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+             search: bool = False) -> np.ndarray:
+    """Mask of the disks the point ``x`` serves (:func:`serves` on a zero-length segment).
+
+    With ``search=True`` the search's stricter :func:`seg_covers` decides (for disks the
+    search drops as served at the start or the end).
+    """
+    p = np.asarray(x, dtype=np.float64).reshape(2)
+    c = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
+    r = np.ascontiguousarray(np.broadcast_to(np.asarray(radii, dtype=np.float64),
+                                             (c.shape[0],)))
+    return _in_disks(float(p[0]), float(p[1]), c, r, bool(search))
+
+
+@njit(cache=True, nogil=True)
+def segment_disk_interval(ax: float, ay: float, bx: float, by: float, cx: float, cy: float,
+                          r: float) -> tuple[float, float]:
+    """Parameters ``(t0, t1)`` of the part ``a + t (b - a)``, ``t0 <= t <= t1``, of segment ab
+    inside the closed disk (c, r); ``(1.0, 0.0)`` (``t0 > t1``) when they do not meet.
+
+    Non-empty exactly when ``seg_d2 <= r^2`` (so it agrees with :func:`serves` for the radius
+    :func:`serve_radius`). The chord comes from the projection and the cross product, not the
+    quadratic's discriminant, which cancels catastrophically for tiny radii. A point segment
+    inside the disk gives ``(0, 1)``.
+    """
+    t = seg_param(ax, ay, bx, by, cx, cy)
+    dx = bx - ax
+    dy = by - ay
+    ex = ax + t * dx - cx
+    ey = ay + t * dy - cy
+    if not ex * ex + ey * ey <= r * r:
+        return 1.0, 0.0
+    l2 = dx * dx + dy * dy
+    if l2 == 0.0:
+        return 0.0, 1.0
+    ln = math.sqrt(l2)
+    fx = cx - ax
+    fy = cy - ay
+    s = (fx * dx + fy * dy) / ln                  # centre's projection, along the segment
+    perp = (fx * dy - fy * dx) / ln               # distance of the centre to the line
+    h = math.sqrt(max(r * r - perp * perp, 0.0))  # half chord
+    t0 = 0.0 if fx * fx + fy * fy <= r * r else max((s - h) / ln, 0.0)
+    gx = cx - bx
+    gy = cy - by
+    t1 = 1.0 if gx * gx + gy * gy <= r * r else min((s + h) / ln, 1.0)
+    # the closest point is inside: keep it inside the interval whatever the rounding
+    return min(t0, t), max(t1, t)
+
+
+@njit(cache=True, nogil=True)
+def segment_disk_lengths(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray
+                         ) -> np.ndarray:
+    """Length of each segment ``a[i] b[i]`` inside the disk ``(c[i], r[i])`` (0 if none)."""
+    n = r.shape[0]
+    out = np.zeros(n)
+    for i in range(n):
+        t0, t1 = segment_disk_interval(a[i, 0], a[i, 1], b[i, 0], b[i, 1], c[i, 0], c[i, 1], r[i])
+        if t1 > t0:
+            out[i] = (t1 - t0) * dist(a[i, 0], a[i, 1], b[i, 0], b[i, 1])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def circle_crossings(x1: float, y1: float, r1: float, x2: float, y2: float, r2: float
+                     ) -> tuple[int, float, float, float, float]:
+    """Crossings of the circles (x1, y1, r1) and (x2, y2, r2): ``(k, ax, ay, bx, by)``.
+
+    ``k`` is 0 (concentric, apart or nested), 1 (tangent: a == b) or 2 (a left of the
+    direction from the first centre to the second, b right of it).
+    """
+    dvx = x2 - x1
+    dvy = y2 - y1
+    d = math.hypot(dvx, dvy)
+    if d == 0.0 or d > r1 + r2 or d < abs(r1 - r2):
+        return 0, 0.0, 0.0, 0.0, 0.0
+    a = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
+    h = math.sqrt(max(r1 * r1 - a * a, 0.0))
+    mx = x1 + a * dvx / d
+    my = y1 + a * dvy / d
+    if h == 0.0:
+        return 1, mx, my, mx, my
+    px = -dvy / d
+    py = dvx / d
+    return 2, mx + h * px, my + h * py, mx - h * px, my - h * py
+
+
+@njit(cache=True, nogil=True)
+def clip_to_disk(x: float, y: float, cx: float, cy: float, r: float) -> tuple[float, float]:
+    """Shrink ``(x, y)`` towards ``(cx, cy)`` until it lies in the closed disk (in floats).
+
+    The test keeps a margin of two ulps, so that any implementation of ``hypot`` (numba's,
+    CPython's, numpy's) finds the result inside the disk. A point inside is returned as is.
+    """
+    ex = x - cx
+    ey = y - cy
+    n = math.hypot(ex, ey)
+    rr = r * (1.0 - 2.0 ** -51)
+    if n <= rr:
+        return x, y
+    if r <= 0.0 or n == 0.0:
+        return cx, cy
+    f = rr / n
+    shrink = 2.0 ** -52
+    for _ in range(52):
+        nx = cx + ex * f
+        ny = cy + ey * f
+        if math.hypot(nx - cx, ny - cy) <= rr:
+            return nx, ny
+        f *= 1.0 - shrink
+        shrink *= 2.0
+    return cx, cy
+
+
+@njit(cache=True, nogil=True)
+def reflection_point(px: float, py: float, qx: float, qy: float, cx: float, cy: float,
+                     r: float) -> tuple[float, float]:
+    """The point x of disk (c, r) minimising ``|p - x| + |x - q|``.
+
+    If segment pq meets the disk, its point closest to c (no detour); otherwise the boundary
+    point obeying the reflection law, by a safeguarded Newton iteration on the angle from the
+    bisector of the directions of p and q. Exact to rounding, but the point may lie an ulp
+    outside the disk: :func:`reflection_point_in_disk` clips it in.
+    """
     if r <= 0.0:
         return cx, cy
-    dx = qx - px
-    dy = qy - py
-    l2 = dx * dx + dy * dy
-    t = 0.0
-    if l2 > 0.0:
-        t = ((cx - px) * dx + (cy - py) * dy) / l2
-        if t < 0.0:
-            t = 0.0
-        elif t > 1.0:
-            t = 1.0
-    hx = px + t * dx
-    hy = py + t * dy
+    t = seg_param(px, py, qx, qy, cx, cy)
+    hx = px + t * (qx - px)
+    hy = py + t * (qy - py)
     ex = hx - cx
     ey = hy - cy
     if ex * ex + ey * ey <= r * r:
@@ -148,9 +330,17 @@ def reflection_point(px, py, qx, qy, cx, cy, r):
     return cx + r * (cphi * zx + sphi * wx), cy + r * (cphi * zy + sphi * wy)
 
 
-@njit(cache=True)
-def path_length(P, m):
-    """Length of the polyline P[0] .. P[m + 1]."""
+@njit(cache=True, nogil=True)
+def reflection_point_in_disk(px: float, py: float, qx: float, qy: float, cx: float,
+                             cy: float, r: float) -> tuple[float, float]:
+    """:func:`reflection_point` clipped into the closed disk (``|x - c| <= r`` in floats)."""
+    x, y = reflection_point(px, py, qx, qy, cx, cy, r)
+    return clip_to_disk(x, y, cx, cy, r)
+
+
+@njit(cache=True, nogil=True)
+def path_length(P: np.ndarray, m: int) -> float:
+    """Length of the polyline P[0] .. P[m + 1] (the search's route arrays)."""
     s = 0.0
     for i in range(m + 1):
         s += dist(P[i, 0], P[i, 1], P[i + 1, 0], P[i + 1, 1])
@@ -158,5 +348,8 @@ def path_length(P, m):
 
 
 def polyline_length(points: np.ndarray) -> float:
-    d = np.diff(np.asarray(points, dtype=np.float64), axis=0)
-    return float(np.sqrt((d * d).sum(axis=1)).sum())
+    """Euclidean length of a polyline (K, 2); 0 for fewer than two points."""
+    p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    if p.shape[0] < 2:
+        return 0.0
+    return float(path_length(p, p.shape[0] - 2))

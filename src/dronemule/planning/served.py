@@ -1,5 +1,12 @@
-"""Which segment of a flight path first reaches each sensor, and where (the plan's
-``segment`` and ``served_at``), with a KD-tree so it scales to 10^5 sensors."""
+"""Who is served where: the final coverage check of every plan, and path clean-ups.
+
+:func:`first_service` finds, for each sensor, the first segment of a flight path that serves
+it and the first point within range (the plan's ``segment`` and ``served_at``, and so
+``Result.feasible``); :func:`prune_waypoints` drops waypoints the path does not need and
+:func:`simplify_path` collinear ones. All decide with the core predicate
+:func:`dronemule.planning.geometry.serves` (one tolerance, ``COVER_TOL``); a k-d tree of the
+sensors keeps them at O((N + P) log N) for 10^5 sensors.
+"""
 
 from __future__ import annotations
 
@@ -9,30 +16,17 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from .boundaries import tol
+from .geometry import (cover_slack, polyline_length, seg_dist, segment_disk_interval,
+                       serve_radius, serves)
+
+#: Deprecated alias of :func:`dronemule.planning.geometry.polyline_length` (result.py, solve.py).
+path_length = polyline_length
 
 
-def path_length(path: np.ndarray) -> float:
-    """Euclidean length of a polyline (P, 2)."""
-    p = np.asarray(path, float)
-    if len(p) < 2:
-        return 0.0
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
-
-
-@njit(cache=True, nogil=True)
-def _psd(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
-    """Distance of a point to the segment a-b (as :func:`geometry.point_segment_distance`)."""
-    abx = bx - ax
-    aby = by - ay
-    denom = abx * abx + aby * aby
-    t = 0.0
-    if denom != 0.0:
-        t = ((px - ax) * abx + (py - ay) * aby) / denom
-        t = min(max(t, 0.0), 1.0)
-    dx = px - (ax + t * abx)
-    dy = py - (ay + t * aby)
-    return np.sqrt(dx * dx + dy * dy)
+def _reach(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Radii with the largest slack :func:`serves` can grant here (for superset queries)."""
+    scale = max(float(np.abs(path).max(initial=0.0)), float(np.abs(centers).max(initial=0.0)))
+    return np.ascontiguousarray(radii + cover_slack(radii, scale), dtype=np.float64)
 
 
 def _segment_candidates(p: np.ndarray, c: np.ndarray, rr: np.ndarray, tree: cKDTree,
@@ -46,7 +40,7 @@ def _segment_candidates(p: np.ndarray, c: np.ndarray, rr: np.ndarray, tree: cKDT
     half = 0.5 * np.linalg.norm(b_all - a_all, axis=1)
     for k0 in range(0, len(a_all), chunk):
         k1 = min(len(a_all), k0 + chunk)
-        lists = tree.query_ball_point(mids[k0:k1], half[k0:k1] + rmax + 1e-9,
+        lists = tree.query_ball_point(mids[k0:k1], (half[k0:k1] + rmax) * (1 + 1e-12),
                                       return_sorted=False)
         lens = np.fromiter((len(x) for x in lists), np.int64, k1 - k0)
         indptr = np.zeros(k1 - k0 + 1, dtype=np.int64)
@@ -57,43 +51,26 @@ def _segment_candidates(p: np.ndarray, c: np.ndarray, rr: np.ndarray, tree: cKDT
 
 
 @njit(cache=True, nogil=True)
-def _first_service_chunk(p: np.ndarray, c: np.ndarray, rr: np.ndarray, k0: int,
+def _first_service_chunk(p: np.ndarray, c: np.ndarray, r: np.ndarray, k0: int,
                          indptr: np.ndarray, indices: np.ndarray, seg: np.ndarray,
                          at: np.ndarray) -> None:
-    """Entry point of each candidate's disk on each segment, in a numerically stable form
-    (projection and cross product, not the quadratic's discriminant, which cancels
-    catastrophically for tiny radii and for sensors lying on the segment)."""
+    """Entry point of each candidate's disk (radius :func:`serve_radius`) on each segment."""
     for kk in range(len(indptr) - 1):
         k = k0 + kk
         ax, ay = p[k, 0], p[k, 1]
-        dx, dy = p[k + 1, 0] - ax, p[k + 1, 1] - ay
-        ln = np.sqrt(dx * dx + dy * dy)
+        bx, by = p[k + 1, 0], p[k + 1, 1]
         for t_ in range(indptr[kk], indptr[kk + 1]):
             j = indices[t_]
             if seg[j] >= 0:
                 continue
-            r = rr[j]
-            fx, fy = c[j, 0] - ax, c[j, 1] - ay
-            if np.sqrt(fx * fx + fy * fy) <= r:
-                t = 0.0
-            elif ln > 0.0:
-                s = (fx * dx + fy * dy) / ln          # along the segment
-                if s <= 0.0:
-                    continue                          # the closest point is a: outside
-                perp = abs(fx * dy - fy * dx) / ln    # distance to the line
-                if s >= ln:
-                    ex, ey = c[j, 0] - p[k + 1, 0], c[j, 1] - p[k + 1, 1]
-                    if np.sqrt(ex * ex + ey * ey) > r:
-                        continue
-                elif perp > r:
-                    continue
-                h = np.sqrt(max(r * r - perp * perp, 0.0))
-                t = min(max(s - h, 0.0) / ln, 1.0)
-            else:
+            cx, cy = c[j, 0], c[j, 1]
+            t0, t1 = segment_disk_interval(ax, ay, bx, by, cx, cy,
+                                           serve_radius(ax, ay, bx, by, cx, cy, r[j]))
+            if t0 > t1:
                 continue
             seg[j] = k
-            at[j, 0] = ax + t * dx
-            at[j, 1] = ay + t * dy
+            at[j, 0] = ax + t0 * (bx - ax)
+            at[j, 1] = ay + t0 * (by - ay)
 
 
 def first_service(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
@@ -102,7 +79,7 @@ def first_service(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
     radius, and the first point of that segment within range.
 
     Returns ``(segment, served_at)``; ``segment`` is -1 (and ``served_at`` NaN) for a sensor
-    the path never reaches. Radii get the slack :func:`dronemule.geometry.tol`.
+    the path never reaches. The decision is :func:`dronemule.planning.geometry.serves`.
     KD-tree ball queries per segment, exact tests compiled with numba; O((N + P) log N).
     """
     p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
@@ -115,10 +92,10 @@ def first_service(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
         return seg, at
     if len(p) == 1:
         p = np.vstack([p, p])
-    rr = np.ascontiguousarray(r + tol(r), dtype=np.float64)
+    rt = np.ascontiguousarray(r, dtype=np.float64)
     tree = cKDTree(c)
-    for k0, indptr, indices in _segment_candidates(p, c, rr, tree):
-        _first_service_chunk(p, c, rr, k0, indptr, indices, seg, at)
+    for k0, indptr, indices in _segment_candidates(p, c, _reach(p, c, r), tree):
+        _first_service_chunk(p, c, rt, k0, indptr, indices, seg, at)
     return seg, at
 
 
@@ -131,7 +108,7 @@ def _simplify_kernel(p: np.ndarray, rel: float) -> np.ndarray:
     for i in range(1, n - 1):
         a = keep[m - 1]
         scale = max(1.0, max(abs(p[i, 0]), abs(p[i, 1])))
-        if _psd(p[i, 0], p[i, 1], p[a, 0], p[a, 1], p[i + 1, 0], p[i + 1, 1]) <= rel * scale:
+        if seg_dist(p[a, 0], p[a, 1], p[i + 1, 0], p[i + 1, 1], p[i, 0], p[i, 1]) <= rel * scale:
             continue
         keep[m] = i
         m += 1
@@ -153,7 +130,7 @@ def simplify_path(path: np.ndarray, rel: float = 1e-15) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _near_filter(p: np.ndarray, c: np.ndarray, rr: np.ndarray, k0: int, indptr: np.ndarray,
+def _near_filter(p: np.ndarray, c: np.ndarray, r: np.ndarray, k0: int, indptr: np.ndarray,
                  indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Keep the candidates of each segment that are really within range of it."""
     out = np.empty(len(indices), dtype=np.int64)
@@ -163,7 +140,7 @@ def _near_filter(p: np.ndarray, c: np.ndarray, rr: np.ndarray, k0: int, indptr: 
         k = k0 + kk
         for t in range(indptr[kk], indptr[kk + 1]):
             j = indices[t]
-            if _psd(c[j, 0], c[j, 1], p[k, 0], p[k, 1], p[k + 1, 0], p[k + 1, 1]) <= rr[j]:
+            if serves(p[k, 0], p[k, 1], p[k + 1, 0], p[k + 1, 1], c[j, 0], c[j, 1], r[j]):
                 out[m] = j
                 m += 1
                 cnt[kk] += 1
@@ -182,10 +159,10 @@ def _push(buf: np.ndarray, n: int, j: int) -> tuple[np.ndarray, int]:
 
 
 @njit(cache=True, nogil=True)
-def _prune_kernel(p: np.ndarray, c: np.ndarray, rr: np.ndarray, rt: np.ndarray,
-                  indptr: np.ndarray, indices: np.ndarray) -> np.ndarray:
+def _prune_kernel(p: np.ndarray, c: np.ndarray, rt: np.ndarray, indptr: np.ndarray,
+                  indices: np.ndarray) -> np.ndarray:
     n = len(p)
-    nc = len(rr)
+    nc = len(rt)
     keep = np.empty(n, dtype=np.int64)
     keep[0] = 0
     m = 1
@@ -212,14 +189,13 @@ def _prune_kernel(p: np.ndarray, c: np.ndarray, rr: np.ndarray, rt: np.ndarray,
             hi = nu if part == 0 else indptr[i + 1]
             for t in range(lo, hi):
                 j = cur[t] if part == 0 else indices[t]
-                cx, cy, rc = c[j, 0], c[j, 1], rr[j]
-                old = min(_psd(cx, cy, ax, ay, ux, uy), _psd(cx, cy, ux, uy, bx, by))
-                if old <= rc:
-                    # the new segment must reach the true radius (no slack): pruning never
-                    # turns a sensor served within the tolerance into a near miss
-                    if not (_psd(cx, cy, ax, ay, bx, by) <= rt[j] * (1.0 - 4e-16)):
-                        drop = False
-                        break
+                cx, cy, rc = c[j, 0], c[j, 1], rt[j]
+                # the new segment must reach the true radius (no slack): pruning never
+                # turns a sensor served within the tolerance into a near miss
+                if ((serves(ax, ay, ux, uy, cx, cy, rc) or serves(ux, uy, bx, by, cx, cy, rc))
+                        and not seg_dist(ax, ay, bx, by, cx, cy) <= rc * (1.0 - 4e-16)):
+                    drop = False
+                    break
         if drop:  # the segment (keep[-1], p[i+1]) now carries the sensors of p[i] -> p[i+1]
             for t in range(indptr[i], indptr[i + 1]):
                 j = indices[t]
@@ -254,15 +230,15 @@ def prune_waypoints(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) ->
     r = np.asarray(radii, float).reshape(-1)
     if len(p) <= 2 or len(c) == 0:
         return p.copy()
-    rr = np.ascontiguousarray(r + tol(r), dtype=np.float64)
+    rt = np.ascontiguousarray(r, dtype=np.float64)
     tree = cKDTree(c)
     parts, counts = [], []
-    for k0, indptr, indices in _segment_candidates(p, c, rr, tree):
-        idx, cnt = _near_filter(p, c, rr, k0, indptr, indices)
+    for k0, indptr, indices in _segment_candidates(p, c, _reach(p, c, r), tree):
+        idx, cnt = _near_filter(p, c, rt, k0, indptr, indices)
         parts.append(idx)
         counts.append(cnt)
     cnt = np.concatenate(counts)
     indptr = np.zeros(len(cnt) + 1, dtype=np.int64)
     np.cumsum(cnt, out=indptr[1:])
     indices = np.concatenate(parts).astype(np.int64)
-    return p[_prune_kernel(p, c, rr, np.ascontiguousarray(r, dtype=np.float64), indptr, indices)]
+    return p[_prune_kernel(p, c, rt, indptr, indices)]

@@ -45,11 +45,10 @@ DEFAULT_SECONDS = 10.0
 
 def served_at_ends(problem: Problem) -> np.ndarray:
     """Mask of the sensors whose region contains the start or the end (collected there)."""
+    from .geometry import in_disks
+
     c, r = problem.centers, problem.radii
-    slack = 1e-9 * np.maximum(1.0, r)
-    ds = np.linalg.norm(c - problem.start, axis=1)
-    de = np.linalg.norm(c - problem.end, axis=1)
-    return (ds <= r + slack) | (de <= r + slack)
+    return in_disks(problem.start, c, r) | in_disks(problem.end, c, r)
 
 
 def visiting_order(problem: Problem, *, tsp_backend: str = "auto") -> tuple[np.ndarray, list]:

@@ -1,8 +1,11 @@
-"""Which disks a polyline serves, with a uniform grid so that it scales to 10^5 disks.
+"""Which disks a polyline serves, for the route search, with a uniform grid (10^5 disks).
 
 Each disk is registered in every grid cell that its bounding box overlaps; a segment only
 visits the cells it passes through (column by column), so a check costs O(segments x local
-density) instead of O(segments x disks).
+density) instead of O(segments x disks). The search's moves decide with the core's stricter
+:func:`dronemule.planning.geometry.seg_covers`; :func:`uncovered_disks`, the search's last
+check, with the final predicate :func:`dronemule.planning.geometry.serves`. A grid walk can
+only miss a disk, never invent one, so both stay sound.
 """
 
 from __future__ import annotations
@@ -13,11 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..geometry import COVER_EPS2, seg_d2
+from ..geometry import COVER_TOL, seg_covers, serves
 
 
 @dataclass(frozen=True)
 class Grid:
+    """Cells of side ``cs`` from ``(x0, y0)``, ``nx`` by ``ny``; the disks of cell ``c`` are
+    ``items[start[c]:start[c + 1]]``."""
+
     x0: float
     y0: float
     cs: float
@@ -28,13 +34,26 @@ class Grid:
 
 
 @njit(cache=True)
+def _cell(v: float, v0: float, cs: float, n: int) -> int:
+    """Index of the cell (clamped to 0 .. n - 1) that coordinate v falls in."""
+    return max(0, min(n - 1, int(math.floor((v - v0) / cs))))
+
+
+@njit(cache=True)
+def _bbox_cells(centers, radii, d, x0, y0, cs, nx, ny):
+    """Cell ranges (ix0, ix1, iy0, iy1) of disk d's bounding box."""
+    cx = centers[d, 0]
+    cy = centers[d, 1]
+    r = radii[d]
+    return (_cell(cx - r, x0, cs, nx), _cell(cx + r, x0, cs, nx),
+            _cell(cy - r, y0, cs, ny), _cell(cy + r, y0, cs, ny))
+
+
+@njit(cache=True)
 def _count_cells(centers, radii, x0, y0, cs, nx, ny):
     tot = 0
     for d in range(centers.shape[0]):
-        ix0 = max(0, min(nx - 1, int(math.floor((centers[d, 0] - radii[d] - x0) / cs))))
-        ix1 = max(0, min(nx - 1, int(math.floor((centers[d, 0] + radii[d] - x0) / cs))))
-        iy0 = max(0, min(ny - 1, int(math.floor((centers[d, 1] - radii[d] - y0) / cs))))
-        iy1 = max(0, min(ny - 1, int(math.floor((centers[d, 1] + radii[d] - y0) / cs))))
+        ix0, ix1, iy0, iy1 = _bbox_cells(centers, radii, d, x0, y0, cs, nx, ny)
         tot += (ix1 - ix0 + 1) * (iy1 - iy0 + 1)
     return tot
 
@@ -43,10 +62,7 @@ def _count_cells(centers, radii, x0, y0, cs, nx, ny):
 def _fill(centers, radii, x0, y0, cs, nx, ny):
     counts = np.zeros(nx * ny + 1, np.int64)
     for d in range(centers.shape[0]):
-        ix0 = max(0, min(nx - 1, int(math.floor((centers[d, 0] - radii[d] - x0) / cs))))
-        ix1 = max(0, min(nx - 1, int(math.floor((centers[d, 0] + radii[d] - x0) / cs))))
-        iy0 = max(0, min(ny - 1, int(math.floor((centers[d, 1] - radii[d] - y0) / cs))))
-        iy1 = max(0, min(ny - 1, int(math.floor((centers[d, 1] + radii[d] - y0) / cs))))
+        ix0, ix1, iy0, iy1 = _bbox_cells(centers, radii, d, x0, y0, cs, nx, ny)
         for ix in range(ix0, ix1 + 1):
             for iy in range(iy0, iy1 + 1):
                 counts[iy * nx + ix + 1] += 1
@@ -54,10 +70,7 @@ def _fill(centers, radii, x0, y0, cs, nx, ny):
     fillp = start[:-1].copy()
     items = np.empty(start[-1], np.int64)
     for d in range(centers.shape[0]):
-        ix0 = max(0, min(nx - 1, int(math.floor((centers[d, 0] - radii[d] - x0) / cs))))
-        ix1 = max(0, min(nx - 1, int(math.floor((centers[d, 0] + radii[d] - x0) / cs))))
-        iy0 = max(0, min(ny - 1, int(math.floor((centers[d, 1] - radii[d] - y0) / cs))))
-        iy1 = max(0, min(ny - 1, int(math.floor((centers[d, 1] + radii[d] - y0) / cs))))
+        ix0, ix1, iy0, iy1 = _bbox_cells(centers, radii, d, x0, y0, cs, nx, ny)
         for ix in range(ix0, ix1 + 1):
             for iy in range(iy0, iy1 + 1):
                 c = iy * nx + ix
@@ -67,6 +80,7 @@ def _fill(centers, radii, x0, y0, cs, nx, ny):
 
 
 def build_grid(centers: np.ndarray, radii: np.ndarray) -> Grid:
+    """The grid of the disks: cells about two median radii wide, at most ~16 entries a disk."""
     centers = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
     radii = np.ascontiguousarray(radii, dtype=np.float64)
     n = centers.shape[0]
@@ -89,105 +103,14 @@ def build_grid(centers: np.ndarray, radii: np.ndarray) -> Grid:
 
 
 @njit(cache=True)
-def mark_segment(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems,
-                 mark, stamp):
-    """Set mark[d] = stamp for every disk d within reach of segment ab."""
-    collect_segment(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems,
-                    mark, stamp, np.empty(0, dtype=np.int64), 0)
-
-
-@njit(cache=True)
-def find_uncovered(P, m, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, stamp):
-    """Disks not served by the polyline P[0..m+1] (mark is scratch, stamp a fresh value)."""
-    for j in range(m + 1):
-        mark_segment(P[j, 0], P[j, 1], P[j + 1, 0], P[j + 1, 1], centers, radii,
-                     x0, y0, cs, nx, ny, gstart, gitems, mark, stamp)
-    if m == -1:
-        pass
-    cnt = 0
-    for d in range(centers.shape[0]):
-        if mark[d] != stamp:
-            cnt += 1
-    out = np.empty(cnt, np.int64)
-    cnt = 0
-    for d in range(centers.shape[0]):
-        if mark[d] != stamp:
-            out[cnt] = d
-            cnt += 1
-    return out
-
-
-@njit(cache=True)
-def _point_marks(px, py, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, stamp):
-    mark_segment(px, py, px, py, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, stamp)
-
-
-@njit(cache=True)
-def _max_violation(path, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, rel):
-    """Distance of every disk to the polyline, relative excess over r*(1+rel) (<=0 is fine)."""
-    n = centers.shape[0]
-    best = np.full(n, np.inf)
-    for j in range(path.shape[0] - 1):
-        ax = path[j, 0]
-        ay = path[j, 1]
-        bx = path[j + 1, 0]
-        by = path[j + 1, 1]
-        minx = min(ax, bx)
-        maxx = max(ax, bx)
-        ix0 = max(0, min(nx - 1, int(math.floor((minx - x0) / cs))))
-        ix1 = max(0, min(nx - 1, int(math.floor((maxx - x0) / cs))))
-        dxab = bx - ax
-        for ix in range(ix0, ix1 + 1):
-            xl = max(minx, x0 + ix * cs)
-            xr = min(maxx, x0 + (ix + 1) * cs)
-            if ix == 0:
-                xl = minx
-            if ix == nx - 1:
-                xr = maxx
-            if abs(dxab) > 1e-300 and xr >= xl:
-                ya = ay + (xl - ax) * (by - ay) / dxab
-                yb = ay + (xr - ax) * (by - ay) / dxab
-                ylo = min(ya, yb)
-                yhi = max(ya, yb)
-            else:
-                ylo = min(ay, by)
-                yhi = max(ay, by)
-            iy0 = max(0, min(ny - 1, int(math.floor((ylo - y0) / cs))))
-            iy1 = max(0, min(ny - 1, int(math.floor((yhi - y0) / cs))))
-            for iy in range(iy0, iy1 + 1):
-                c = iy * nx + ix
-                for k in range(gstart[c], gstart[c + 1]):
-                    d = gitems[k]
-                    v = seg_d2(ax, ay, bx, by, centers[d, 0], centers[d, 1])
-                    if v < best[d]:
-                        best[d] = v
-    return best
-
-
-def uncovered_disks(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
-                    rel: float = 1e-9, grid: Grid | None = None) -> np.ndarray:
-    """Indices of the disks that the polyline ``path`` (K, 2) misses by more than ``rel``*r."""
-    centers = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
-    radii = np.ascontiguousarray(radii, dtype=np.float64)
-    if centers.shape[0] == 0:
-        return np.zeros(0, np.int64)
-    path = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
-    if path.shape[0] == 1:
-        path = np.vstack([path, path])
-    g = grid if grid is not None else build_grid(centers, radii)
-    best = _max_violation(path, centers, radii, g.x0, g.y0, g.cs, g.nx, g.ny, g.start, g.items, rel)
-    lim = (radii * (1.0 + rel)) ** 2
-    return np.flatnonzero(~(best <= lim))
-
-
-@njit(cache=True)
-def collect_segment(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems,
-                    mark, stamp, out, nout):
-    """Append to out[nout:] every disk served by segment ab not yet marked with stamp."""
+def _walk(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, stamp,
+          out, nout, final):
+    """Mark with stamp (and append to out[nout:]) the disks not yet marked that segment ab
+    serves: by :func:`serves` when final, else by the search's :func:`seg_covers`."""
     minx = min(ax, bx)
     maxx = max(ax, bx)
-    ix0 = max(0, min(nx - 1, int(math.floor((minx - x0) / cs))))
-    ix1 = max(0, min(nx - 1, int(math.floor((maxx - x0) / cs))))
+    ix0 = _cell(minx, x0, cs, nx)
+    ix1 = _cell(maxx, x0, cs, nx)
     dxab = bx - ax
     for ix in range(ix0, ix1 + 1):
         xl = max(minx, x0 + ix * cs)
@@ -204,18 +127,77 @@ def collect_segment(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, 
         else:
             ylo = min(ay, by)
             yhi = max(ay, by)
-        iy0 = max(0, min(ny - 1, int(math.floor((ylo - y0) / cs))))
-        iy1 = max(0, min(ny - 1, int(math.floor((yhi - y0) / cs))))
-        for iy in range(iy0, iy1 + 1):
+        for iy in range(_cell(ylo, y0, cs, ny), _cell(yhi, y0, cs, ny) + 1):
             c = iy * nx + ix
             for k in range(gstart[c], gstart[c + 1]):
                 d = gitems[k]
                 if mark[d] == stamp:
                     continue
-                r = radii[d]
-                if seg_d2(ax, ay, bx, by, centers[d, 0], centers[d, 1]) <= r * r * (1.0 + COVER_EPS2):
+                cx = centers[d, 0]
+                cy = centers[d, 1]
+                if final:
+                    ok = serves(ax, ay, bx, by, cx, cy, radii[d])
+                else:
+                    ok = seg_covers(ax, ay, bx, by, cx, cy, radii[d])
+                if ok:
                     mark[d] = stamp
                     if nout < out.shape[0]:
                         out[nout] = d
                     nout += 1
     return nout
+
+
+@njit(cache=True)
+def collect_segment(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems,
+                    mark, stamp, out, nout):
+    """Append to out[nout:] every disk served by segment ab not yet marked with stamp."""
+    return _walk(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark,
+                 stamp, out, nout, False)
+
+
+@njit(cache=True)
+def _unmarked(P, m, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, stamp, final):
+    """Disks no segment of P[0..m+1] serves (mark is scratch, stamp a fresh value)."""
+    none = np.empty(0, dtype=np.int64)
+    for j in range(m + 1):
+        _walk(P[j, 0], P[j, 1], P[j + 1, 0], P[j + 1, 1], centers, radii, x0, y0, cs, nx, ny,
+              gstart, gitems, mark, stamp, none, 0, final)
+    cnt = 0
+    for d in range(centers.shape[0]):
+        if mark[d] != stamp:
+            cnt += 1
+    out = np.empty(cnt, np.int64)
+    cnt = 0
+    for d in range(centers.shape[0]):
+        if mark[d] != stamp:
+            out[cnt] = d
+            cnt += 1
+    return out
+
+
+@njit(cache=True)
+def find_uncovered(P, m, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, stamp):
+    """Disks the polyline P[0..m+1] does not serve by the search's predicate."""
+    return _unmarked(P, m, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, stamp,
+                     False)
+
+
+def uncovered_disks(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+                    rel: float | None = None, grid: Grid | None = None) -> np.ndarray:
+    """Indices of the disks that the polyline ``path`` (K, 2) does not serve (final predicate).
+
+    ``rel`` is deprecated: the tolerance is the core's ``COVER_TOL``, the only value accepted.
+    """
+    if rel is not None and rel != COVER_TOL:
+        raise ValueError(f"the coverage tolerance is COVER_TOL = {COVER_TOL}, not {rel}")
+    centers = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
+    radii = np.ascontiguousarray(radii, dtype=np.float64)
+    if centers.shape[0] == 0:
+        return np.zeros(0, np.int64)
+    path = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
+    if path.shape[0] == 1:
+        path = np.vstack([path, path])
+    g = grid if grid is not None else build_grid(centers, radii)
+    mark = np.zeros(centers.shape[0], dtype=np.int64)
+    return _unmarked(path, path.shape[0] - 2, centers, radii, g.x0, g.y0, g.cs, g.nx, g.ny,
+                     g.start, g.items, mark, 1, True)
