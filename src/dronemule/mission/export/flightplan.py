@@ -216,12 +216,12 @@ class FlightPlan:
 
     @property
     def home_lat(self) -> float:
-    """Latitude of home, the take-off point (path point 0)."""
+        """Latitude of home, the take-off point (path point 0)."""
         return float(self.lat[0])
 
     @property
     def home_lon(self) -> float:
-    """Longitude of home, the take-off point (path point 0)."""
+        """Longitude of home, the take-off point (path point 0)."""
         return float(self.lon[0])
 
     @property
