@@ -1,6 +1,7 @@
 """Upload-aware plans (issue 11): energy and duration of the ideal, shrunk and upload-aware plans.
 
-    .venv/bin/python benchmarks/bench_upload.py [--max-iterations 300] [--out docs/bench/upload.md]
+    .venv/bin/python benchmarks/bench_upload.py [--max-iterations 150] [--max-solves 8]
+        [--quick] [--out docs/bench/upload.md]
 
 The paper's setting: 20 x 20 km, start (0, 10) km, end (20, 10) km, V = 60 km/h, the default
 radio (R_b = 125 kHz log2(1 + 6 dB) = 289,557 bit/s) and UAV (linear model, c = 7.11 J/m,
@@ -16,7 +17,8 @@ receiver channel (and three for the clustered ones). For each row:
 with the lower bound ``max(L_ideal / V, sum T_n / K)`` on the duration (``L_ideal`` is the
 ideal path found by ``best``, itself an upper bound on the shortest covering path, so the first
 term is indicative; ``sum T / K`` is a true bound). Every timeline passed the independent check.
-``best`` runs with ``--max-iterations`` per solve (deterministic, seed 0).
+``best`` runs with ``--max-iterations`` per solve (deterministic, seed 0), at most
+``--max-solves`` candidates per row.
 """
 
 from __future__ import annotations
@@ -56,7 +58,9 @@ def clustered(n: int, seed: int) -> np.ndarray:
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--max-iterations", type=int, default=300)
+    ap.add_argument("--max-iterations", type=int, default=150)
+    ap.add_argument("--max-solves", type=int, default=8,
+                    help="most candidates per row (plan_upload_aware's max_solves)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "bench" / "upload.md")
     ap.add_argument("--quick", action="store_true", help="N = 10 and 48 only")
     args = ap.parse_args()
@@ -68,8 +72,14 @@ def main() -> int:
     warm = Problem.from_points([[0, 5], [3, 0], [6, 5], [9, 0]], [1, 0, 2, 0.5], (0, 0), None)
     plan_upload_aware(warm, lambda p: solve(p, "best", max_iterations=5), 0.5, 1.0)
 
+    memo: dict[bytes, object] = {}
+
     def solve_fn(p):
-        return solve(p, "best", max_iterations=args.max_iterations, seed=0)
+        # the same shrunk problem recurs across channel counts: solve it once
+        key = np.asarray(p.ranges, float).tobytes()
+        if key not in memo:
+            memo[key] = solve(p, "best", max_iterations=args.max_iterations, seed=0)
+        return memo[key]
 
     rows = []
     t_all = time.perf_counter()
@@ -77,12 +87,14 @@ def main() -> int:
         centers = gen(n, seed=n)
         for rng_m in (500.0, 2000.0):
             pr = Problem.from_points(centers, rng_m, START, END)
+            memo.clear()
             ideal = solve_fn(pr)
             for bits in (4e5, 4e6, 4e7):
                 T = upload_times(np.full(pr.n, bits))
                 for k in ks:
                     t = time.perf_counter()
-                    plan = plan_upload_aware(pr, solve_fn, T, V, channels=k, ideal=ideal)
+                    plan = plan_upload_aware(pr, solve_fn, T, V, channels=k, ideal=ideal,
+                                             max_solves=args.max_solves)
                     sec = time.perf_counter() - t
                     a, b, c = plan.by_name("ideal"), plan.by_name("shrink"), plan.best
                     lb = max(a.timeline.length_m / V, float(T.sum()) / k)
@@ -102,7 +114,9 @@ def main() -> int:
             "(c) is", "(c) saves vs (a) %", "(c) saves vs (b) %", "(c) battery %", "plan s"]
     lines = ["## Upload-aware plans: ideal path + holds, region shrinking, upload-aware", "",
              f"Command: `.venv/bin/python benchmarks/bench_upload.py --max-iterations "
-             f"{args.max_iterations}` ({total:.0f} s in all). The paper's setting (20 x 20 km, "
+             f"{args.max_iterations} --max-solves {args.max_solves}` ({total:.0f} s in all; "
+             "`plan s` is the upload-aware planning of a row, the ideal solve shared by its "
+             "rows excluded). The paper's setting (20 x 20 km, "
              "start (0, 10) km, end (20, 10) km, V = 60 km/h), R_b = 289,557 bit/s (4e5 bit: "
              "1.38 s), linear UAV model (7.11 J/m) with hover at P(0) = 168.5 W. (a) the "
              "A1-ideal `best` path with the minimal holds computed afterwards; (b) every "

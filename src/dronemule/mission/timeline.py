@@ -403,15 +403,6 @@ def _least(m: int, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, rel: np.ndarra
     return c[m - 1], c, val[m:m + n].copy()
 
 
-def _consistent(chain: Sequence[int], lo: np.ndarray, hi: np.ndarray) -> bool:
-    mx = -1
-    for i in chain:
-        if mx > hi[i]:
-            return False
-        mx = max(mx, int(lo[i]))
-    return True
-
-
 def _lah_total(n: int, k: int) -> int:
     """Number of ways to arrange n labelled windows into at most k unlabelled chains."""
     tot = 0
@@ -437,30 +428,37 @@ class _Group:
         self.rel = lo_s / v
         self.dl = hi_s / v
         self.n = len(lo_s)
+        self._all = np.ones(self.n, np.bool_)
         self.evals = 0
+
+    def _pred(self, chains: list[list[int]]) -> np.ndarray | None:
+        """Predecessor of each window in its chain (-1 first), None if a chain is inconsistent."""
+        pred = np.full(self.n, -1, np.int64)
+        for ch in chains:
+            if len(ch) < 2:
+                continue
+            a = np.asarray(ch, np.int64)
+            if np.any(np.maximum.accumulate(self.lo[a])[:-1] > self.hi[a[1:]]):
+                return None
+            pred[a[1:]] = a[:-1]
+        return pred
 
     def cost(self, chains: list[list[int]], active: np.ndarray | None = None) -> float:
         """Exact least total hold of the group for these chains (inf if inconsistent)."""
-        for ch in chains:
-            if not _consistent(ch, self.lo, self.hi):
-                return math.inf
-        pred = np.full(self.n, -1, np.int64)
-        for ch in chains:
-            for x, y in zip(ch[:-1], ch[1:]):
-                pred[y] = x
-        act = np.ones(self.n, np.bool_) if active is None else active
+        pred = self._pred(chains)
+        if pred is None:
+            return math.inf
+        act = self._all if active is None else active
         self.evals += 1
         return float(_least(len(self.sites), self.g, self.lo, self.hi, self.rel, self.dl,
                             self.tt, pred, act)[0])
 
     def solve_chains(self, chains: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
         """``(C, a)``: cumulative holds per site and window starts (group-local clock)."""
-        pred = np.full(self.n, -1, np.int64)
-        for ch in chains:
-            for x, y in zip(ch[:-1], ch[1:]):
-                pred[y] = x
+        pred = self._pred(chains)
+        assert pred is not None
         tot, c, a = _least(len(self.sites), self.g, self.lo, self.hi, self.rel, self.dl,
-                           self.tt, pred, np.ones(self.n, np.bool_))
+                           self.tt, pred, self._all)
         assert math.isfinite(tot)
         return c, a
 
