@@ -16,18 +16,13 @@ import numpy as np
 import pytest
 
 from browser import (chromium, circle_centre, console_errors, overlay_paths, polyline_points,
-                     require_browser, wait_for)
+                     wait_for)
 from dronemule.cli import main
 
 pytestmark = pytest.mark.timeout(240)
 
 XSS = "<img src=x onerror=alert(1)>"
 BREAKOUT = "</script><script>window.__pwned=1</script><!--"
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _browser_present():
-    require_browser()
 
 
 def _run(argv, capsys):
@@ -182,3 +177,55 @@ def test_geographic_plan_falls_back_to_plain_background(tmp_path, capsys):
         assert d.execute_script("return document.querySelectorAll('.leaflet-tile').length") \
             == 0
         assert d.find_element("css selector", ".leaflet-control-scale-line").text
+
+
+def test_json_block_cannot_break_out():
+    from dronemule.plotting.html import json_for_script, plan_html
+
+    nasty = {"id": "</script><!--<script>\u2028\u2029&amp;", "n": [1.5, None, True]}
+    text = json_for_script(nasty)
+    assert "<" not in text and ">" not in text and "&" not in text
+    assert "\u2028" not in text and "\u2029" not in text
+    assert json.loads(text) == nasty
+    doc = {"method": "exact", "path": [[0, 0], [10, 0]], "length_m": 10.0,
+           "sensors": [{"id": nasty["id"], "x": 5, "y": 1, "range_m": 2, "segment": 0}]}
+    page = plan_html(doc)
+    # the only </script> tags are the page's own four script blocks
+    assert page.lower().count("</script") == 4 and page.count("<!--") == 0
+
+
+def test_sorties_one_line_per_sortie_coloured_per_uav(tmp_path):
+    """A plan with ``sorties`` (issue 12's format) draws one polyline per sortie."""
+    from dronemule.plotting.html import map_data, write_plan_html
+
+    sorties = [
+        {"uav": 1, "index": 1, "path": [[0, 0], [1000, 800], [0, 0]], "holds_s": [0, 5, 0],
+         "sensors": ["a"], "length_m": 2561.2, "duration_s": 160.0, "energy_j": 9000.0},
+        {"uav": 1, "index": 2, "path": [[0, 0], [-900, 700], [0, 0]], "holds_s": [0, 0, 0],
+         "sensors": ["b"], "length_m": 2280.4, "duration_s": 140.0, "energy_j": 8000.0},
+        {"uav": 2, "index": 1, "path": [[0, 0], [200, -1200], [0, 0]], "holds_s": [0, 0, 0],
+         "sensors": ["c"], "length_m": 2433.1, "duration_s": 150.0, "energy_j": 8500.0}]
+    doc = {"method": "best", "path": [[0, 0]], "sorties": sorties,
+           "sensors": [{"id": "a", "x": 1000, "y": 900, "range_m": 150},
+                       {"id": "b", "x": -950, "y": 760, "range_m": 150},
+                       {"id": "c", "x": 260, "y": -1300, "range_m": 150}],
+           "parameters": {"altitude_m": 0}}
+    data = map_data(doc)
+    assert [t["label"] for t in data["tracks"]] == ["UAV 1, sortie 1", "UAV 1, sortie 2",
+                                                    "UAV 2, sortie 1"]
+    # each sensor is served by the waypoint of its own sortie
+    assert [(s["waypoint"]["track"], s["waypoint"]["seq"]) for s in data["sensors"]] == \
+        [(0, 1), (1, 1), (2, 1)]
+    assert ["sorties", "3"] in data["summary"] and ["UAVs", "2"] in data["summary"]
+    write_plan_html(doc, tmp_path / "plan.html")
+    with chromium() as d:
+        _open(d, tmp_path / "plan.html", "dm-track")
+        assert len(overlay_paths(d, "dm-track")) == 3
+        assert len(overlay_paths(d, "dm-waypoint")) == 3
+        strokes = d.execute_script(
+            "return Array.from(document.querySelectorAll('path.dm-track'))"
+            ".map(e => e.getAttribute('stroke'));")
+        assert strokes[0] == strokes[1] != strokes[2]
+        legend = d.find_element("css selector", ".dm-legend").text
+        assert "UAV 1" in legend and "UAV 2" in legend
+        assert console_errors(d) == []
