@@ -191,13 +191,20 @@ def test_segment_disk_interval_closed_forms():
     assert (t1 - t0) * 2.0 == pytest.approx(2 * r, rel=1e-6)
 
 
-def test_segment_disk_lengths_against_sampling():
+def test_segment_disk_intervals_lengths_against_sampling():
     rng = np.random.default_rng(7)
     a = rng.uniform(-10, 10, (300, 2))
     b = rng.uniform(-10, 10, (300, 2))
     c = rng.uniform(-10, 10, (300, 2))
     r = rng.uniform(0.0, 8.0, 300)
-    got = g.segment_disk_lengths(a, b, c, r)
+    t0, t1 = g.segment_disk_intervals(a, b, c, r)
+    got = np.maximum(t1 - t0, 0.0) * np.hypot(*(b - a).T)
+    for i in range(300):
+        assert (t0[i], t1[i]) == g.segment_disk_interval(*a[i], *b[i], *c[i], r[i])
+    s0, s1 = g.segment_disk_intervals(a, b, c, r, slack=True)
+    for i in range(300):
+        assert (s0[i], s1[i]) == g.segment_disk_interval(
+            *a[i], *b[i], *c[i], g.serve_radius(*a[i], *b[i], *c[i], r[i]))
     t = np.linspace(0, 1, 200001)[:, None]
     for i in range(300):
         p = a[i] + t * (b[i] - a[i])

@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..planning.geometry import segment_disk_lengths
+from ..planning.geometry import segment_disk_intervals
 
 __all__ = ["a1_check", "segment_disk_length"]
 
@@ -52,10 +52,10 @@ def segment_disk_length(a: ArrayLike, b: ArrayLike, centers: ArrayLike,
     a, b, c = (np.asarray(v, dtype=np.float64) for v in (a, b, centers))
     rr = np.asarray(radii, dtype=np.float64)
     shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1], c.shape[:-1], rr.shape)
-    flat = [np.ascontiguousarray(np.broadcast_to(v, shape + (2,))).reshape(-1, 2)
-            for v in (a, b, c)]
-    r = np.ascontiguousarray(np.broadcast_to(rr, shape)).reshape(-1)
-    return segment_disk_lengths(flat[0], flat[1], flat[2], r).reshape(shape)
+    a, b, c = (np.broadcast_to(v, shape + (2,)).reshape(-1, 2) for v in (a, b, c))
+    t0, t1 = segment_disk_intervals(a, b, c, np.broadcast_to(rr, shape).reshape(-1))
+    length = np.maximum(t1 - t0, 0.0) * np.hypot(*(b - a).T)
+    return length.reshape(shape)
 
 
 def a1_check(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, speed_mps: float,

@@ -183,16 +183,29 @@ def segment_disk_interval(ax: float, ay: float, bx: float, by: float, cx: float,
 
 
 @njit(cache=True, nogil=True)
-def segment_disk_lengths(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray
-                         ) -> np.ndarray:
-    """Length of each segment ``a[i] b[i]`` inside the disk ``(c[i], r[i])`` (0 if none)."""
-    n = r.shape[0]
-    out = np.zeros(n)
-    for i in range(n):
-        t0, t1 = segment_disk_interval(a[i, 0], a[i, 1], b[i, 0], b[i, 1], c[i, 0], c[i, 1], r[i])
-        if t1 > t0:
-            out[i] = (t1 - t0) * dist(a[i, 0], a[i, 1], b[i, 0], b[i, 1])
-    return out
+def _intervals(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: np.ndarray, slack: bool,
+               t0: np.ndarray, t1: np.ndarray) -> None:
+    for i in range(r.shape[0]):
+        ax, ay, bx, by, cx, cy = a[i, 0], a[i, 1], b[i, 0], b[i, 1], c[i, 0], c[i, 1]
+        ri = serve_radius(ax, ay, bx, by, cx, cy, r[i]) if slack else r[i]
+        t0[i], t1[i] = segment_disk_interval(ax, ay, bx, by, cx, cy, ri)
+
+
+def segment_disk_intervals(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
+                           radii: np.ndarray, slack: bool = False
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`segment_disk_interval` of the segments ``a[i] b[i]`` (K, 2) and disks ``i``.
+
+    With ``slack`` the radii are those of :func:`serve_radius` (the service region of the
+    final check, e.g. for in-range intervals); without, the true disks (e.g. upload length).
+    Returns ``(t0, t1)``, each (K,); ``t0 > t1`` where a segment misses its disk.
+    """
+    a, b, c = (np.ascontiguousarray(v, dtype=np.float64).reshape(-1, 2) for v in (a, b, centers))
+    r = np.ascontiguousarray(np.broadcast_to(np.asarray(radii, dtype=np.float64), (a.shape[0],)))
+    t0 = np.empty(a.shape[0])
+    t1 = np.empty(a.shape[0])
+    _intervals(a, b, c, r, bool(slack), t0, t1)
+    return t0, t1
 
 
 @njit(cache=True, nogil=True)
@@ -247,6 +260,13 @@ def clip_to_disk(x: float, y: float, cx: float, cy: float, r: float) -> tuple[fl
 
 
 @njit(cache=True, nogil=True)
+def _unit(x: float, y: float) -> tuple[float, float]:
+    """The direction of the (non-zero) vector (x, y)."""
+    n = math.sqrt(x * x + y * y)
+    return x / n, y / n
+
+
+@njit(cache=True, nogil=True)
 def reflection_point(px: float, py: float, qx: float, qy: float, cx: float, cy: float,
                      r: float) -> tuple[float, float]:
     """The point x of disk (c, r) minimising ``|p - x| + |x - q|``.
@@ -269,12 +289,8 @@ def reflection_point(px: float, py: float, qx: float, qy: float, cx: float, cy: 
     ay = py - cy
     bx = qx - cx
     by = qy - cy
-    na = math.sqrt(ax * ax + ay * ay)
-    nb = math.sqrt(bx * bx + by * by)
-    ua_x = ax / na
-    ua_y = ay / na
-    ub_x = bx / nb
-    ub_y = by / nb
+    ua_x, ua_y = _unit(ax, ay)
+    ub_x, ub_y = _unit(bx, by)
     sx = ua_x + ub_x
     sy = ua_y + ub_y
     ns = math.sqrt(sx * sx + sy * sy)

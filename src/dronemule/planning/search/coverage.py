@@ -148,9 +148,12 @@ def _walk(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, ma
 
 
 @njit(cache=True)
-def collect_segment(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems,
-                    mark, stamp, out, nout):
-    """Append to out[nout:] every disk served by segment ab not yet marked with stamp."""
+def collect_segment(ax: float, ay: float, bx: float, by: float, centers: np.ndarray,
+                    radii: np.ndarray, x0: float, y0: float, cs: float, nx: int, ny: int,
+                    gstart: np.ndarray, gitems: np.ndarray, mark: np.ndarray, stamp: int,
+                    out: np.ndarray, nout: int) -> int:
+    """Append to out[nout:] every disk served by segment ab (the search's predicate) not yet
+    marked with stamp, marking it; returns the new count (may exceed len(out): overflow)."""
     return _walk(ax, ay, bx, by, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark,
                  stamp, out, nout, False)
 
@@ -176,7 +179,9 @@ def _unmarked(P, m, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, st
 
 
 @njit(cache=True)
-def find_uncovered(P, m, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, stamp):
+def find_uncovered(P: np.ndarray, m: int, centers: np.ndarray, radii: np.ndarray, x0: float,
+                   y0: float, cs: float, nx: int, ny: int, gstart: np.ndarray,
+                   gitems: np.ndarray, mark: np.ndarray, stamp: int) -> np.ndarray:
     """Disks the polyline P[0..m+1] does not serve by the search's predicate."""
     return _unmarked(P, m, centers, radii, x0, y0, cs, nx, ny, gstart, gitems, mark, stamp,
                      False)
