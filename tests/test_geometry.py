@@ -316,3 +316,55 @@ def test_cover_slack_is_the_one_tolerance():
     assert g.cover_slack(0.0, 1e6) == pytest.approx(1e6 * 64 * 2.0 ** -52)
     assert g.SEARCH_TOL < g.COVER_TOL
     np.testing.assert_allclose(g.cover_slack(np.array([1.0, 3.0]), 0.0), [1e-9, 3e-9])
+
+
+# --- the modules that use the core decide as it does ------------------------------------------
+
+@pytest.mark.parametrize("off", [0.0, 6e6])
+def test_first_service_is_the_core_predicate(off):
+    """served.first_service: a sensor is served iff some segment serves it (core predicate,
+    and shapely away from the boundary); served_at is the first such point of that segment."""
+    from dronemule.planning.served import first_service
+
+    rng = np.random.default_rng(11)
+    path = rng.uniform(-20, 20, (9, 2)) + off
+    path[4] = path[3]                                      # a zero-length segment
+    c = rng.uniform(-25, 25, (400, 2)) + off
+    r = rng.uniform(0.0, 4.0, 400)
+    seg, at = first_service(path, c, r)
+    line = LineString(path)
+    for j in range(400):
+        k = [i for i in range(8) if g.serves(*path[i], *path[i + 1], *c[j], r[j])]
+        assert seg[j] == (k[0] if k else -1)
+        d = line.distance(Point(*c[j]))
+        if abs(d - r[j]) > 1e-7 * max(1.0, r[j]) + 1e-9 * abs(off):
+            assert (seg[j] >= 0) == (d < r[j])
+        if k:
+            a, b = path[k[0]], path[k[0] + 1]
+            t0, _ = g.segment_disk_interval(*a, *b, *c[j], g.serve_radius(*a, *b, *c[j], r[j]))
+            assert at[j] == pytest.approx(a + t0 * (b - a), abs=1e-12 * max(1.0, off))
+            assert np.hypot(*(at[j] - c[j])) <= r[j] * (1 + 2e-9) + 1e-12 * max(1.0, off)
+
+
+def test_clusters_and_boundaries_agree_on_common_points():
+    """clusters' compiled emptiness test and boundaries.common_point share the core's crossings
+    and predicate, so they agree; a found common point is in every disk (shapely)."""
+    from dronemule.planning.boundaries import common_point
+    from dronemule.planning.clusters import _has_common_point
+
+    rng = np.random.default_rng(13)
+    for trial in range(300):
+        k = int(rng.integers(1, 6))
+        c = rng.uniform(-3, 3, (k, 2))
+        r = rng.uniform(0.5, 4.0, k)
+        if trial % 3 == 0:                                 # tangent pairs: exact ties
+            c[:, 1] = 0.0
+            c[:, 0] = np.arange(k) * 2.0
+            r[:] = 1.0
+        p = common_point(c, r)
+        got = _has_common_point(np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
+                                r, np.arange(k), k)
+        assert got == (p is not None)
+        if p is not None:
+            for ci, ri in zip(c, r):
+                assert Point(*p).distance(Point(*ci)) <= ri * (1 + 1e-9) + 1e-13
