@@ -26,7 +26,7 @@ P_HOVER = 168.5                       # reference hover power (W), passed explic
 V = 60.0 / 3.6
 
 
-def _position(path, holds, t):
+def _position(path, holds, t, speed=V):
     """Position at time ``t`` of a UAV flying ``path`` at V with ``holds`` (re-simulation)."""
     p = np.asarray(path, float)
     for i in range(len(p)):
@@ -36,13 +36,14 @@ def _position(path, holds, t):
         if i + 1 == len(p):
             return p[i]
         seg = float(np.hypot(*(p[i + 1] - p[i])))
-        if t <= seg / V:
-            return p[i] + (p[i + 1] - p[i]) * (t * V / seg if seg > 0 else 0.0)
-        t -= seg / V
+        if t <= seg / speed:
+            return p[i] + (p[i + 1] - p[i]) * (t * speed / seg if seg > 0 else 0.0)
+        t -= seg / speed
     return p[-1]
 
 
-def check_plan(d, problem, budget, upload, channels, bases):
+def check_plan(d, problem, budget, upload, channels, bases, c_j_per_m=C_J_PER_M,
+               p_hover=P_HOVER, speed=V):
     """Independent check of plan.json's ``sorties`` (see the module docstring)."""
     ids = list(problem.ids)
     rho = problem.radii
@@ -56,10 +57,10 @@ def check_plan(d, problem, budget, upload, channels, bases):
             assert np.min(np.hypot(*(bases - end).T)) <= 1e-6, "a sortie must start/end at a base"
         assert np.allclose(path[0], s["base_start"]) and np.allclose(path[-1], s["base_end"])
         length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
-        energy = C_J_PER_M * length + P_HOVER * float(holds.sum())
+        energy = c_j_per_m * length + p_hover * float(holds.sum())
         assert energy <= budget * (1 + 1e-12), f"sortie over budget: {energy} > {budget}"
         assert math.isclose(energy, s["energy_j"]["total"], rel_tol=1e-9)
-        dur = length / V + float(holds.sum())
+        dur = length / speed + float(holds.sum())
         assert math.isclose(dur, s["duration_s"], rel_tol=1e-9, abs_tol=1e-9)
         mine = [ids.index(x) for x in s["sensors"]]
         assert np.all(reaches_all(path, problem.centers[mine], rho[mine]))
@@ -69,7 +70,7 @@ def check_plan(d, problem, budget, upload, channels, bases):
             t0, t1 = w["t_start_s"], w["t_end_s"]
             assert t1 - t0 >= upload[n] - 1e-9 and t0 >= -1e-9 and t1 <= dur + 1e-6
             for t in np.linspace(t0, t1, 9):
-                q = _position(path, holds, t)
+                q = _position(path, holds, t, speed)
                 assert np.hypot(*(q - problem.centers[n])) <= rho[n] * (1 + 1e-7) + 1e-6
             wins.append((t0, t1))
         assert sorted(w["id"] for w in s["schedule"]) == sorted(s["sensors"])

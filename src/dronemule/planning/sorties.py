@@ -66,7 +66,8 @@ from .result import Result
 from .served import first_service, path_length, prune_waypoints, simplify_path
 from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
 
-__all__ = ["Sortie", "SortiePlan", "plan_sorties", "required_energy", "OBJECTIVES"]
+__all__ = ["Sortie", "SortiePlan", "plan_sorties", "planning_radii", "required_energy",
+           "OBJECTIVES"]
 
 OBJECTIVES = ("energy", "time")
 CHORD_MARGIN = 1e-6
@@ -234,11 +235,37 @@ def default_holds(path, centers, radii, upload_s, speed_mps, channels):
 
 
 def _in_range_m(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    from ..energy.upload import a1_check
+    """Length of ``path`` inside each disk (m), summed over its segments (exact chords)."""
+    from scipy.spatial import cKDTree
 
-    if len(centers) == 0:
-        return np.zeros(0)
-    return np.array([d["in_range_m"] for d in a1_check(path, centers, radii, 1.0, 0.0)])
+    n = len(centers)
+    out = np.zeros(n)
+    p = np.asarray(path, float)
+    if n == 0 or len(p) < 2:
+        return out
+    a, b = p[:-1], p[1:]
+    seg = np.hypot(*(b - a).T)
+    keep = seg > 0
+    a, b, seg = a[keep], b[keep], seg[keep]
+    if seg.size == 0:
+        return out
+    mid = 0.5 * (a + b)
+    tree = cKDTree(centers)
+    lists = tree.query_ball_point(mid, 0.5 * seg + float(np.max(radii)) + 1e-9)
+    cnt = np.fromiter((len(x) for x in lists), np.int64, len(lists))
+    if cnt.sum() == 0:
+        return out
+    k = np.repeat(np.arange(len(lists)), cnt)
+    j = np.fromiter((q for x in lists for q in x), np.int64, int(cnt.sum()))
+    u = (b[k] - a[k]) / seg[k, None]
+    w = centers[j] - a[k]
+    along = w[:, 0] * u[:, 0] + w[:, 1] * u[:, 1]
+    perp = w[:, 0] * u[:, 1] - w[:, 1] * u[:, 0]
+    h2 = radii[j] ** 2 - perp ** 2
+    h = np.sqrt(np.maximum(h2, 0.0))
+    inside = np.where(h2 > 0, np.maximum(0.0, np.minimum(seg[k], along + h)
+                                         - np.maximum(0.0, along - h)), 0.0)
+    return np.bincount(j, weights=inside, minlength=n)
 
 
 class _Model:
@@ -259,10 +286,7 @@ class _Model:
         self.ph = p_hover
         self.holds_fn = holds_fn
         half = 0.5 * self.V * self.T * (1.0 + CHORD_MARGIN)
-        if shrink and np.any(self.T > 0):
-            self.rp = np.sqrt(np.maximum(self.r * self.r - half * half, 0.0))
-        else:
-            self.rp = self.r.copy()
+        self.rp = planning_radii(self.r, self.T, self.V) if shrink else self.r.copy()
         # depth a one-sensor sortie flies into the disk (flying cheaper than hovering)
         self.x = np.minimum(self.r, half) if self.cj * self.V < self.ph else np.zeros_like(self.r)
 
@@ -367,6 +391,16 @@ class _Model:
         length = path_length(path)
         return _Cand(idx, cand.bs, cand.be, path, length, hold, self.energy(length, hold),
                      length / self.V + hold, tl)
+
+
+def planning_radii(radii: np.ndarray, upload_s: float | np.ndarray, speed_mps: float
+                   ) -> np.ndarray:
+    """Disk radii to plan on so that touching a disk crosses the real one on a chord that
+    carries the upload: ``sqrt(rho^2 - (V T / 2)^2)`` (0 when the disk is too small)."""
+    r = np.asarray(radii, float)
+    half = 0.5 * float(speed_mps) * np.broadcast_to(np.asarray(upload_s, float), r.shape) \
+        * (1.0 + CHORD_MARGIN)
+    return np.where(half > 0, np.sqrt(np.maximum(r * r - half * half, 0.0)), r)
 
 
 def _arc_of(path: np.ndarray, seg: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -599,10 +633,13 @@ class _Planner:
         return out
 
     # ------------------------------------------------------------------ schedule and repair
-    def finalise(self, cands: list[_Cand]) -> list[_Cand]:
-        """Schedule every sortie; hand boundary sensors on or split where the budget breaks."""
+    def finalise(self, cands: list[_Cand], heavy: bool = True) -> list[_Cand]:
+        """Schedule every sortie; hand boundary sensors on or split where the budget breaks.
+
+        With ``heavy=False`` the same repair runs on the estimated holds (no schedule)."""
         m = self.m
-        out = [m.schedule(c) for c in cands]
+        sch = m.schedule if heavy else (lambda c: c)
+        out = [sch(c) for c in cands]
         j = 0
         guard = 0
         while j < len(out):
@@ -616,29 +653,29 @@ class _Planner:
             fixed = False
             # hand the last sensor to the next sortie, or the first to the previous one
             if j + 1 < len(out) and len(c.idx) > 1:
-                na = m.schedule(m.points(c.idx[:-1], c.bs, c.be))
-                nb = m.schedule(m.points(np.concatenate([c.idx[-1:], out[j + 1].idx]),
+                na = sch(m.points(c.idx[:-1], c.bs, c.be))
+                nb = sch(m.points(np.concatenate([c.idx[-1:], out[j + 1].idx]),
                                          out[j + 1].bs, out[j + 1].be))
                 if self._ok(na) and self._ok(nb):
                     out[j], out[j + 1] = na, nb
                     fixed = True
             if not fixed and j > 0 and len(c.idx) > 1:
-                na = m.schedule(m.points(c.idx[1:], c.bs, c.be))
-                nb = m.schedule(m.points(np.concatenate([out[j - 1].idx, c.idx[:1]]),
+                na = sch(m.points(c.idx[1:], c.bs, c.be))
+                nb = sch(m.points(np.concatenate([out[j - 1].idx, c.idx[:1]]),
                                          out[j - 1].bs, out[j - 1].be))
                 if self._ok(na) and self._ok(nb):
                     out[j - 1], out[j] = nb, na
                     fixed = True
             if not fixed:
-                out[j:j + 1] = self._split_exact(c)
+                out[j:j + 1] = self._split_exact(c, sch)
             # re-check from j (the current sortie may still be over)
         return out
 
-    def _split_exact(self, c: _Cand) -> list[_Cand]:
+    def _split_exact(self, c: _Cand, sch: Callable) -> list[_Cand]:
         """Split an over-budget sortie into scheduled pieces that fit (longest prefix first)."""
         m = self.m
         if len(c.idx) == 1:
-            s1 = m.schedule(m.single(int(c.idx[0]), c.bs, c.be))
+            s1 = sch(m.single(int(c.idx[0]), c.bs, c.be))
             if self._ok(s1):
                 return [s1]
             raise InfeasibleError(
@@ -650,15 +687,15 @@ class _Planner:
             mid = (lo + hi) // 2
             pre = min((m.points(c.idx[:mid], c.bs, b) for b in range(len(m.bases))),
                       key=lambda x: x.energy)
-            pre = m.schedule(pre)
+            pre = sch(pre)
             if self._ok(pre):
                 best, lo = pre, mid + 1
             else:
                 hi = mid - 1
         if best is None:
-            best = m.schedule(m.single(int(c.idx[0]), c.bs, c.bs))
-        rest = m.schedule(m.points(c.idx[len(best.idx):], best.be, c.be))
-        return [best] + ([rest] if self._ok(rest) else self._split_exact(rest))
+            best = sch(m.single(int(c.idx[0]), c.bs, c.bs))
+        rest = sch(m.points(c.idx[len(best.idx):], best.be, c.be))
+        return [best] + ([rest] if self._ok(rest) else self._split_exact(rest, sch))
 
 
 def _tour_of(cands: list[_Cand]) -> np.ndarray:
@@ -675,7 +712,8 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
                  seed: int = 0, solve_fn: Callable | None = None, single: Result | None = None,
                  holds_fn: Callable | None = None, hover_power_w: float | None = None,
                  workers: int | None = None, client: Any = None, max_rounds: int = 4,
-                 cap: int = 4096, shrink: bool = True, improve: bool = True) -> SortiePlan:
+                 cap: int = 4096, shrink: bool = True, improve: bool = True,
+                 vrp: bool | None = None) -> SortiePlan:
     """Split a mission into battery-feasible sorties from bases, for one or M UAVs.
 
     Parameters
@@ -731,6 +769,9 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
         Most sensors in one sortie in the split DP (bounds it to O(N cap)).
     shrink : bool
         Plan on disks shrunk so that a crossing carries the upload (see the module notes).
+    vrp : bool, optional
+        Also start from PyVRP's distance-limited VRP on disk-aware distances
+        (:mod:`dronemule.planning.vrpstart`; default: when PyVRP is installed and N <= 2,500).
     improve : bool
         False gives the plain optimal split of the single tour (exact points per sortie, no
         local moves, no re-optimisation, one round): the benchmark's baseline.
@@ -817,33 +858,85 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
         return SortiePlan((s,), bb, float(budget_j), int(uavs), float(swap_s), objective, True,
                           stats)
 
-    # 2-4. split, local moves, re-optimisation, rounds
+    # 2-4. split, local moves, re-optimisation, rounds; from the single tour and a VRP start
     pl = _Planner(model, objective=objective, uavs=int(uavs), swap_s=float(swap_s),
                   cap=int(cap), seed=seed, solve_fn=solve_fn, workers=nw, client=client,
                   deadline=deadline - 0.1 * tl_total if timed else math.inf,
                   max_iterations=max_iterations, timed=timed, improve=improve)
-    giant = spath
     best, best_key, best_chunks = None, None, None
-    for rnd in range(1 if not improve else max(1, int(max_rounds))):
-        cands, chunks = pl.split(giant)
-        if improve:
-            cands = pl.local(cands)
-            secs = None
-            if timed:
-                secs = max(0.0, 0.5 * pl.left())
-            if not timed or secs > 0.2:
-                big = (secs is not None and secs >= 20.0) or (secs is None and problem.n >= 2000)
-                pl.workers = nw if (workers is not None or big) else 1
-                cands = pl.reopt(cands, secs)
-        key = pl.key(cands)
-        stats["rounds"] = rnd + 1
-        if best_key is None or key < best_key:
-            best, best_key, best_chunks = cands, key, chunks
+
+    def improve_cands(cands: list[_Cand]) -> list[_Cand]:
+        cands = pl.local(cands)
+        secs = max(0.0, 0.5 * pl.left()) if timed else None
+        if not timed or secs > 0.2:
+            big = (secs is not None and secs >= 20.0) or (secs is None and problem.n >= 2000)
+            pl.workers = nw if (workers is not None or big) else 1
+            cands = pl.reopt(cands, secs)
+        return cands
+
+    starts: list[tuple[str, Any]] = [("tour", spath)]
+    use_vrp = improve and (vrp if vrp is not None else True)
+    if use_vrp:
+        from . import vrpstart
+
+        secs = 0.25 / 3 * max(0.0, pl.left()) if timed else None
+        its = None if timed else max(300, 5 * int(max_iterations or 0))
+        scale, vc, vkey = 1.0, None, None
+        for _ in range(3):      # tighten the distance limit until the routes fit
+            routes = vrpstart.vrp_routes(model.c, model.rp, model.T, b, model.cj, model.c0,
+                                         ph, float(budget_j), secs, its, seed,
+                                         limit_scale=scale)
+            if not routes:
+                break
+            routes.sort(key=lambda rb: (rb[1], math.atan2(*(model.c[rb[0]].mean(axis=0)
+                                                            - b[rb[1]])[::-1])))
+            raw = [model.points(idx, bb, bb) for idx, bb in routes]
+            ratio = max(c.energy for c in raw) / float(budget_j)
+            fixed = pl.finalise(raw, heavy=False)
+            k = (len(fixed), sum(c.energy for c in fixed))
+            if vkey is None or k < vkey:
+                vc, vkey = fixed, k
+            if ratio <= 1.0:
+                break
+            scale /= ratio
+        if vc:
+            stats["vrp_routes"] = len(vc)
+            if len(b) == 1:
+                starts.append(("vrp", vc))
+            starts.append(("vrp-tour", _tour_of(vc)))
+    rounds = 1 if not improve else max(1, int(max_rounds))
+    for si, (kind, start) in enumerate(starts):
+        if timed:
+            share = max(0.0, pl.left()) / (len(starts) - si)
+            end_of_start = time.perf_counter() + share
+            saved_deadline = pl.deadline
+            pl.deadline = min(saved_deadline, end_of_start)
+        if kind == "vrp":
+            cands = improve_cands(start)
+            key = pl.key(cands)
+            if best_key is None or key < best_key:
+                best, best_key, best_chunks = cands, key, None
+                stats["start"] = kind
         else:
-            break
-        if timed and pl.left() <= 0:
-            break
-        giant = _tour_of(cands)
+            giant = start
+            local_key = None
+            for rnd in range(rounds):
+                cands, chunks = pl.split(giant)
+                if improve:
+                    cands = improve_cands(cands)
+                key = pl.key(cands)
+                stats["rounds"] = stats["rounds"] + 1
+                if best_key is None or key < best_key:
+                    best, best_key, best_chunks = cands, key, chunks
+                    stats["start"] = kind
+                if local_key is not None and not key < local_key:
+                    break
+                local_key = key
+                if timed and pl.left() <= 0:
+                    break
+                giant = _tour_of(cands)
+        if timed:
+            pl.deadline = saved_deadline
     assert best is not None
     stats["seconds_search"] = time.perf_counter() - t0
 
