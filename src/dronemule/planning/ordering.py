@@ -86,7 +86,13 @@ def _ortools_order(pts: np.ndarray, start: np.ndarray, end: np.ndarray, closed: 
     return np.asarray(order, dtype=np.int64)
 
 
-def _hilbert_keys(pts: np.ndarray, bits: int = 16) -> np.ndarray:
+def hilbert_keys(pts: np.ndarray, bits: int = 16) -> np.ndarray:
+    """Position of each point along a Hilbert curve over the bounding square of ``pts``.
+
+    The points are snapped to a ``2**bits`` grid; sorting by the key gives a space-filling
+    order (near points close in the order), the cheap start of both TSP backends here and of
+    the route search. ``pts`` (N, 2) with N >= 1.
+    """
     lo = pts.min(axis=0)
     span = max(float((pts.max(axis=0) - lo).max()), 1e-300)
     g = np.clip(((pts - lo) / span * (2**bits - 1)).astype(np.int64), 0, 2**bits - 1)
@@ -151,7 +157,7 @@ def _greedy_cycle(p: np.ndarray, s: int, e: int) -> np.ndarray:
         raise AssertionError("greedy construction closed a cycle")
     # join fragments in Hilbert order of their midpoints, each oriented to its predecessor
     mid = 0.5 * (p[ends[:, 0]] + p[ends[:, 1]])
-    forder = np.argsort(_hilbert_keys(mid), kind="stable") if nf > 1 else np.zeros(1, np.int64)
+    forder = np.argsort(hilbert_keys(mid), kind="stable") if nf > 1 else np.zeros(1, np.int64)
     out = np.empty(n, dtype=np.int64)
     k = 0
     last = -1

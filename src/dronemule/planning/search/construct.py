@@ -1,11 +1,18 @@
-"""Preprocessing (served and dominated disks, neighbour lists) and the starting tour."""
+"""Preprocessing of the route search: the disks it must serve, neighbour lists, a start order.
+
+The search works on the *essential* disks only: a disk containing the start or the end is
+served there, and a disk containing another disk is served whenever the smaller one is, so
+both are dropped before any kernel runs. The k-nearest-neighbour lists restrict 2-opt, Or-opt,
+insertion and perturbation to nearby disks, and the Hilbert order of the centres (the same
+space-filling curve as the TSP backends of :mod:`..ordering`) seeds the first tour.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..geometry import in_disks
+from ..ordering import hilbert_keys
 
 
 def essential_disks(centers: np.ndarray, radii: np.ndarray, start: np.ndarray,
@@ -20,7 +27,8 @@ def essential_disks(centers: np.ndarray, radii: np.ndarray, start: np.ndarray,
         return np.zeros(0, np.int64)
     keep = np.ones(n, bool)
     for p in (start, end):
-        keep &= ~in_disks(p, centers, radii, search=True)
+        d2 = ((centers - p) ** 2).sum(axis=1)
+        keep &= ~(d2 <= radii * radii)
     idx = np.flatnonzero(keep)
     if idx.size <= 1:
         return idx.astype(np.int64)
@@ -43,6 +51,11 @@ def essential_disks(centers: np.ndarray, radii: np.ndarray, start: np.ndarray,
 
 
 def knn_lists(centers: np.ndarray, k: int) -> np.ndarray:
+    """The k nearest other disks of each disk (by centre), closest first, shape (n, min(k, n-1)).
+
+    Duplicated centres can push a disk out of its own query; the row is then padded with its
+    first neighbour so that every row has the same length.
+    """
     n = centers.shape[0]
     k = min(k, n - 1)
     if k <= 0:
@@ -60,34 +73,9 @@ def knn_lists(centers: np.ndarray, k: int) -> np.ndarray:
     return out
 
 
-def _hilbert_d(n: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Hilbert curve index of integer points in [0, n)^2 (n a power of two), vectorised."""
-    x = x.copy()
-    y = y.copy()
-    d = np.zeros(x.shape, np.int64)
-    s = n // 2
-    while s > 0:
-        rx = ((x & s) > 0).astype(np.int64)
-        ry = ((y & s) > 0).astype(np.int64)
-        d += s * s * ((3 * rx) ^ ry)
-        # rotate
-        m = ry == 0
-        flip = m & (rx == 1)
-        x[flip] = s - 1 - x[flip]
-        y[flip] = s - 1 - y[flip]
-        t = x[m].copy()
-        x[m] = y[m]
-        y[m] = t
-        s //= 2
-    return d
-
-
 def hilbert_order(centers: np.ndarray) -> np.ndarray:
+    """The disks in Hilbert-curve order of their centres (the start of the centre tour)."""
     n = centers.shape[0]
     if n <= 1:
         return np.arange(n, dtype=np.int64)
-    lo = centers.min(axis=0)
-    span = max(float((centers.max(axis=0) - lo).max()), 1e-300)
-    side = 1 << 16
-    q = np.clip(((centers - lo) / span * (side - 1)).astype(np.int64), 0, side - 1)
-    return np.argsort(_hilbert_d(side, q[:, 0], q[:, 1]), kind="stable").astype(np.int64)
+    return np.argsort(hilbert_keys(centers), kind="stable").astype(np.int64)
