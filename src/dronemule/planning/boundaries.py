@@ -4,8 +4,8 @@ The paper's method collects a cluster of sensors at one point of the intersectio
 disks; :func:`common_point` decides whether that intersection is empty (exactly, from O(k^2)
 candidates), :func:`intersection_boundary` finds the arcs bounding it and
 :func:`boundary_candidates` spreads the method's K candidate points over them. Circle
-crossings and point membership come from the core (:mod:`dronemule.planning.geometry`), so
-membership has the planners' one tolerance ``COVER_TOL``.
+crossings and point membership come from the core (:mod:`dronemule.planning.geometry`):
+membership is the planners' strict predicate, inside the final check's tolerance.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ def circle_intersections(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float) -
 
 
 def in_all_disks(x: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> bool:
-    """Whether the point ``x`` lies in every disk (the core's :func:`serves`, with its slack)."""
-    return bool(np.all(in_disks(x, centers, radii)))
+    """Whether the point ``x`` lies in every disk (the planners' predicate ``seg_covers``)."""
+    return bool(np.all(in_disks(x, centers, radii, search=True)))
 
 
 def common_point(centers: np.ndarray, radii: np.ndarray) -> np.ndarray | None:

@@ -3,8 +3,8 @@
 A cluster's region is the intersection of its members' disks; the UAV collects all members
 at one point of it. Pairwise overlap is not enough: every cluster is checked to have a
 non-empty common intersection, with the same candidates as
-:func:`dronemule.planning.boundaries.common_point` and the core's coverage predicate
-(:func:`dronemule.planning.geometry.serves`, so the tolerance is ``COVER_TOL``).
+:func:`dronemule.planning.boundaries.common_point` and the planners' predicate
+(:func:`dronemule.planning.geometry.seg_covers`, strictly inside the final check's tolerance).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from .geometry import circle_crossings, serves
+from .geometry import circle_crossings, seg_covers
 
 #: largest cluster considered (the exact emptiness test is O(k^3) in the cluster size)
 MAX_CLUSTER = 24
@@ -38,7 +38,7 @@ def _in_all(x: float, y: float, cx: np.ndarray, cy: np.ndarray, r: np.ndarray, i
             m: int) -> bool:
     for t in range(m):
         i = idx[t]
-        if not serves(x, y, x, y, cx[i], cy[i], r[i]):
+        if not seg_covers(x, y, x, y, cx[i], cy[i], r[i]):
             return False
     return True
 

@@ -6,14 +6,16 @@ that decision rests on -- the point-segment distance, the segment-disk intersect
 reflection point (the best point of a disk between two points), the polyline length -- and
 the single coverage predicate :func:`serves` with its one tolerance :data:`COVER_TOL`.
 
-Soundness of the tolerance: the final check (:func:`serves`, used by
-:func:`dronemule.planning.served.first_service` and so by ``Result.feasible``) accepts a
-distance ``d <= r + cover_slack(r, scale)``, i.e. ``COVER_TOL r`` plus 64 ulps of the
-coordinates' magnitude, which bounds the rounding error of any of the distance computations
-here. The route search decides with the stricter :func:`seg_covers` (``d <= r (1 +
-SEARCH_TOL)``, ``SEARCH_TOL = COVER_TOL / 10``): the gap, ``0.9 COVER_TOL r`` plus the rounding
-term, exceeds the rounding errors of the two computations together, so every path the search
-accepts passes the final check (and the independent ``r (1 + 1e-9)`` check of the benchmark).
+Soundness of the tolerance ("decide strictly, check leniently"): the final check
+(:func:`serves`, used by :func:`dronemule.planning.served.first_service` and so by
+``Result.feasible``) accepts a distance ``d <= r + cover_slack(r, scale)``, i.e. ``COVER_TOL r``
+plus 64 ulps of the coordinates' magnitude, which bounds the rounding error of any distance
+computed here. Every planner decision -- the route search's moves, the disks dropped as
+served at the start or the end, cluster common points -- uses the stricter :func:`seg_covers`
+(``d <= r (1 + SEARCH_TOL)``, ``SEARCH_TOL = COVER_TOL / 10``): the gap, ``0.9 COVER_TOL r``
+plus the rounding term, exceeds the rounding errors of the two computations together, so
+whatever a planner counts as served passes the final check (and the benchmark's independent
+``r (1 + 1e-9)`` check).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ COVER_TOL = 1e-9
 #: (64 ulps; the kernels here err by at most ~10).
 ROUND_REL = 64.0 * 2.0 ** -52
 
-#: The search's stricter margin, relative to ``r`` (see the module docstring for why).
+#: The planners' stricter margin, relative to ``r`` (see the module docstring for why).
 SEARCH_TOL = 0.1 * COVER_TOL
 
 #: Deprecated alias (squared form of :data:`SEARCH_TOL`) for code not yet using seg_covers.
@@ -111,9 +113,9 @@ def serves(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, r: 
 @njit(cache=True, nogil=True)
 def seg_covers(ax: float, ay: float, bx: float, by: float, cx: float, cy: float,
                r: float) -> bool:
-    """The search's stricter predicate: distance at most ``r (1 + SEARCH_TOL)``.
+    """The planners' stricter predicate: distance at most ``r (1 + SEARCH_TOL)``.
 
-    Implies :func:`serves` (module docstring), so the search never accepts a near miss.
+    Implies :func:`serves` (module docstring), so no planner accepts a near miss.
     """
     rr = r * (1.0 + SEARCH_TOL)
     return seg_d2(ax, ay, bx, by, cx, cy) <= rr * rr
@@ -137,8 +139,8 @@ def in_disks(x: np.ndarray, centers: np.ndarray, radii: np.ndarray,
              search: bool = False) -> np.ndarray:
     """Mask of the disks the point ``x`` serves (:func:`serves` on a zero-length segment).
 
-    With ``search=True`` the search's stricter :func:`seg_covers` decides (for disks the
-    search drops as served at the start or the end).
+    With ``search=True`` the planners' stricter :func:`seg_covers` decides (for the planners'
+    own decisions, e.g. the disks dropped as served at the start or the end).
     """
     p = np.asarray(x, dtype=np.float64).reshape(2)
     c = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)

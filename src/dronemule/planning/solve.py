@@ -44,11 +44,13 @@ DEFAULT_SECONDS = 10.0
 
 
 def served_at_ends(problem: Problem) -> np.ndarray:
-    """Mask of the sensors whose region contains the start or the end (collected there)."""
+    """Mask of the sensors whose region contains the start or the end (collected there),
+    by the planners' strict predicate, so the final check surely agrees."""
     from .geometry import in_disks
 
     c, r = problem.centers, problem.radii
-    return in_disks(problem.start, c, r) | in_disks(problem.end, c, r)
+    return (in_disks(problem.start, c, r, search=True)
+            | in_disks(problem.end, c, r, search=True))
 
 
 def visiting_order(problem: Problem, *, tsp_backend: str = "auto") -> tuple[np.ndarray, list]:
