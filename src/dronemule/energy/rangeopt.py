@@ -50,13 +50,17 @@ import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .model import CostParams, RadioParams, Scenario, UavParams, r_s_max, sensor_term, uav_energy
 from ..errors import InfeasibleError, InputError
+
+if TYPE_CHECKING:
+    from ..planning.problem import Problem
+    from ..planning.search import SearchParams
 
 __all__ = ["Planner", "CurveRow", "RangeResult", "optimize_range", "range_planner",
            "write_range_curve_csv", "CURVE_COLUMNS"]
@@ -69,8 +73,8 @@ CURVE_COLUMNS = ("r_m", "distance_m", "e_uav_j", "e_sensors_j", "cost_j", "plann
 """Columns of :func:`write_range_curve_csv`, in order."""
 
 
-def range_planner(problem: Any, method: str = "best", *, max_iterations: int | None = 300,
-                  seed: int = 0, candidates: int = 16, params: Any = None,
+def range_planner(problem: Problem, method: str = "best", *, max_iterations: int | None = 300,
+                  seed: int = 0, candidates: int = 16, params: SearchParams | None = None,
                   tsp_backend: str = "auto") -> Planner:
     """A :data:`Planner` that solves ``problem`` with every sensor's range set to ``r``.
 

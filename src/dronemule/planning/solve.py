@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import time
 import warnings
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -33,6 +33,9 @@ from .problem import Problem
 from .served import first_service, path_length, prune_waypoints, simplify_path
 from .result import Result, SolveStats
 from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
+
+if TYPE_CHECKING:  # the search (numba kernels) is imported only when ``best`` runs
+    from .search import SearchParams
 
 __all__ = ["METHODS", "DEFAULT_SECONDS", "solve", "visiting_order", "served_at_ends",
            "budget_of"]
@@ -135,7 +138,8 @@ def _accept_warm(res: Result, warm: Result | None) -> Result:
 
 
 def solve(problem: Problem, method: str = "best", *, stop: StoppingCriterion | None = None,
-          seed: int = 0, params: Any = None, candidates: int = 16, warm: Result | None = None,
+          seed: int = 0, params: SearchParams | None = None, candidates: int = 16,
+          warm: Result | None = None,
           progress: Callable[[float, float, int], None] | None = None,
           tsp_backend: str = "auto", time_limit: float | None = None,
           max_iterations: int | None = None) -> Result:
@@ -209,7 +213,7 @@ def solve(problem: Problem, method: str = "best", *, stop: StoppingCriterion | N
 
 
 def _solve_best(problem: Problem, exact: Result, t0: float, seed: int,
-                stop: StoppingCriterion, params: Any, warm: Result | None,
+                stop: StoppingCriterion, params: SearchParams | None, warm: Result | None,
                 progress: Callable[[float, float, int], None] | None,
                 record: dict[str, Any]) -> Result:
     from .search import SearchParams, search
