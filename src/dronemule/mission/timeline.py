@@ -16,10 +16,11 @@ Algorithm and what is proven
    arc position ``x``. It is constant between consecutive interval end points, and at an end
    point it contains the sets of both neighbouring open cells (the intervals are closed). A hold
    can slide along a stretch of constant ``S`` without changing which sensors are in range at
-   any instant, and from a cell onto an adjacent end point (whose set is a superset). Hence holds
-   at interval end points only lose nothing; an optimal hold at an end point is then moved back
+   any instant, and from a cell onto an adjacent end point (whose set is a superset). Hence
+   restricting holds to interval end points loses nothing; an optimal hold at an end point is moved
    onto an existing vertex, or an inserted one, with the same in-range set (the middle of an
-   adjacent cell with an equal set, or the point itself for a tangent touch or touching disks).
+   adjacent cell with an equal set, or the point itself for a tangent touch or touching disks),
+   which leaves every window valid.
 3. *Groups (proven).* Intervals whose union is connected form a group; windows of different
    groups never interact (a window ends before the UAV leaves its interval, and the next group's
    intervals start later), so the minimal hold is the sum over groups.
@@ -34,15 +35,21 @@ Algorithm and what is proven
    comes after one whose interval starts after its own ends; otherwise it is infeasible.
 5. *Chains: exact for small groups, heuristic above.* Deciding whether a path needs no hold at
    all is strongly NP-hard already for K = 1 (it contains single-machine sequencing with release
-   times and deadlines, Garey & Johnson SS1: put the disks on a straight path). For a group with
-   at most :data:`EXACT_LIMIT` chain structures (K = 1: up to 7 windows; K = 3: up to 6) every
+   times and deadlines, Garey & Johnson SS1: a job ``[r, d]`` of length ``p`` is a disk of radius
+   ``(d - r) / 2`` centred on a straight path at ``(r + d) / 2``, V = 1, T = p). A lone window
+   needs exactly its deficit ``max(0, T - len / V)``. For a group with at most
+   :data:`EXACT_LIMIT` chain structures (K = 1: up to 7 windows; K = 2 and 3: up to 6) every
    consistent structure is evaluated, so the hold is the exact minimum (for the chosen
    intervals). Larger groups get list scheduling under four priority rules (deadline, release,
    midpoint, latest start), each window appended to the chain that adds least hold, then local
    search (move one window to its best position in any chain) within a fixed evaluation budget:
    a heuristic, never worse than its start, with no proven bound. :attr:`Timeline.exact` says
-   which case applied, :attr:`Timeline.lower_bound_s` gives a proven lower bound on the hold
-   (per group ``max(sum T / K - span / V, max_n (T_n - len_n / V))``, clipped at 0).
+   which case applied, :attr:`Timeline.lower_bound_s` gives a proven lower bound on the hold for
+   the chosen intervals (per group ``max(sum T / K - span / V, max_n (T_n - len_n / V))``,
+   clipped at 0 and at least the given holds in it, plus the given holds outside groups).
+   Tests: brute force (every arrangement into <= K chains, one LP each over more hold sites
+   than the scheduler uses) on up to 5 windows for K = 1, 2, 3, and the heuristic forced on
+   small groups against the exact minimum.
 
 Sensors with ``T_n = 0`` get a zero-length window at their first in-range time and no channel
 time. Windows are half-open for the channel count: one ending at ``t`` and one starting at ``t``
