@@ -130,3 +130,12 @@ def test_ideal_result_reused_and_bad_input():
         plan_upload_aware(pr, exact, T, V, channels=0)
     with pytest.raises(InputError):
         plan_upload_aware(pr, exact, -T, V)
+
+
+def test_no_upload_time_is_the_ideal_plan():
+    pr = deployment(8, n=6)
+    plan = plan_upload_aware(pr, exact, 0.0, V, channels=2)
+    assert [c.name for c in plan.candidates] == ["ideal"]
+    assert plan.by_name("shrink") is plan.by_name("ideal") is plan.best
+    assert plan.best.timeline.hold_total_s == 0
+    assert np.array_equal(plan.best.timeline.path, exact(pr).path)

@@ -90,9 +90,13 @@ class UploadAwarePlan:
 
     best: Candidate
     candidates: list[Candidate] = field(default_factory=list)
+    aliases: dict[str, Candidate] = field(default_factory=dict)
 
     def by_name(self, name: str) -> Candidate:
-        """The candidate called ``name``."""
+        """The candidate called ``name``, or the one it coincided with (e.g. ``shrink`` is
+        ``ideal`` when no sensor needs upload time)."""
+        if name in self.aliases:
+            return self.aliases[name]
         return next(c for c in self.candidates if c.name == name)
 
     def report(self) -> list[dict[str, Any]]:
@@ -268,6 +272,7 @@ def plan_upload_aware(problem: Any, solve_fn: Callable[[Any], Any], upload_s: Ar
 
     cands: list[Candidate] = []
     seen: dict[bytes, Candidate] = {}
+    aliases: dict[str, Candidate] = {}
 
     def key(depth: np.ndarray) -> bytes:
         return np.where(tt > 0, depth, 0.0).astype(np.float64).tobytes()
@@ -275,6 +280,7 @@ def plan_upload_aware(problem: Any, solve_fn: Callable[[Any], Any], upload_s: Ar
     def build(name: str, depth: np.ndarray, res: Any = None) -> Candidate:
         depth = np.where(tt > 0, depth, 0.0).astype(np.float64)
         if key(depth) in seen:
+            aliases[name] = seen[key(depth)]
             return seen[key(depth)]
         if res is None:
             res = solve_fn(shrunk_problem(problem, tt, v, depth) if depth.any() else problem)
@@ -310,4 +316,4 @@ def plan_upload_aware(problem: Any, solve_fn: Callable[[Any], Any], upload_s: Ar
     e_min = min(c.energy_j["total"] for c in cands)
     close = [c for c in cands if c.energy_j["total"] <= e_min + 1e-9 * max(1.0, abs(e_min))]
     best = min(close, key=lambda c: (c.timeline.hold_total_s, c.energy_j["total"]))
-    return UploadAwarePlan(best=best, candidates=cands)
+    return UploadAwarePlan(best=best, candidates=cands, aliases=aliases)
