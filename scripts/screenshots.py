@@ -19,10 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+CLI = "import sys; from dronemule.cli import main; sys.exit(main())"
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from browser import chromium, overlay_paths, wait_for  # noqa: E402
+from browser import chromium, overlay_paths, wait_for
 
 
 def _geojson(path: Path, n: int = 14, seed: int = 5) -> None:
@@ -41,8 +42,7 @@ def _geojson(path: Path, n: int = 14, seed: int = 5) -> None:
 
 def plan_html(out_png: Path, work: Path) -> None:
     """The demo's plan.html."""
-    subprocess.run([sys.executable, "-c", "import sys; from dronemule.cli import main; "
-                    "sys.exit(main())", "demo", "--output", str(work / "demo"),
+    subprocess.run([sys.executable, "-c", CLI, "demo", "--output", str(work / "demo"),
                     "--time-limit", "2"], check=True, stdout=subprocess.DEVNULL)
     with chromium(1200, 760) as d:
         d.get((work / "demo" / "plan.html").as_uri())
@@ -55,8 +55,7 @@ def web_app(out_png: Path, work: Path) -> None:
     """The app after planning a geographic deployment."""
     f = work / "farm.geojson"
     _geojson(f)
-    proc = subprocess.Popen([sys.executable, "-c", "import sys; from dronemule.cli import main; "
-                             "sys.exit(main())", "serve", "--port", "0"],
+    proc = subprocess.Popen([sys.executable, "-c", CLI, "serve", "--port", "0"],
                             stdout=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
     try:
         url = proc.stdout.readline().split()[2].rstrip("/")

@@ -14,9 +14,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from browser import (
+    chromium,
+    circle_centre,
+    console_errors,
+    overlay_paths,
+    polyline_points,
+    wait_for,
+)
 
-from browser import (chromium, circle_centre, console_errors, overlay_paths, polyline_points,
-                     wait_for)
 from dronemule.cli import main
 
 pytestmark = pytest.mark.timeout(240)
@@ -70,7 +76,7 @@ def test_demo_plan_html_offline(tmp_path, capsys):
         sy, *_ = np.linalg.lstsq(np.column_stack([-xy[:, 1], np.ones(len(xy))]), px[:, 1],
                                  rcond=None)
         assert sx[0] > 0 and sx[0] == pytest.approx(sy[0], rel=1e-3)
-        to_px = lambda p: (sx[0] * p[0] + sx[1], sy[0] * -p[1] + sy[1])  # noqa: E731
+        to_px = lambda p: (sx[0] * p[0] + sx[1], sy[0] * -p[1] + sy[1])
         np.testing.assert_allclose(px, [to_px(p) for p in xy], atol=1.0)
         np.testing.assert_allclose([circle_centre(w) for w in waypoints],
                                    [to_px(p) for p in xy[1:-1]], atol=1.0)

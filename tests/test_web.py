@@ -8,11 +8,9 @@ Plans are checked without the code under test: exports with the export tests' re
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -20,12 +18,14 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from browser import chromium, console_errors, overlay_paths, require_browser, wait_for  # noqa: E402
-from checks import reaches_all  # noqa: E402
-from dronemule.cli import main  # noqa: E402
+from browser import chromium, console_errors, overlay_paths, require_browser, wait_for
+from checks import reaches_all
+
+from dronemule.cli import main
 
 pytestmark = pytest.mark.timeout(300)
 XSS = "<img src=x onerror=alert(1)>"
+CLI = "import sys; from dronemule.cli import main; sys.exit(main())"
 GEO = dict(range="600", altitude="60", start="-38.15,144.30", end="-38.10,144.42")
 
 
@@ -69,8 +69,11 @@ def _post(c, base, path: Path, name=None, **fields):
 
 
 def _wait(c, url, statuses=("done", "failed", "stopped"), timeout=120):
-    return wait_for(lambda: (lambda r: r if r.json()["status"] in statuses else None)(
-        c.get(url)), timeout, f"{url} to end", step=0.2)
+    def ended():
+        r = c.get(url)
+        return r if r.json()["status"] in statuses else None
+
+    return wait_for(ended, timeout, f"{url} to end", step=0.2)
 
 
 def test_api_plan_same_files_as_cli(client, tmp_path, capsys):
@@ -223,8 +226,7 @@ def server(tmp_path_factory):
     require_browser()
     log = tmp_path_factory.mktemp("serve") / "stderr.txt"
     with open(log, "w") as err:
-        proc = subprocess.Popen([sys.executable, "-c", "import sys; from dronemule.cli "
-                                 "import main; sys.exit(main())", "serve", "--port", "0"],
+        proc = subprocess.Popen([sys.executable, "-c", CLI, "serve", "--port", "0"],
                                 stdout=subprocess.PIPE, stderr=err, text=True,
                                 stdin=subprocess.DEVNULL)
     try:

@@ -13,11 +13,18 @@ import base64
 import hashlib
 import json
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
-__all__ = ["map_data", "plan_html", "write_plan_html", "json_for_script", "asset_text",
-           "ASSETS"]
+__all__ = [
+    "ASSETS",
+    "asset_text",
+    "json_for_script",
+    "map_data",
+    "plan_html",
+    "write_plan_html",
+]
 
 _HERE = Path(__file__).resolve().parent
 #: files the map needs, by the name ``dronemule serve`` publishes them under

@@ -11,7 +11,7 @@ from __future__ import annotations
 __all__ = ["create_app"]
 
 
-def create_app(*args, **kwargs):  # noqa: ANN002, ANN003 - see dronemule.web.app.create_app
+def create_app(*args, **kwargs):
     """Build the ASGI app; see :func:`dronemule.web.app.create_app`."""
     from .app import create_app as _create
 

@@ -35,7 +35,7 @@ from ..errors import InputError
 from . import forms
 from .jobs import Job, JobManager
 
-__all__ = ["create_app", "LOOPBACK_HOSTS"]
+__all__ = ["LOOPBACK_HOSTS", "create_app"]
 
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1", "[::1]")
 _STATIC_DIR = Path(__file__).resolve().parent / "static"
@@ -160,7 +160,7 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
     manager = JobManager(root_dir, max_running=jobs, kill_after=kill_after)
 
     @contextlib.asynccontextmanager
-    async def lifespan(app: Starlette):  # noqa: ANN202
+    async def lifespan(app: Starlette):
         await manager.start()
         try:
             yield

@@ -13,15 +13,26 @@ from __future__ import annotations
 import argparse
 import importlib
 import re
+from collections.abc import Mapping
 from pathlib import Path, PurePath
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["COMMANDS", "SUFFIXES", "command_parser", "options", "form_to_argv", "validate",
-           "safe_display_name", "upload_suffix", "preview", "public_message"]
+__all__ = [
+    "COMMANDS",
+    "SUFFIXES",
+    "command_parser",
+    "form_to_argv",
+    "options",
+    "preview",
+    "public_message",
+    "safe_display_name",
+    "upload_suffix",
+    "validate",
+]
 
 #: web command -> (CLI sub-command, module of dronemule.cli that registers it)
 COMMANDS = {"plan": ("plan", "plan"), "range": ("optimize-range", "range")}
@@ -53,7 +64,7 @@ def command_parser(command: str) -> argparse.ArgumentParser:
 
 def _fields(parser: argparse.ArgumentParser) -> dict[str, argparse.Action]:
     out: dict[str, argparse.Action] = {}
-    for act in parser._actions:  # noqa: SLF001 - argparse has no public list of actions
+    for act in parser._actions:
         for opt in act.option_strings:
             if opt.startswith("--"):
                 name = opt[2:].replace("-", "_")
@@ -139,7 +150,7 @@ def _deployment_module() -> Any:
 
 
 def _file_kind(path: Any) -> str:
-    return _deployment_module()._file_kind(Path(path))  # noqa: SLF001
+    return _deployment_module()._file_kind(Path(path))
 
 
 def public_message(text: str, stored: Path, display: str) -> str:
@@ -156,7 +167,6 @@ def validate(command: str, stored: Path, display: str, argv: list[str]) -> dict[
     """
     from ..cli.common import load_from_args, positive
 
-    cli_name, _ = COMMANDS[command]
     parser = command_parser(command)
     try:
         args = parser.parse_args([str(stored), *argv, f"--output={stored.parent / 'out'}"])
@@ -184,7 +194,7 @@ def validate(command: str, stored: Path, display: str, argv: list[str]) -> dict[
             positive("grid", args.grid)
             rng = importlib.import_module("dronemule.cli.range")
             if hasattr(rng, "_scenario"):
-                rng._scenario(args)  # noqa: SLF001 - the CLI's own scenario checks
+                rng._scenario(args)
             dep = load_from_args(args, range_m=max(args.altitude, 0.0))
     except InputError as exc:
         raise InputError(public_message(str(exc), stored, display)) from None

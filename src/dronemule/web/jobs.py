@@ -25,7 +25,7 @@ from typing import Any
 
 from .forms import COMMANDS, public_message
 
-__all__ = ["Job", "JobManager", "PLAN_FILES", "RANGE_FILES", "CHILD"]
+__all__ = ["CHILD", "PLAN_FILES", "RANGE_FILES", "Job", "JobManager"]
 
 #: files a plan job may offer, the only names GET .../files/{name} serves
 PLAN_FILES = ("plan.json", "plan.plan", "plan.waypoints", "plan.kml", "plan.geojson",
