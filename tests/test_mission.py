@@ -274,3 +274,28 @@ def test_deployment_records_its_inputs_canonically(farm, tmp_path):
     f.write_text("id,x,y\na,100,200\nb,900.5,-30\n")
     b = load_deployment(f, range_m=80, start=(0, 10_000))
     assert b.inputs == {"range_m": 80.0, "start": "0,10000", "end": None}
+
+
+def test_schedule_extension_point_joins_plan_json():
+    """Issue 11's timeline plugs in through Mission.schedule (a stand-in timeline here)."""
+    from dronemule import Deployment
+
+    pr = Problem.from_points([[0.0, 300.0], [500.0, -200.0]], 250.0, (0, 0), (900, 0))
+    m = Mission.from_result(solve(pr, "exact"), Deployment(pr, given_ranges=pr.ranges))
+    holds = np.zeros(len(m.result.path))
+    holds[1] = 12.5
+
+    class Stand:
+        holds_s = holds
+
+        def to_dict(self, ids):
+            return {"holds_s": [float(h) for h in holds], "schedule": [{"id": i} for i in ids]}
+
+    s = m.replace(schedule=Stand())
+    doc = s.to_dict()
+    assert doc["holds_s"][1] == 12.5 and [w["id"] for w in doc["schedule"]] == list(pr.ids)
+    e = doc["energy_j"]
+    assert e["hover"] == pytest.approx(168.5 * 12.5, rel=1e-3)  # P(0) of the reference note
+    assert e["total"] == pytest.approx(e["flight"] + e["hover"])
+    assert s.duration_s == pytest.approx(m.duration_s + 12.5)
+    assert "holds_s" not in m.to_dict()  # the original is unchanged

@@ -22,7 +22,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -31,6 +31,9 @@ from ..errors import InfeasibleError, InputError
 from ..planning.problem import Problem
 from ..planning.result import Result
 from .deployment import Deployment
+
+if TYPE_CHECKING:
+    from .export.flightplan import FlightPlan
 
 __all__ = ["Mission", "UploadModel", "A1Check", "GeodesicCheck", "FIRMWARE",
            "check_exportable"]
@@ -175,9 +178,13 @@ class Mission:
     firmware : str
         Autopilot named in the ``.plan`` export (``ardupilot``, ``px4`` or ``generic``).
     schedule : optional
-        Extension point (issue 11): an upload timeline with ``holds_s``, ``hold_total_s`` and
-        ``to_dict(ids)`` giving the ``plan.json`` fields (``speed_mps``, ``channels``,
-        ``holds_s``, ``schedule``, ``duration_s``); None under assumption A1.
+        Extension point (issue 11): an upload timeline (e.g.
+        :class:`dronemule.mission.timeline.Timeline`) with ``holds_s`` (one per vertex of
+        ``result.path``: a timeline that inserts hold vertices comes with
+        ``result.with_path(timeline.path, ...)``) and ``to_dict(ids)`` giving the ``plan.json``
+        fields (``speed_mps``, ``channels``, ``holds_s``, ``schedule``, ``duration_s``);
+        ``energy_j`` is added from :meth:`energy_j`. Set it with
+        ``mission.replace(schedule=...)``; None under assumption A1.
     sorties : tuple
         Extension point (issue 12): the flights of a split mission, each with ``to_dict()``;
         empty for a single flight, whose fields stay at the top level of ``plan.json``.
@@ -355,7 +362,7 @@ class Mission:
         return doc
 
     # ------------------------------------------------------------------ files
-    def flight_plan(self, doc: Mapping[str, Any] | None = None) -> Any:
+    def flight_plan(self, doc: Mapping[str, Any] | None = None) -> FlightPlan:
         """The :class:`~dronemule.mission.export.flightplan.FlightPlan` the exporters write."""
         from .export.flightplan import FlightPlan
 
