@@ -464,3 +464,18 @@ def test_heuristic_against_exact_on_small_groups(monkeypatch):
         assert h.hold_total_s >= ex.hold_total_s - 1e-9
         same += h.hold_total_s <= ex.hold_total_s + 1e-9
     assert same >= 0.9 * cases
+
+
+def test_one_point_path_and_repeated_vertices():
+    # a closed tour with nothing to fly: both uploads happen while hovering at the depot
+    c, r, T = [[1, 0], [0, 1]], [2, 2], [3.0, 1.0]
+    tl = schedule([[0, 0]], c, r, T, 1.0, 1)
+    assert tl.holds_s.tolist() == [4.0] and tl.duration_s == 4.0
+    assert_valid(tl, c, r, T)
+    tl = schedule([[0, 0]], c, r, T, 1.0, 2)
+    assert tl.holds_s.tolist() == [3.0]
+    assert_valid(tl, c, r, T)
+    # a zero-length segment: the hold goes to the first of the repeated vertices
+    tl = schedule([[0, 0], [0, 0], [5, 0]], [[0, 0]], [1], [3.0], 1.0)
+    assert tl.holds_s == pytest.approx([2.0, 0.0, 0.0], abs=1e-8)   # 1 m at 1 m/s flown in range
+    assert_valid(tl, [[0, 0]], [1], [3.0])
