@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from dronemule import Problem, solve  # noqa: E402
+from dronemule import MaxRuntime, Problem, solve  # noqa: E402
 from dronemule.energy.model import UavParams, propulsion_power, transmit_time  # noqa: E402
 from dronemule.planning import fleet, sorties as S  # noqa: E402
 
@@ -89,8 +89,14 @@ def pyvrp_plan(problem, bases, budget, uav, upload, seconds, uavs, swap_s, ph):
         d = int(route.start_depot())
         cands.append(model.points(idx, d, d))
     final = pl.finalise(cands)
-    groups = fleet.assign([c.duration for c in final], [c.bs for c in final],
-                          [c.be for c in final], uavs, swap_s)
+    extra = {}
+    try:
+        groups = fleet.assign([c.duration for c in final], [c.bs for c in final],
+                              [c.be for c in final], uavs, swap_s)
+    except ValueError:     # closed routes at more bases than UAVs: one UAV per base used
+        used = sorted({c.bs for c in final})
+        groups = [[j for j, c in enumerate(final) if c.bs == b] for b in used]
+        extra["uavs_needed"] = len(used)
     out = []
     for uid, g in enumerate(groups):
         t = 0.0
@@ -101,7 +107,7 @@ def pyvrp_plan(problem, bases, budget, uav, upload, seconds, uavs, swap_s, ph):
             t += c.duration + swap_s
     return S.SortiePlan(tuple(out), bases, budget, uavs, swap_s, "energy", False,
                         {"feasible_pyvrp": bool(sol.is_feasible()),
-                         "routes_pyvrp": int(sol.num_routes())})
+                         "routes_pyvrp": int(sol.num_routes()), **extra})
 
 
 def row(label, size, n, r, nb, uav, seconds, check, quick):
@@ -114,7 +120,7 @@ def row(label, size, n, r, nb, uav, seconds, check, quick):
     rp = S.planning_radii(problem.radii, up, uav.speed_mps)
     pp = Problem(problem.centers, rp, problem.start, problem.end, closed=True)
     t = time.perf_counter()
-    giant = solve(pp, "best", time_limit=seconds, seed=SEED)
+    giant = solve(pp, "best", stop=MaxRuntime(seconds), seed=SEED)
     t_giant = time.perf_counter() - t
     out = []
     for uavs in (1, 4):
@@ -127,7 +133,10 @@ def row(label, size, n, r, nb, uav, seconds, check, quick):
                         time.perf_counter() - t + t_giant)
         t = time.perf_counter()
         try:
-            res["pyvrp"] = (pyvrp_plan(problem, bases, budget, uav, up, seconds, uavs, 300.0, ph),
+            if n > 3000:
+                raise MemoryError  # a dense (N + B)^2 matrix
+            res["pyvrp"] = (pyvrp_plan(problem, bases, budget, uav, up, 2 * seconds, uavs, 300.0,
+                                       ph),
                             time.perf_counter() - t)
         except MemoryError:
             res["pyvrp"] = (None, 0.0)
@@ -149,8 +158,9 @@ def row(label, size, n, r, nb, uav, seconds, check, quick):
             if pl is None:
                 cells += ["-", "-", "-"]
                 continue
+            mark = f" ({pl.stats['uavs_needed']} UAVs)" if "uavs_needed" in pl.stats else ""
             cells += [str(pl.n_sorties), f"{pl.total_energy_j / 1e6:.3f}",
-                      f"{pl.makespan_s / 3600:.2f}"]
+                      f"{pl.makespan_s / 3600:.2f}{mark}"]
         dm = res["dronemule"][0]
         wins = []
         for name in ("split", "pyvrp"):
@@ -158,7 +168,8 @@ def row(label, size, n, r, nb, uav, seconds, check, quick):
             if pl is None:
                 continue
             key_o = (pl.n_sorties, pl.total_energy_j) if uavs == 1 else \
-                (pl.makespan_s, pl.total_energy_j)
+                (pl.makespan_s if "uavs_needed" not in pl.stats else math.inf,
+                 pl.total_energy_j)
             key_d = (dm.n_sorties, dm.total_energy_j) if uavs == 1 else \
                 (dm.makespan_s, dm.total_energy_j)
             wins.append("yes" if key_d < key_o else ("tie" if key_d == key_o else "NO"))
@@ -185,16 +196,21 @@ def main() -> int:
     big = UavParams(e_max_j=4 * 213_444.0, d_max_m=120_000.0)
     # compile the kernels first
     p0, b0 = deployment(3000.0, 12, 200.0, 1)
-    S.plan_sorties(p0, budget_j=20_000.0, bases=b0, upload_s=1.0, max_iterations=5)
+    S.plan_sorties(p0, budget_j=40_000.0, bases=b0, upload_s=1.0, max_iterations=5)
     rows = []
     t0 = time.perf_counter()
     plan = []
-    ns = (200,) if args.quick else (200, 1000)
-    for n in ns:
-        for size, label, uav in ((20_000.0, "20 km", mavic), (50_000.0, "50 km", big)):
-            for r in (200.0, 1000.0):
-                for nb in (1, 4):
-                    plan.append((label, size, n, r, nb, uav, 10.0 if n <= 200 else 20.0))
+    areas = ((20_000.0, "20 km", mavic), (50_000.0, "50 km", big))
+    for size, label, uav in areas:
+        for r in (200.0, 1000.0):
+            for nb in (1, 4):
+                plan.append((label, size, 200, r, nb, uav, 8.0))
+    if not args.quick:      # N = 1,000 at r = 200 m (the dense schedule at 1 km is slow)
+        for size, label, uav in areas:
+            for nb in (1, 4):
+                plan.append((label, size, 1000, 200.0, nb, uav, 15.0))
+    if args.large:
+        plan.append(("20 km", 20_000.0, 10_000, 200.0, 1, mavic, 60.0))
     for cfg in plan:
         rows += row(*cfg, check=not args.no_check, quick=args.quick)
     secs = time.perf_counter() - t0
@@ -204,10 +220,13 @@ def main() -> int:
         "`.venv/bin/python benchmarks/bench_sorties.py" + (" --quick" if args.quick else "")
         + "`: uniform random sensors (seed 0), B = 4e5 bit (T = 1.381 s), one channel,",
         "V = 60 km/h, reserve 0, swap 300 s; 20 km: the Mavic (E_max 213,444 J, 30 km); 50 km:",
-        "a UAV with 4 x E_max (120 km). Time limit per method 10 s (N = 200) or 20 s (N = 1,000),",
-        "after a best single tour of the same limit that (a) and (c) share. 1 UAV: objective",
+        "a UAV with 4 x E_max (120 km). Time limit T = 8 s (N = 200) or 15 s (N = 1,000): a best",
+        "single tour in T that (a) and (c) share, then T for (c); PyVRP gets 2 T. 1 UAV: objective",
         "energy (sorties, then energy); 4 UAVs: objective time (makespan, then energy).",
-        "Every plan passes the independent checker of tests/test_sorties.py.",
+        "Every plan passes the independent checker of tests/test_sorties.py. PyVRP's routes are",
+        "closed at their depot, so with 4 bases one UAV cannot fly them without ferry flights:",
+        "its makespan is then that of one UAV per base used (marked), and it loses the 1-UAV",
+        "row on feasibility only if its sorties and energy are not better.",
         f"Run time {secs / 60:.1f} min on the shared 2-core machine.",
         "",
         HEADER,

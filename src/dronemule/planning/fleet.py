@@ -11,7 +11,8 @@ loads, to balance the others) over three starts, each polished by local search:
 * the optimal partition of the sortie chain into at most M contiguous pieces (always valid,
   since consecutive sorties of the chain connect);
 * LPT (longest sortie first onto the least loaded UAV) when every sortie leaves from and lands
-  at the same base, so that any order is valid;
+  at the same base, so that any order is valid; when every sortie is closed but at several
+  bases, the UAVs are shared among the bases by load and LPT runs within each;
 * the caller's own chunks (e.g. from the makespan split).
 
 The local search relocates a sortie of the most loaded UAV to another UAV, or swaps it with
@@ -90,50 +91,78 @@ def _lpt(dur: np.ndarray, m: int, swap_s: float) -> list[list[int]]:
     return groups
 
 
+def _per_base(dur: np.ndarray, bs: np.ndarray, m: int, swap_s: float
+              ) -> list[list[int]] | None:
+    """Closed sorties at several bases: UAVs shared among the bases by load, LPT within each
+    (None when there are more bases with sorties than UAVs)."""
+    bases = sorted(set(bs.tolist()))
+    if len(bases) > m:
+        return None
+    work = {b: float(dur[bs == b].sum()) for b in bases}
+    count = {b: 1 for b in bases}
+    for _ in range(m - len(bases)):
+        b = max(bases, key=lambda b: (work[b] / count[b], -b))
+        count[b] += 1
+    out: list[list[int]] = []
+    for b in bases:
+        idx = np.flatnonzero(bs == b)
+        for g in _lpt(dur[idx], count[b], swap_s):
+            out.append([int(idx[j]) for j in g])
+    return out
+
+
 def _improve(groups: list[list[int]], dur: np.ndarray, bs: np.ndarray, be: np.ndarray,
              swap_s: float, max_passes: int = 200) -> list[list[int]]:
     """Relocate / swap sorties of the most loaded UAV while the (makespan, sum of squares)
     key falls, keeping every UAV's sequence connected."""
     groups = [list(g) for g in groups]
     m = len(groups)
+    free = len(dur) == 0 or bool(np.all(bs == bs[0]) and np.all(be == bs[0]))
+
+    def ok(seq: list[int]) -> bool:
+        return free or valid(seq, bs, be)
+
+    def key_with(ld: np.ndarray, u: int, lu: float, v: int, lv: float) -> tuple[float, float]:
+        x = ld.copy()
+        x[u], x[v] = lu, lv
+        return float(x.max()), float(np.sum(x * x))
+
     for _ in range(max_passes):
         ld = loads(groups, dur, swap_s)
         u = int(np.argmax(ld))
-        cur = _key(groups, dur, swap_s)
-        best, best_key = None, cur
+        best, best_key = None, (float(ld.max()), float(np.sum(ld * ld)))
         src = groups[u]
         for i, x in enumerate(src):
             rest = src[:i] + src[i + 1:]
-            if not valid(rest, bs, be):
+            if not ok(rest):
                 continue
+            lu = ld[u] - dur[x] - (swap_s if len(src) > 1 else 0.0)
             for v in range(m):
                 if v == u:
                     continue
                 dst = groups[v]
-                for p in range(len(dst) + 1):  # relocate
-                    cand = dst[:p] + [x] + dst[p:]
-                    if not valid(cand, bs, be):
-                        continue
-                    g2 = list(groups)
-                    g2[u], g2[v] = rest, cand
-                    k2 = _key(g2, dur, swap_s)
-                    if k2 < best_key:
-                        best, best_key = g2, k2
+                lv = ld[v] + dur[x] + (swap_s if dst else 0.0)
+                k2 = key_with(ld, u, lu, v, lv)
+                if k2 < best_key:      # relocate: the first connected position
+                    for p in range(len(dst) + 1):
+                        cand = dst[:p] + [x] + dst[p:]
+                        if ok(cand):
+                            best, best_key = (u, rest, v, cand), k2
+                            break
                 for jj, y in enumerate(dst):  # swap x <-> y in place
                     if dur[y] >= dur[x]:
                         continue
+                    k2 = key_with(ld, u, ld[u] - dur[x] + dur[y], v, ld[v] + dur[x] - dur[y])
+                    if not k2 < best_key:
+                        continue
                     a = src[:i] + [y] + src[i + 1:]
                     b = dst[:jj] + [x] + dst[jj + 1:]
-                    if not (valid(a, bs, be) and valid(b, bs, be)):
-                        continue
-                    g2 = list(groups)
-                    g2[u], g2[v] = a, b
-                    k2 = _key(g2, dur, swap_s)
-                    if k2 < best_key:
-                        best, best_key = g2, k2
+                    if ok(a) and ok(b):
+                        best, best_key = (u, a, v, b), k2
         if best is None:
             break
-        groups = [list(g) for g in best]
+        uu, a, vv, b = best
+        groups[uu], groups[vv] = a, b
     return groups
 
 
@@ -159,16 +188,32 @@ def assign(durations: Sequence[float], base_start: Sequence[int], base_end: Sequ
     -------
     list of list of int
         ``uavs`` lists; every sortie appears in exactly one.
+
+    Raises
+    ------
+    ValueError
+        When no valid assignment exists without ferry flights (e.g. one UAV and closed
+        sorties at two bases).
     """
     dur = np.asarray(durations, dtype=float)
     bs = np.asarray(base_start, dtype=np.int64)
     be = np.asarray(base_end, dtype=np.int64)
     m = max(1, int(uavs))
+    chain_ok = valid(list(range(len(dur))), bs, be)
     if m == 1:
+        if not chain_ok:
+            raise ValueError("the sorties do not form a chain of bases: one UAV cannot fly them "
+                             "without ferry flights")
         return [list(range(len(dur)))]
-    starts = [_contiguous(dur, m, swap_s)]
+    starts = []
+    if chain_ok:
+        starts.append(_contiguous(dur, m, swap_s))
     if len(dur) and np.all(bs == bs[0]) and np.all(be == bs[0]):
         starts.append(_lpt(dur, m, swap_s))
+    elif len(dur) and np.all(bs == be):
+        per_base = _per_base(dur, bs, m, swap_s)
+        if per_base is not None:
+            starts.append(per_base)
     if chunks is not None and len(chunks) == len(dur) and len(dur):
         ch = np.asarray(chunks, dtype=np.int64)
         ids = sorted(set(ch.tolist()))
@@ -177,6 +222,8 @@ def assign(durations: Sequence[float], base_start: Sequence[int], base_end: Sequ
             g += [[] for _ in range(m - len(g))]
             if all(valid(x, bs, be) for x in g):
                 starts.append(g)
+    if not starts:
+        raise ValueError(f"the sorties cannot be shared among {m} UAVs without ferry flights")
     best, best_key = None, None
     for g in starts:
         g = _improve(g, dur, bs, be, swap_s)

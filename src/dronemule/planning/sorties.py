@@ -837,8 +837,13 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
         secs = 0.4 * tl_total if timed else None
         single = fn(plan_problem, stop=_make_stop(secs, max_iterations), seed=seed, warm=None)
     spath = np.asarray(single.path, float)
-    one = model.schedule(model.make(np.arange(problem.n), 0, 0, spath))
+    one = model.make(np.arange(problem.n), 0, 0, spath)
+    # the estimated hold is a lower bound: a tour already over the budget skips the schedule
+    # (slow on very large tours), and E_single is then flight + estimated hover
+    if one.energy <= budget_j or problem.n <= 2000:
+        one = model.schedule(one)
     stats["e_single_j"] = one.energy
+    stats["e_single_scheduled"] = one.tl is not None
     stats["sorties_ref"] = int(math.ceil(one.energy / budget_j))
     stats["seconds_single"] = time.perf_counter() - t0
     if one.energy <= budget_j:
