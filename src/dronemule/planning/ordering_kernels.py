@@ -173,6 +173,15 @@ def _push(q: np.ndarray, inq: np.ndarray, tail: int, size: int, v: int) -> tuple
 
 
 @njit(cache=True, nogil=True)
+def _push_all(q: np.ndarray, inq: np.ndarray, tail: int, size: int,
+              vs: tuple[int, ...]) -> tuple[int, int]:
+    """Queue the end nodes ``vs`` of a move (their don't-look bits are cleared)."""
+    for v in vs:
+        tail, size = _push(q, inq, tail, size, v)
+    return tail, size
+
+
+@njit(cache=True, nogil=True)
 def _in_run(pos: np.ndarray, n: int, first: int, k: int, c: int) -> bool:
     off = pos[c] - pos[first]
     if off < 0:
@@ -234,8 +243,7 @@ def local_search(p: np.ndarray, tour: np.ndarray, nb: np.ndarray, s: int, e: int
                         _reverse(tour, pos, pos[b], pos[c])
                     else:                # d c ... b a  ->  d b ... c a
                         _reverse(tour, pos, pos[c], pos[b])
-                    for v in (a, b, c, d):
-                        tail, size = _push(q, inq, tail, size, v)
+                    tail, size = _push_all(q, inq, tail, size, (a, b, c, d))
                     moves += 1
                     improved = True
                     break
@@ -304,8 +312,8 @@ def local_search(p: np.ndarray, tour: np.ndarray, nb: np.ndarray, s: int, e: int
                                 # now pv nx..x last..first y: x-last ... first-y
                                 if sx == first and k > 1:
                                     _reverse_path(tour, pos, last, first, x)
-                                for v in (pv, nx, first, last, x, y):
-                                    tail, size = _push(q, inq, tail, size, v)
+                                tail, size = _push_all(q, inq, tail, size,
+                                                       (pv, nx, first, last, x, y))
                                 moves += 1
                                 improved = True
                                 break

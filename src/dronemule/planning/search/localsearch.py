@@ -499,21 +499,29 @@ def _undo_buffers(m: int) -> _Undo:
 
 
 @njit(cache=True)
-def _save_move(sol: Route, u: _Undo, j0: int, j1: int, j2: int, lo: int, hi: int, dk: Disks,
-               cov: Cover) -> int:
-    """Before a safe move that removes segments j0, j1, j2: collect the disks they serve into
-    u.buf and save the waypoints lo..hi. Returns their count, -1 if too many (no move)."""
+def _begin_move(sol: Route, u: _Undo, j0: int, j1: int, j2: int, safe: bool, dk: Disks,
+                cov: Cover) -> tuple[int, int, int]:
+    """Start a move that replaces the segments j0 < j1 (the waypoints j0+1..j1 leave) and j2.
+
+    Returns (lo, hi, n): the waypoints lo..hi the move may change and, with safe, the number
+    of disks the removed segments serve (collected in u.buf, -1 if too many: no move) after
+    saving lo..hi in u; n = 0 without safe.
+    """
+    lo = min(j0, j2)
+    hi = max(j1 + 1, j2 + 1)
+    if not safe:
+        return lo, hi, 0
     u.segs[0] = j0
     u.segs[1] = j1
     u.segs[2] = j2
     n = _collect(sol.P, u.segs, 3, dk, cov, u.buf)
     if n < 0:
-        return n
+        return lo, hi, n
     for k in range(lo, hi + 1):
         u.P[k - lo, 0] = sol.P[k, 0]
         u.P[k - lo, 1] = sol.P[k, 1]
         u.seq[k - lo] = sol.seq[k]
-    return n
+    return lo, hi, n
 
 
 @njit(cache=True)
@@ -534,7 +542,8 @@ def two_opt(sol: Route, m: int, dk: Disks, cov: Cover, max_moves: int, safe: boo
     """2-opt with neighbour lists on the current points (points fixed). Returns moves made.
 
     Up to ``full_nb`` waypoints every pair of positions is tried. With safe, a move is kept
-    only if every disk stays served.
+    only if every disk stays served. The reversal of the whole sequence (a = 0, b = m) is
+    not in the neighbourhood (on a closed tour it changes nothing).
     """
     P, seq, pos, act = sol
     knn, eps = dk.knn, dk.eps
@@ -641,13 +650,9 @@ def or_opt(sol: Route, m: int, dk: Disks, cov: Cover, max_len: int, safe: bool,
                         if c2 < bestc:
                             bestc, bj, brev = c2, j, True
             if bj >= 0:
-                n = 0
-                lo = min(i - 1, bj)
-                hi = max(e + 1, bj + 1)
-                if safe:
-                    n = _save_move(sol, u, i - 1, e, bj, lo, hi, dk, cov)
-                    if n < 0:
-                        continue
+                lo, hi, n = _begin_move(sol, u, i - 1, e, bj, safe, dk, cov)
+                if n < 0:
+                    continue
                 _mk(act, seq[i - 1])
                 _mk(act, seq[e + 1])
                 for k in range(L):
@@ -699,14 +704,10 @@ def relocate(sol: Route, m: int, dk: Disks, cov: Cover, full_max: int,
         if gain > eps:
             j, x, y, c = best_insertion(d, sol, m, dk, full_max, i - 1, i)
             if j >= 0 and c < gain - eps:
-                n = 0
-                lo = min(i - 1, j)
-                hi = max(i + 1, j + 1)
-                if safe:
-                    n = _save_move(sol, u, i - 1, i, j, lo, hi, dk, cov)
-                    if n < 0:
-                        i += 1
-                        continue
+                lo, hi, n = _begin_move(sol, u, i - 1, i, j, safe, dk, cov)
+                if n < 0:
+                    i += 1
+                    continue
                 m = remove_at(sol, m, i)
                 jj = j if j < i else j - 1
                 m = insert_at(sol, m, jj + 1, d, x, y)
