@@ -33,10 +33,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from dronemule.mission.timeline import upload_times  # noqa: E402
-from dronemule.planning.problem import Problem  # noqa: E402
-from dronemule.planning.solve import solve  # noqa: E402
-from dronemule.planning.upload_aware import plan_upload_aware  # noqa: E402
+from dronemule.mission.timeline import upload_times
+from dronemule.planning.problem import Problem
+from dronemule.planning.solve import solve
+from dronemule.planning.upload_aware import plan_upload_aware
 
 SIDE = 20_000.0
 START, END = (0.0, 10_000.0), (20_000.0, 10_000.0)
@@ -113,7 +113,7 @@ def main() -> int:
             "(a) kJ", "(a) s", "(b) kJ", "(b) s", "(c) kJ", "(c) s", "(c) holds s",
             "(c) is", "(c) saves vs (a) %", "(c) saves vs (b) %", "(c) battery %", "plan s"]
     lines = ["## Upload-aware plans: ideal path + holds, region shrinking, upload-aware", "",
-             f"Command: `.venv/bin/python benchmarks/bench_upload.py --max-iterations "
+             (f"Command: `.venv/bin/python benchmarks/bench_upload.py --max-iterations "
              f"{args.max_iterations} --max-solves {args.max_solves}` ({total:.0f} s in all; "
              "`plan s` is the upload-aware planning of a row, the ideal solve shared by its "
              "rows excluded). The paper's setting (20 x 20 km, "
@@ -127,14 +127,14 @@ def main() -> int:
              "sum T / K). Energies are flight + hover; every timeline passed the independent "
              "re-simulation check. Clustered: groups of 8 sensors within 100 m. `battery %` is "
              "(c)'s energy over E_max = 213,444 J (above 100: the mission needs more than one "
-             "battery).", "",
+             "battery)."), "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     sav_a = [float(r[15]) for r in rows]
     sav_b = [float(r[16]) for r in rows]
-    lines += ["", f"(c) saves {np.mean(sav_a):.1f}% of (a)'s energy on average (max "
-              f"{np.max(sav_a):.1f}%) and {np.mean(sav_b):.2f}% of (b)'s (max "
-              f"{np.max(sav_b):.2f}%); it is never worse than either by construction.", ""]
+    lines += ["", (f"(c) saves {np.mean(sav_a):.1f}% of (a)'s energy on average (max "
+                   f"{np.max(sav_a):.1f}%) and {np.mean(sav_b):.2f}% of (b)'s (max "
+                   f"{np.max(sav_b):.2f}%); it is never worse than either by construction."), ""]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     text = "\n".join(lines)
     args.out.write_text(text)

@@ -12,12 +12,21 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from dronemule.errors import InfeasibleError, InputError
-from dronemule.mission.timeline import (Timeline, in_range_intervals, mission_energy, schedule,
-                                        upload_times)
-from dronemule.mission.timeline_check import (TimelineCheckError, check_or_raise,
-                                              check_plan_dict, check_timeline)
+from dronemule.mission.timeline import (
+    Timeline,
+    in_range_intervals,
+    mission_energy,
+    schedule,
+    upload_times,
+)
+from dronemule.mission.timeline_check import (
+    TimelineCheckError,
+    check_or_raise,
+    check_plan_dict,
+    check_timeline,
+)
 
-SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
 
 
 # ----------------------------------------------------------------------------- references
@@ -25,7 +34,7 @@ def ref_intervals(path, c, r):
     """Arc-length intervals in the closed disk, by the quadratic formula on each segment."""
     path = np.asarray(path, float)
     out, s0 = [], 0.0
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         d = b - a
         L = float(np.hypot(*d))
         if L == 0:
@@ -63,7 +72,7 @@ def brute_min_hold(path, centers, radii, T, V, K, given=None):
         assert len(comps) == 1, "brute force expects one pass through each disk"
         iv.append(comps[0])
     pts = sorted(set(sv.tolist()) | {x for ab in iv for x in ab})
-    sites = sorted(set(pts) | {0.5 * (x + y) for x, y in zip(pts[:-1], pts[1:])})
+    sites = sorted(set(pts) | {0.5 * (x + y) for x, y in itertools.pairwise(pts)})
     m, n = len(sites), len(centers)
     lb = np.zeros(m)
     if given is not None:
@@ -92,7 +101,7 @@ def brute_min_hold(path, centers, radii, T, V, K, given=None):
             rows.append(row)
             rhs.append(-T[i])
         for ch in arrangement:
-            for x, y in zip(ch[:-1], ch[1:]):
+            for x, y in itertools.pairwise(ch):
                 row = np.zeros(nv)
                 row[m + n + x], row[m + y] = 1, -1
                 rows.append(row)

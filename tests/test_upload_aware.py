@@ -12,7 +12,11 @@ from dronemule.mission.timeline import mission_energy, upload_times
 from dronemule.mission.timeline_check import check_timeline
 from dronemule.planning.problem import Problem
 from dronemule.planning.solve import solve
-from dronemule.planning.upload_aware import plan_upload_aware, shrink_depths, shrunk_problem
+from dronemule.planning.upload_aware import (
+    plan_upload_aware,
+    shrink_depths,
+    shrunk_problem,
+)
 
 V = 1000 / 60
 

@@ -60,8 +60,9 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -70,8 +71,15 @@ from scipy.spatial import cKDTree
 
 from ..errors import InfeasibleError, InputError
 
-__all__ = ["EPS", "EXACT_LIMIT", "Timeline", "in_range_intervals", "schedule",
-           "mission_energy", "upload_times"]
+__all__ = [
+    "EPS",
+    "EXACT_LIMIT",
+    "Timeline",
+    "in_range_intervals",
+    "mission_energy",
+    "schedule",
+    "upload_times",
+]
 
 EPS = 1e-9
 """Service slack: a sensor is in range at distance ``<= rho + EPS max(1, rho)`` (as the planners)."""
@@ -169,7 +177,10 @@ def upload_times(bits: ArrayLike, radio: Any = None) -> np.ndarray:
         Link parameters (defaults of the reference note: 289,557 bit/s).
     """
     try:
-        from dronemule.energy.model import RadioParams, spectral_eff  # after the layout move
+        from dronemule.energy.model import (  # after the layout move
+            RadioParams,
+            spectral_eff,
+        )
     except ImportError:  # pragma: no cover - before it
         from dronemule.energy import RadioParams, spectral_eff  # type: ignore[no-redef]
     rp = RadioParams() if radio is None else radio
@@ -220,8 +231,7 @@ def _merge(sensor: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarr
     k = -1
     for t in range(m):
         if k >= 0 and out_s[k] == sensor[t] and lo[t] <= out_hi[k]:
-            if hi[t] > out_hi[k]:
-                out_hi[k] = hi[t]
+            out_hi[k] = max(out_hi[k], hi[t])
         else:
             k += 1
             out_s[k] = sensor[t]
@@ -395,8 +405,7 @@ def _least(m: int, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, rel: np.ndarra
         for q in range(cnt[u], cnt[u + 1]):
             t = adj[q]
             v = ev[t]
-            if val[u] + ew[t] > val[v]:
-                val[v] = val[u] + ew[t]
+            val[v] = max(val[v], val[u] + ew[t])
             indeg[v] -= 1
             if indeg[v] == 0:
                 queue[qt] = v
@@ -405,8 +414,7 @@ def _least(m: int, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, rel: np.ndarra
         return np.inf, val[:m], val[m:m + n]
     c = val[:m].copy()
     for j in range(1, m):          # C_j is never below C_{j-1} + g_j (already), nor -inf
-        if c[j] < c[j - 1] + g[j]:
-            c[j] = c[j - 1] + g[j]
+        c[j] = max(c[j], c[j - 1] + g[j])
     return c[m - 1], c, val[m:m + n].copy()
 
 
@@ -633,7 +641,7 @@ def schedule(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, upload_s: Ar
         raise InputError(f"channels must be an integer >= 1, got {channels}", field="channels")
     k = int(channels)
     g0 = np.zeros(len(p)) if holds_s is None else _per_sensor(holds_s, len(p), "holds_s")
-    seg, s_v = _arc(p)
+    _, s_v = _arc(p)
 
     sn, lo, hi = _intervals_flat(p, c, r)
     cnt = np.bincount(sn, minlength=n)

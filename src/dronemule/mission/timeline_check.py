@@ -22,15 +22,17 @@ speed and the schedule, it rebuilds ``p(t)`` and checks, for every sensor:
 
 from __future__ import annotations
 
+import itertools
 import math
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import DronemuleError
 
-__all__ = ["TimelineCheckError", "check_timeline", "check_or_raise", "check_plan_dict"]
+__all__ = ["TimelineCheckError", "check_or_raise", "check_plan_dict", "check_timeline"]
 
 REL_LEN = 1e-9
 """Relative tolerance on window lengths."""
@@ -156,7 +158,6 @@ def check_timeline(path: ArrayLike, holds_s: ArrayLike, speed_mps: float, center
     if busy.size:
         ev_t = np.concatenate([win[busy, 0], win[busy, 1]])
         ev_d = np.concatenate([np.ones(busy.size, int), -np.ones(busy.size, int)])
-        ev_w = np.concatenate([busy, busy])
         order = np.lexsort((ev_d, ev_t))          # ends (-1) before starts at equal times
         level, worst, at = 0, 0, 0.0
         for e in order:
@@ -176,7 +177,7 @@ def check_timeline(path: ArrayLike, holds_s: ArrayLike, speed_mps: float, center
             for cv in np.unique(ch):
                 on = busy[ch[busy] == cv]
                 on = on[np.argsort(win[on, 0], kind="stable")]
-                for x, y in zip(on[:-1], on[1:]):
+                for x, y in itertools.pairwise(on):
                     if win[y, 0] < win[x, 1]:
                         probs.append(f"sensors '{names[x]}' and '{names[y]}' overlap on "
                                      f"channel {int(cv)}")
