@@ -488,3 +488,14 @@ def test_one_point_path_and_repeated_vertices():
     tl = schedule([[0, 0], [0, 0], [5, 0]], [[0, 0]], [1], [3.0], 1.0)
     assert tl.holds_s == pytest.approx([2.0, 0.0, 0.0], abs=1e-8)   # 1 m at 1 m/s flown in range
     assert_valid(tl, [[0, 0]], [1], [3.0])
+
+
+def test_near_miss_the_planners_accept_is_scheduled():
+    # UTM-sized coordinates and a pass-over sensor (rho = 0): the planners' final check
+    # accepts 64 ulps of the coordinates; so must the scheduler, and the checker after it
+    x0, y0 = 500_000.0, 5_000_000.0
+    path = [[x0 - 100, y0], [x0 + 100, y0]]
+    c = [[x0, y0 + 32 * 2.0 ** -52 * y0]]           # 32 ulps of 5e6 m = 3.6e-8 m off the path
+    tl = schedule(path, c, [0.0], [2.0], 10.0)
+    assert tl.hold_total_s == pytest.approx(2.0, abs=1e-6)
+    assert_valid(tl, c, [0.0], [2.0])

@@ -9,8 +9,8 @@ gives the exact arc-length intervals in range; :func:`mission_energy` prices fli
 Algorithm and what is proven
 ----------------------------
 1. *Intervals.* Each sensor's in-range set along the path is a union of closed arc-length
-   intervals (closed-form segment/disk intersection, radii with the planners' service slack
-   ``1e-9 max(1, rho)``). Each sensor uses its longest interval (a path may enter a disk more
+   intervals (closed-form segment/disk intersection, radii with the service slack :data:`EPS`,
+   at least the slack of the planners' final coverage check). Each sensor uses its longest interval (a path may enter a disk more
    than once; this choice is a heuristic).
 2. *Hold sites suffice (proven).* Call ``S(x)`` the set of sensors whose chosen interval contains
    arc position ``x``. It is constant between consecutive interval end points, and at an end
@@ -82,7 +82,11 @@ __all__ = [
 ]
 
 EPS = 1e-9
-"""Service slack: a sensor is in range at distance ``<= rho + EPS max(1, rho)`` (as the planners)."""
+"""Service slack: a sensor is in range at distance ``<= rho + EPS max(1, rho) + ROUND_REL X``
+(``X`` the largest coordinate), at least what the planners' final check accepts
+(``planning.geometry.serves``: ``r (1 + 1e-9)`` plus 64 ulps of the coordinates)."""
+ROUND_REL = 64.0 * 2.0 ** -52
+"""Rounding allowance of a distance computed from coordinates of magnitude ``X``."""
 EXACT_LIMIT = 5040
 """Largest number of chain structures of a group that :func:`schedule` enumerates exhaustively."""
 SEARCH_EVALS = 20000
@@ -249,7 +253,8 @@ def _intervals_flat(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
         return empty
     p = path if len(path) > 1 else np.vstack([path, path])
     seg, s = _arc(p)
-    rr = radii + EPS * np.maximum(1.0, radii)
+    scale = max(1.0, float(np.max(np.abs(p))), float(np.max(np.abs(centers))))
+    rr = radii + EPS * np.maximum(1.0, radii) + ROUND_REL * scale
     a, b = p[:-1], p[1:]
     mids = 0.5 * (a + b)
     tree = cKDTree(centers)
@@ -306,7 +311,7 @@ def in_range_intervals(path: ArrayLike, centers: ArrayLike, radii: ArrayLike) ->
     centers : array_like (N, 2)
         Sensor positions.
     radii : array_like (N,) or float
-        Horizontal radii ``rho_n`` (the service slack ``1e-9 max(1, rho)`` is added).
+        Horizontal radii ``rho_n`` (the service slack of :data:`EPS` is added).
 
     Returns
     -------

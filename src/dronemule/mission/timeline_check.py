@@ -11,9 +11,10 @@ speed and the schedule, it rebuilds ``p(t)`` and checks, for every sensor:
   spaced times, the two end points and every time in the window at which the UAV reaches or
   leaves a vertex. Between those times the UAV moves on a straight line (or hovers), and a disk
   is convex, so checking them is exact, not a sample; the even samples cost little and guard the
-  argument. Accepted distance: ``rho_n + 1e-9 max(1, rho_n) + 1e-12 max(1, X)``, the planners'
-  service slack plus rounding of the re-simulation (``X`` the largest coordinate or distance
-  flown, so 2e-8 m on a 20 km deployment);
+  argument. Accepted distance: ``rho_n + 1e-9 max(1, rho_n) + 1e-12 max(1, X)`` (``X`` the
+  largest coordinate or distance flown, so 2e-8 m on a 20 km deployment): the service slack of
+  the planners and the scheduler (``1e-9 max(1, rho)`` plus 64 ulps of ``X``, 1.4e-14 ``X``)
+  plus the rounding of the re-simulation;
 * at most ``K`` windows overlap at any instant (a sweep over start and end times; windows are
   half-open, so one ending at ``t`` and one starting at ``t`` do not overlap, and zero-length
   windows occupy no channel); with channels given, windows on one channel do not overlap and
