@@ -161,6 +161,21 @@ def test_api_loopback_only_host_header(tmp_path):
     with TestClient(create_app(), base_url="http://127.0.0.1:8765") as c:
         assert c.get("/api/options").status_code == 200
         assert c.get("/api/options", headers={"host": "attacker.example"}).status_code == 400
+        for host in ("localhost:8765", "[::1]:8765", "127.0.0.1"):
+            assert c.get("/api/options", headers={"host": host}).status_code == 200, host
+        for host in ("127.0.0.1.evil.example", "evil.example:8765", "[::2]:1", ""):
+            assert c.get("/api/options", headers={"host": host}).status_code == 400, host
+
+
+def test_serve_options_checked(capsys):
+    from dronemule.cli.serve import _is_loopback
+
+    assert _is_loopback("127.0.0.1") and _is_loopback("::1") and _is_loopback("localhost")
+    assert not _is_loopback("0.0.0.0") and not _is_loopback("192.168.1.5")
+    for argv in (["--port", "70000"], ["--jobs", "0"], ["--max-upload-mb", "-1"]):
+        assert main(["serve", *argv]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("error: "), err
 
 
 def test_api_crashed_worker_is_500_and_server_keeps_serving(client, tmp_path, monkeypatch):

@@ -26,7 +26,6 @@ from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 from starlette.exceptions import HTTPException
 from starlette.middleware import Middleware
-from starlette.middleware.trustedhost import TrustedHostMiddleware
 from starlette.requests import Request
 from starlette.responses import FileResponse, JSONResponse, Response
 from starlette.routing import Route
@@ -132,6 +131,29 @@ class _Headers:
         await self.app(scope, receive, add)
 
 
+def host_name(header: str) -> str:
+    """The host of a ``Host`` header without its port (``[::1]:80`` -> ``::1``)."""
+    h = header.strip().lower()
+    if h.startswith("["):
+        return h[1:h.find("]")] if "]" in h else h
+    return h.rsplit(":", 1)[0] if h.count(":") == 1 else h
+
+
+class _HostCheck:
+    """400 unless the ``Host`` header names one of ``allowed`` (against DNS rebinding)."""
+
+    def __init__(self, app: Any, allowed: tuple[str, ...]) -> None:
+        self.app, self.allowed = app, {host_name(h) for h in allowed}
+
+    async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
+        if scope["type"] == "http":
+            host = dict(scope.get("headers", ())).get(b"host", b"").decode("latin-1")
+            if host_name(host) not in self.allowed:
+                await _error(400, "invalid Host header")(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
+
+
 def _error(status: int, message: str) -> JSONResponse:
     return JSONResponse({"error": message}, status)
 
@@ -213,11 +235,16 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
             if kind == "plan" and info["geographic"] and info["altitude"] > 0 and \
                     not info.get("export"):
                 argv.append("--export=all")  # geographic input gets every export
+            note = ("no flight-plan exports: they need a flight altitude above 0 m"
+                    if kind == "plan" and info["geographic"] and info["altitude"] <= 0
+                    and not info.get("export") else None)
         except InputError as exc:
             if workdir is not None:
                 shutil.rmtree(workdir, ignore_errors=True)
             return _error(400, " ".join(str(exc).split()))
         job = manager.submit(Job(kind, workdir, stored, display, argv, info))
+        if note:
+            job.warnings.append(note)
         return JSONResponse({"id": job.id, "status": job.status}, 202)
 
     def job_or_404(request: Request, kind: str) -> Job:
@@ -305,9 +332,7 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
     middleware = [Middleware(_Headers),
                   Middleware(_BodyLimit, limit=int(max_upload_mb * 2 ** 20))]
     if allowed_hosts is not None:
-        middleware.insert(0, Middleware(TrustedHostMiddleware,
-                                        allowed_hosts=[h.strip("[]") for h in allowed_hosts]
-                                        + list(allowed_hosts)))
+        middleware.insert(0, Middleware(_HostCheck, allowed=allowed_hosts))
     app = Starlette(routes=routes, middleware=middleware, lifespan=lifespan,
                     exception_handlers={HTTPException: http_error})
     app.state.manager = manager
