@@ -81,7 +81,9 @@
       crs: geographic ? L.CRS.EPSG3857 : L.CRS.Simple,
       minZoom: geographic ? 1 : -14, maxZoom: geographic ? 19 : 6,
       zoomSnap: geographic ? 1 : 0.25, zoomDelta: geographic ? 1 : 0.5,
-      attributionControl: true, preferCanvas: false
+      attributionControl: true,
+      /* SVG (one element per shape) up to a few thousand sensors, canvas beyond */
+      preferCanvas: data.sensors.length > 3000
     });
     container.classList.add('dm-map', geographic ? 'dm-geo' : 'dm-metric');
     var summaryBox = null;
@@ -119,6 +121,11 @@
       }
     }
 
+    /* smaller markers where there are many */
+    var nwp = 0;
+    data.tracks.forEach(function (t) { nwp += t.waypoints.length; });
+    var small = data.sensors.length + nwp > 400 ? 0.55 : 1;
+
     var uavs = [];
     data.tracks.forEach(function (t) { if (uavs.indexOf(t.uav) < 0) { uavs.push(t.uav); } });
 
@@ -147,7 +154,7 @@
           (s.a1_ok ? 'in range long enough' : 'in range shorter than the upload needs')]
       ];
       L.circleMarker(s.pos, {
-        radius: 4.5, className: 'dm-sensor' + cls, color: '#1b2733', weight: 1.5,
+        radius: 4.5 * small, className: 'dm-sensor' + cls, color: '#1b2733', weight: 1.5,
         fillColor: s.served ? '#ffffff' : '#d62728', fillOpacity: 1
       }).bindTooltip(tip('sensor ' + s.id, rows), {direction: 'top', offset: [0, -4]})
         .addTo(groups.sensors);
@@ -170,8 +177,8 @@
       t.waypoints.forEach(function (w) {
         var hold = w.hold_s !== null && w.hold_s > 0;
         L.circleMarker(w.pos, {
-          radius: hold ? 7 : 5.5, className: 'dm-waypoint' + (hold ? ' dm-hold' : ''),
-          color: colour, weight: 2, fillColor: hold ? '#ffc83d' : '#ffffff', fillOpacity: 1
+          radius: (hold ? 7 : 5.5) * small, className: 'dm-waypoint' + (hold ? ' dm-hold' : ''),
+          color: colour, weight: small < 1 ? 1.5 : 2, fillColor: hold ? '#ffc83d' : '#ffffff', fillOpacity: 1
         }).bindTooltip(tip('waypoint ' + w.seq + (many ? ' (' + t.label + ')' : ''), [
           ['sequence', String(w.seq) + ' of ' + String(t.points.length - 2)],
           ['hold', w.hold_s === null ? null : fmt(w.hold_s, 1) + ' s'],
