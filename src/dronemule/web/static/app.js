@@ -146,6 +146,8 @@
   function chooseFile(file) {
     if (!file) { return; }
     state.file = file;
+    $('results').hidden = true;
+    $('warnings').textContent = '';
     $('drop-text').textContent = file.name;
     setError('');
     var fd = new FormData();
