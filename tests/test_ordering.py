@@ -35,3 +35,39 @@ def test_search_start_order_is_the_hilbert_order():
     c = rng.uniform(-50, 80, (300, 2))
     assert np.array_equal(hilbert_order(c), np.argsort(hilbert_keys(c), kind="stable"))
     assert hilbert_order(c[:1]).tolist() == [0] and hilbert_order(c[:0]).size == 0
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(path, axis=0).T).sum())
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_improve_order_is_a_two_opt_and_or_opt_optimum(seed):
+    """The one TSP 2-opt/Or-opt (also the search's start tour): from a poor order it ends
+    where brute force finds no improving reversal nor move of 1-3 points."""
+    from dronemule.planning.ordering import improve_order
+
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(0, 10, (9, 2))
+    start, end = rng.uniform(0, 10, 2), rng.uniform(0, 10, 2)
+    o = improve_order(pts, start, end, np.arange(9))
+    assert sorted(o.tolist()) == list(range(9))
+    path = np.vstack([start, pts[o], end])
+    L = _length(path)
+    assert L <= _length(np.vstack([start, pts, end]))
+    tol = 1e-9
+    for a in range(0, 9):
+        for b in range(a + 2, 10):
+            new = path.copy()
+            new[a + 1: b + 1] = path[a + 1: b + 1][::-1]
+            assert _length(new) >= L - tol, ("2-opt", a, b)
+    for i in range(1, 10):
+        for k in range(1, 4):
+            if i + k > 10:
+                break
+            blk = path[i: i + k]
+            rest = np.vstack([path[:i], path[i + k:]])
+            for j in range(rest.shape[0] - 1):
+                for b in (blk, blk[::-1]):
+                    new = np.vstack([rest[: j + 1], b, rest[j + 1:]])
+                    assert _length(new) >= L - tol, ("or-opt", i, k, j)

@@ -3,7 +3,8 @@
 Backends: OR-Tools routing (the paper's solver) bounded by a solution count so that the
 order is deterministic, and a scalable backend for large deployments where a full distance
 matrix would not fit: greedy matching on neighbour lists, then 2-opt + Or-opt with neighbour
-lists and don't-look bits (numba), O(N k) memory.
+lists and don't-look bits (numba), O(N k) memory. The same Hilbert curve and 2-opt + Or-opt
+(:func:`hilbert_keys`, :func:`improve_order`) give the route search its start tour.
 """
 
 from __future__ import annotations
@@ -178,15 +179,32 @@ def _greedy_order(pts: np.ndarray, start: np.ndarray, end: np.ndarray, closed: b
     The path start -> pts -> end is the cycle start, pts..., end with the edge end-start held
     fixed. Memory O(N k); typically within a few per cent of OR-Tools' local optimum.
     """
-    from .ordering_kernels import local_search
-
     n = len(pts)
     if n <= 1:
         return np.arange(n)
     allp = np.ascontiguousarray(np.vstack([start[None, :], pts, end[None, :]]), dtype=np.float64)
-    s, e = 0, n + 1
-    m = n + 2
-    tour = _greedy_cycle(allp, s, e)
+    return _improve_cycle(allp, _greedy_cycle(allp, 0, n + 1))
+
+
+def improve_order(pts: np.ndarray, start: np.ndarray, end: np.ndarray,
+                  order: np.ndarray) -> np.ndarray:
+    """The path start -> pts[order] -> end improved by 2-opt + Or-opt (segments of 1-3 points,
+    neighbour lists, don't-look bits); returns the new order (indices into ``pts``)."""
+    n = len(pts)
+    if n <= 1:
+        return np.arange(n)
+    allp = np.ascontiguousarray(np.vstack([start[None, :], pts, end[None, :]]), dtype=np.float64)
+    tour = np.concatenate([[0], np.asarray(order, np.int64) + 1, [n + 1]]).astype(np.int64)
+    return _improve_cycle(allp, tour)
+
+
+def _improve_cycle(allp: np.ndarray, tour: np.ndarray) -> np.ndarray:
+    """Local search on the cycle ``tour`` over ``allp`` = start, points, end, the edge
+    end-start fixed; returns the order of the points (without start and end)."""
+    from .ordering_kernels import local_search
+
+    m = len(allp)
+    s, e = 0, m - 1
     kn = min(10, m - 1)
     _, nb = cKDTree(allp).query(allp, k=kn + 1)
     nb = np.ascontiguousarray(nb[:, 1:], dtype=np.int64)

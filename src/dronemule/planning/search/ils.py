@@ -3,7 +3,8 @@
 Outline
 -------
 1. Preprocess: drop the disks served at start/end and the disks that contain another disk.
-2. Start: a TSP tour of the disk centres (Hilbert curve + 2-opt + Or-opt), points moved to the
+2. Start: a TSP tour of the disk centres (Hilbert curve, then the 2-opt + Or-opt of the TSP
+   backend, :func:`..ordering.improve_order`), points moved to the
    exact reflection points (Gauss-Seidel), non-turning waypoints dropped, missed disks
    inserted; and, if given, the caller's ``initial_order`` with its exact points.
 3. Iterate: a pool of ``population`` trajectories (the first from step 2, the others from
@@ -27,6 +28,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from ..ordering import improve_order, path_length_of_order
 from ..points_exact import solve_points
 from ..problem import Problem
 from ..stop import StoppingCriterion
@@ -64,6 +66,8 @@ class SearchParams:
 
 @dataclass(frozen=True)
 class SearchResult:
+    """What :func:`search` found: waypoints, the disk of each, length, effort and history."""
+
     waypoints: np.ndarray
     order: np.ndarray
     length: float
@@ -90,6 +94,7 @@ class _State:
         self.route = ls.Route(self.P, self.seq, self.pos, self.act)
 
     def copy_from(self, o: "_State") -> None:
+        """Make self a copy of o (in place: the route's arrays stay the same objects)."""
         m = o.m
         self.P[: m + 2] = o.P[: m + 2]
         self.seq[: m + 2] = o.seq[: m + 2]
@@ -98,6 +103,7 @@ class _State:
         self.m = m
 
     def length(self) -> float:
+        """Length of the path start -> waypoints -> end."""
         return float(path_length(self.P, self.m))
 
 
@@ -117,6 +123,8 @@ class _Member:
 
 
 class _Ctx:
+    """The instance as the kernels see it (essential disks, grid, tolerances, knobs)."""
+
     def __init__(self, problem: Problem, params: SearchParams):
         self.params = params
         self.start = np.asarray(problem.start, float)
@@ -208,51 +216,18 @@ def _random_construct(ctx: "_Ctx", s: "_State") -> None:
     ctx.initial_improve(s)
 
 
-def _centre_tour(ctx: _Ctx, stop: StoppingCriterion, budget: float) -> np.ndarray:
-    """Order of the essential disks: Hilbert curve, then 2-opt/Or-opt on the centres.
-
-    The 2-opt/Or-opt rounds stop once half of the time ``budget`` (seconds; ``inf`` without a
-    clock) is spent, so the search proper always gets the other half.
-    """
-    K = ctx.K
+def _centre_tour(ctx: _Ctx) -> np.ndarray:
+    """Order of the essential disks: the Hilbert curve, then the TSP backend's 2-opt/Or-opt
+    (:func:`..ordering.improve_order`) on the centres."""
     order = hilbert_order(ctx.ce)
-    s = _State(K, K, ctx.start, ctx.end)
-    m = K
-    s.m = m
-    s.P[1: m + 1] = ctx.ce[order]
-    s.P[m + 1] = ctx.end
-    s.seq[1: m + 1] = order
-    ls.set_pos(s.seq, m, s.pos)
     # the Hilbert order is a cycle: rotate it to start next to the depot
     if ctx.K > 2:
-        L = s.length()
-        d = np.hypot(*(ctx.ce[order] - ctx.start).T)
-        k0 = int(np.argmin(d))
+        k0 = int(np.argmin(np.hypot(*(ctx.ce[order] - ctx.start).T)))
         rot = np.concatenate([order[k0:], order[:k0]])
-        s2 = _State(K, K, ctx.start, ctx.end)
-        s2.m = m
-        s2.P[1: m + 1] = ctx.ce[rot]
-        s2.P[m + 1] = ctx.end
-        s2.seq[1: m + 1] = rot
-        ls.set_pos(s2.seq, m, s2.pos)
-        if s2.length() < L:
-            s = s2
-    # the same kernels on the centres: radius 0, no coverage test (safe=False)
-    dk0 = ctx.dk._replace(re=np.zeros(K))
-    chunk = 20000
-    for _ in range(10000):
-        if stop.remaining() < 0.5 * budget:
-            break
-        s.act[:] = 1
-        mv = ls.two_opt(s.route, s.m, dk0, ctx.cov, chunk, False, 0)
-        s.act[:] = 1
-        mv += ls.or_opt(s.route, s.m, dk0, ctx.cov, 3, False, 0)
-        s.act[:] = 1
-        s.m, mv2 = ls.relocate(s.route, s.m, dk0, ctx.cov, ctx.params.full_insertion_max, False)
-        mv += mv2
-        if mv == 0:
-            break
-    return s.seq[1: s.m + 1].copy()
+        if (path_length_of_order(ctx.ce, rot, ctx.start, ctx.end)
+                < path_length_of_order(ctx.ce, order, ctx.start, ctx.end)):
+            order = rot
+    return improve_order(ctx.ce, ctx.start, ctx.end, order).astype(np.int64)
 
 
 def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
@@ -338,7 +313,6 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     """
     t0 = time.perf_counter()
     stop.start()
-    budget = stop.remaining()
     history: list = []
     interrupted = False
     it = 0
@@ -353,7 +327,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         if initial_order is not None and len(initial_order):
             init_wp = _initial_from_order(problem, ctx, initial_order)
         if K > 0:
-            order = _centre_tour(ctx, stop, budget)
+            order = _centre_tour(ctx)
             best.m = 0
             ctx.load_order(best, order, params.sweeps * 4)
             ctx.repair(best)

@@ -541,6 +541,9 @@ def two_opt(sol: Route, m: int, dk: Disks, cov: Cover, max_moves: int, safe: boo
             full_nb: int) -> int:
     """2-opt with neighbour lists on the current points (points fixed). Returns moves made.
 
+    Not :func:`..ordering_kernels.local_search` (the TSP 2-opt on fixed points): this one
+    works on the route's turning points, with its touch clock and the safe-mode coverage test.
+
     Up to ``full_nb`` waypoints every pair of positions is tried. With safe, a move is kept
     only if every disk stays served. The reversal of the whole sequence (a = 0, b = m) is
     not in the neighbourhood (on a closed tour it changes nothing).
@@ -600,6 +603,9 @@ def two_opt(sol: Route, m: int, dk: Disks, cov: Cover, max_moves: int, safe: boo
 def or_opt(sol: Route, m: int, dk: Disks, cov: Cover, max_len: int, safe: bool,
            full_nb: int) -> int:
     """Move strings of 2..max_len waypoints (points fixed, maybe reversed) next to a neighbour.
+
+    Not the TSP backend's Or-opt: it moves turning points, keeps the touch clock and, with
+    safe, every disk served.
 
     Single waypoints are :func:`relocate`'s job (at a new reflection point). Returns moves.
     """
