@@ -41,29 +41,30 @@ def _length(path: np.ndarray) -> float:
     return float(np.hypot(*np.diff(path, axis=0).T).sum())
 
 
-@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("seed", range(12))
 def test_improve_order_is_a_two_opt_and_or_opt_optimum(seed):
     """The one TSP 2-opt/Or-opt (also the search's start tour): from a poor order it ends
     where brute force finds no improving reversal nor move of 1-3 points."""
     from dronemule.planning.ordering import improve_order
 
+    n = 12
     rng = np.random.default_rng(seed)
-    pts = rng.uniform(0, 10, (9, 2))
+    pts = rng.uniform(0, 10, (n, 2))
     start, end = rng.uniform(0, 10, 2), rng.uniform(0, 10, 2)
-    o = improve_order(pts, start, end, np.arange(9))
-    assert sorted(o.tolist()) == list(range(9))
+    o = improve_order(pts, start, end, np.arange(n))
+    assert sorted(o.tolist()) == list(range(n))
     path = np.vstack([start, pts[o], end])
     L = _length(path)
     assert L <= _length(np.vstack([start, pts, end]))
     tol = 1e-9
-    for a in range(0, 9):
-        for b in range(a + 2, 10):
+    for a in range(0, n):
+        for b in range(a + 2, n + 1):
             new = path.copy()
             new[a + 1: b + 1] = path[a + 1: b + 1][::-1]
             assert _length(new) >= L - tol, ("2-opt", a, b)
-    for i in range(1, 10):
+    for i in range(1, n + 1):
         for k in range(1, 4):
-            if i + k > 10:
+            if i + k > n + 1:
                 break
             blk = path[i: i + k]
             rest = np.vstack([path[:i], path[i + k:]])

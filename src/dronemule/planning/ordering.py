@@ -51,6 +51,7 @@ def tsp_order(points: np.ndarray, start: np.ndarray, end: np.ndarray, closed: bo
 
 def _ortools_order(pts: np.ndarray, start: np.ndarray, end: np.ndarray, closed: bool,
                    solution_limit: int) -> np.ndarray:
+    """OR-Tools routing on the rounded distance matrix (path with fixed ends, or a cycle)."""
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
     n = len(pts)

@@ -21,6 +21,7 @@ from numba import njit
 
 @njit(cache=True, nogil=True)
 def _d(p: np.ndarray, i: int, j: int) -> float:
+    """Distance between the points p[i] and p[j]."""
     dx = p[i, 0] - p[j, 0]
     dy = p[i, 1] - p[j, 1]
     return np.sqrt(dx * dx + dy * dy)
@@ -28,6 +29,7 @@ def _d(p: np.ndarray, i: int, j: int) -> float:
 
 @njit(cache=True, nogil=True)
 def _find(uf: np.ndarray, i: int) -> int:
+    """Root of i in the union-find forest uf (with path compression)."""
     root = i
     while uf[root] != root:
         root = uf[root]
@@ -102,12 +104,14 @@ def fragments(n: int, adj: np.ndarray, deg: np.ndarray) -> tuple[np.ndarray, np.
 
 @njit(cache=True, nogil=True)
 def _succ(tour: np.ndarray, pos: np.ndarray, a: int) -> int:
+    """The node after a on the cycle."""
     i = pos[a] + 1
     return tour[0] if i == len(tour) else tour[i]
 
 
 @njit(cache=True, nogil=True)
 def _pred(tour: np.ndarray, pos: np.ndarray, a: int) -> int:
+    """The node before a on the cycle."""
     i = pos[a]
     return tour[len(tour) - 1] if i == 0 else tour[i - 1]
 
@@ -157,11 +161,13 @@ def _reverse_path(tour: np.ndarray, pos: np.ndarray, u: int, v: int, outer: int)
 
 @njit(cache=True, nogil=True)
 def _fixed(u: int, v: int, s: int, e: int) -> bool:
+    """Is {u, v} the fixed edge {s, e} (the path ends), which no move may remove?"""
     return (u == s and v == e) or (u == e and v == s)
 
 
 @njit(cache=True, nogil=True)
 def _push(q: np.ndarray, inq: np.ndarray, tail: int, size: int, v: int) -> tuple[int, int]:
+    """Queue v (its don't-look bit cleared) unless it is queued; returns (tail, size)."""
     if not inq[v]:
         inq[v] = True
         q[tail] = v
@@ -183,6 +189,7 @@ def _push_all(q: np.ndarray, inq: np.ndarray, tail: int, size: int,
 
 @njit(cache=True, nogil=True)
 def _in_run(pos: np.ndarray, n: int, first: int, k: int, c: int) -> bool:
+    """Is node c among the k nodes of the run that starts at first?"""
     off = pos[c] - pos[first]
     if off < 0:
         off += n

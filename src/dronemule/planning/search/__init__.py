@@ -1,5 +1,10 @@
 """The route search of the ``best`` planner (close-enough TSP with disk neighbourhoods).
 
+:mod:`.ils` drives it (start tour, pool of late-acceptance trajectories, final polish),
+:mod:`.localsearch` holds its numba operators on the turning sequence, :mod:`.construct`
+the preprocessing (essential disks, neighbour lists, Hilbert start order) and
+:mod:`.coverage` the grid that tells which disks a segment serves.
+
 Public API::
 
     search(problem, stop, seed=0, initial_order=None, progress=None, params=SearchParams())

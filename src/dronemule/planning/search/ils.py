@@ -83,6 +83,7 @@ class _State:
     __slots__ = ("P", "seq", "pos", "act", "m", "route")
 
     def __init__(self, cap: int, k: int, start: np.ndarray, end: np.ndarray):
+        """An empty path start -> end with room for ``cap`` waypoints over ``k`` disks."""
         self.P = np.zeros((cap + 2, 2))
         self.seq = np.full(cap + 2, -1, np.int64)
         self.pos = np.full(max(k, 1), -1, np.int64)
@@ -111,6 +112,7 @@ class _Member:
     """One trajectory of the pool: current solution, its late-acceptance list, its best."""
 
     def __init__(self, st: "_State", length: float, params: "SearchParams"):
+        """A trajectory starting (and best) at st, its history filled with its length."""
         k = st.pos.shape[0]
         self.cur = st
         self.cur_len = length
@@ -126,6 +128,7 @@ class _Ctx:
     """The instance as the kernels see it (essential disks, grid, tolerances, knobs)."""
 
     def __init__(self, problem: Problem, params: SearchParams):
+        """Preprocess ``problem`` once for all the kernel calls of one search."""
         self.params = params
         self.start = np.asarray(problem.start, float)
         self.end = np.asarray(problem.end, float)
@@ -177,7 +180,7 @@ class _Ctx:
         self.improve(s, 8, dlb=False)
 
     def step(self, s: _State, seed: int, mode: int, strength: int, order_mode: int,
-             safe: bool | None = None):
+             safe: bool | None = None) -> tuple[bool, float]:
         """One ruin-and-recreate iteration on s; returns (feasible, length)."""
         p = self.params
         safe = p.safe_moves if safe is None else safe
@@ -265,7 +268,8 @@ def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
             s.copy_from(t)
 
 
-def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray, order: np.ndarray):
+def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray,
+              order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pull waypoints into their disks, verify every disk, repair if needed."""
     c = ctx.all_c
     r = ctx.all_r
@@ -449,7 +453,8 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
                         iterations=it, seconds=secs, history=history, interrupted=interrupted)
 
 
-def _initial_from_order(problem: Problem, ctx: _Ctx, initial_order):
+def _initial_from_order(problem: Problem, ctx: _Ctx,
+                        initial_order: Sequence[int]) -> tuple[np.ndarray, np.ndarray, float]:
     """Exact points for the caller's order through all its disks (a guaranteed incumbent)."""
     o = np.asarray(list(initial_order), dtype=np.int64)
     c = ctx.all_c[o]
