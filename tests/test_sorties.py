@@ -281,3 +281,14 @@ def test_fleet_assignment_against_brute_force():
     g = fleet.assign(rng.uniform(100, 900, 6), bs, be, 3, 30.0)
     for seq in g:
         assert fleet.valid(seq, bs, be)
+
+
+def test_fleet_chain_with_breaks_and_one_uav_refusal():
+    # two chains (0 -> 1 -> 0 and 1 -> 1) that only a cut between them makes valid
+    bs, be = np.array([0, 1, 1, 1]), np.array([1, 0, 1, 1])
+    dur = np.array([500.0, 400.0, 300.0, 700.0])
+    g = fleet.assign(dur, bs, be, 2, 10.0)
+    assert sorted(sum(g, [])) == [0, 1, 2, 3]
+    assert all(fleet.valid(x, bs, be) for x in g)
+    with pytest.raises(ValueError):     # closed sorties at two bases: one UAV cannot
+        fleet.assign([100.0, 200.0], [0, 1], [0, 1], 1, 10.0)

@@ -8,8 +8,8 @@ ferry flights); its first sortie may leave from any base (UAVs are positioned be
 :func:`assign` minimises the makespan (the time the last UAV lands; then the sum of the squared
 loads, to balance the others) over three starts, each polished by local search:
 
-* the optimal partition of the sortie chain into at most M contiguous pieces (always valid,
-  since consecutive sorties of the chain connect);
+* the optimal partition of the sortie chain into at most M contiguous pieces, with a forced
+  cut wherever two consecutive sorties do not connect (always valid);
 * LPT (longest sortie first onto the least loaded UAV) when every sortie leaves from and lands
   at the same base, so that any order is valid; when every sortie is closed but at several
   bases, the UAVs are shared among the bases by load and LPT runs within each;
@@ -45,16 +45,29 @@ def _key(groups, dur, swap_s):
     return (float(ld.max()) if len(ld) else 0.0, float(np.sum(ld * ld)))
 
 
-def _contiguous(dur: np.ndarray, m: int, swap_s: float) -> list[list[int]]:
-    """Optimal partition of the chain into at most ``m`` contiguous pieces (bisection)."""
+def _contiguous(dur: np.ndarray, m: int, swap_s: float,
+                breaks: np.ndarray | None = None) -> list[list[int]] | None:
+    """Optimal partition of the chain into at most ``m`` contiguous pieces (bisection);
+    ``breaks[j]`` forces a new piece at sortie ``j`` (where the chain does not connect).
+    None when the forced pieces alone are more than ``m``."""
     k = len(dur)
     if k == 0:
         return [[] for _ in range(m)]
+    if breaks is None:
+        breaks = np.zeros(k, bool)
+    if 1 + int(np.sum(breaks[1:])) > m:
+        return None
 
     def pieces(t: float) -> list[list[int]] | None:
         out: list[list[int]] = [[]]
         cur = 0.0
         for j in range(k):
+            if j > 0 and breaks[j]:
+                if dur[j] > t:
+                    return None
+                out.append([j])
+                cur = dur[j]
+                continue
             add = dur[j] if not out[-1] else swap_s + dur[j]
             if cur + add <= t:
                 out[-1].append(j)
@@ -206,8 +219,12 @@ def assign(durations: Sequence[float], base_start: Sequence[int], base_end: Sequ
                              "without ferry flights")
         return [list(range(len(dur)))]
     starts = []
-    if chain_ok:
-        starts.append(_contiguous(dur, m, swap_s))
+    brk = np.zeros(len(dur), bool)
+    if len(dur) > 1:
+        brk[1:] = be[:-1] != bs[1:]
+    cont = _contiguous(dur, m, swap_s, brk)
+    if cont is not None:
+        starts.append(cont)
     if len(dur) and np.all(bs == bs[0]) and np.all(be == bs[0]):
         starts.append(_lpt(dur, m, swap_s))
     elif len(dur) and np.all(bs == be):

@@ -70,6 +70,10 @@ __all__ = ["Sortie", "SortiePlan", "plan_sorties", "planning_radii", "required_e
            "OBJECTIVES"]
 
 OBJECTIVES = ("energy", "time")
+LIGHT_MARGIN = 2e-3
+"""Share of the budget kept free when a sortie's hold is only estimated (fewer repairs)."""
+SCHEDULE_S_PER_SENSOR = 1.5e-3
+"""Time kept for the final schedules and repairs, per sensor (s; at least 10% of the limit)."""
 CHORD_MARGIN = 1e-6
 """Relative margin on the chord length the shrunk disks leave for an upload (rounding)."""
 
@@ -537,37 +541,61 @@ class _Planner:
 
     # ------------------------------------------------------------------ local moves
     def _ok(self, c: _Cand) -> bool:
-        return c.energy <= self.m.budget
+        """Within the budget: exactly once scheduled, with :data:`LIGHT_MARGIN` on estimates
+        (the schedule may need a little more hold than the estimate)."""
+        if c.tl is not None or not np.any(self.m.T[c.idx] > 0):
+            return c.energy <= self.m.budget
+        return c.energy <= self.m.budget * (1.0 - LIGHT_MARGIN)
 
-    def _pair_better(self, old: tuple[_Cand, _Cand], new: tuple[_Cand, _Cand]) -> bool:
-        eo = old[0].energy + old[1].energy
-        en = new[0].energy + new[1].energy
-        if self.objective == "time":
-            do = max(old[0].duration, old[1].duration)
-            dn = max(new[0].duration, new[1].duration)
-            return dn < do - 1e-9 or (dn <= do + 1e-9 and en < eo - 1e-6)
-        return en < eo - 1e-6
+    def local(self, cands: list[_Cand], chunks: list[int] | None = None
+              ) -> tuple[list[_Cand], list[int] | None]:
+        """Merge adjacent sorties (energy objective) and move boundary sensors while it pays.
 
-    def local(self, cands: list[_Cand]) -> list[_Cand]:
-        """Merge adjacent sorties (energy objective) and move boundary sensors while it pays."""
+        For ``objective="time"`` the UAVs keep the assignment they have at the start (their
+        sorties in ``chunks``, else :func:`fleet.assign`), and a move must lower (makespan, sum
+        of squared UAV loads) under it; the assignment is returned with the sorties."""
         m = self.m
         cands = list(cands)
         if self.objective == "energy":
             j = 0
             while j + 1 < len(cands) and self.left() > 0:
                 a, b = cands[j], cands[j + 1]
+                if a.be != b.bs:        # not consecutive in a chain (e.g. two depots' routes)
+                    j += 1
+                    continue
                 merged = m.points(np.concatenate([a.idx, b.idx]), a.bs, b.be)
                 if self._ok(merged):
                     cands[j:j + 2] = [merged]
                 else:
                     j += 1
+            chunks = None
+        else:
+            groups = _fleet.assign([c.duration for c in cands], [c.bs for c in cands],
+                                   [c.be for c in cands], self.uavs, self.swap, chunks)
+            chunks = [0] * len(cands)
+            for u, g in enumerate(groups):
+                for x in g:
+                    chunks[x] = u
         for _ in range(2):
             changed = False
             for j in range(len(cands) - 1):
                 if self.left() <= 0:
-                    return cands
+                    return cands, chunks
                 a, b = cands[j], cands[j + 1]
-                best = None
+                if a.be != b.bs:
+                    continue
+                if chunks is not None:
+                    ld = np.zeros(self.uavs)
+                    cnt = np.zeros(self.uavs)
+                    for x, c in enumerate(cands):
+                        ld[chunks[x]] += c.duration
+                        cnt[chunks[x]] += 1
+                    ld += self.swap * np.maximum(cnt - 1, 0)
+                best, best_key = None, None
+                if chunks is not None:
+                    best_key = (float(ld.max()), float(np.sum(ld * ld)), a.energy + b.energy)
+                else:
+                    best_key = (a.energy + b.energy,)
                 for w in (1, 2, 3, -1, -2, -3):
                     if w > 0 and len(a.idx) > w:        # a's last w sensors to b
                         ia, ib = a.idx[:-w], np.concatenate([a.idx[-w:], b.idx])
@@ -578,15 +606,24 @@ class _Planner:
                     na, nb = m.points(ia, a.bs, a.be), m.points(ib, b.bs, b.be)
                     if not (self._ok(na) and self._ok(nb)):
                         continue
-                    ref = best if best is not None else (a, b)
-                    if self._pair_better(ref, (na, nb)):
-                        best = (na, nb)
+                    if chunks is not None:
+                        l2 = ld.copy()
+                        l2[chunks[j]] += na.duration - a.duration
+                        l2[chunks[j + 1]] += nb.duration - b.duration
+                        k2 = (float(l2.max()), float(np.sum(l2 * l2)), na.energy + nb.energy)
+                        better = k2[0] < best_key[0] - 1e-9 or (
+                            k2[0] <= best_key[0] + 1e-9 and (k2[1], k2[2]) < best_key[1:])
+                    else:
+                        k2 = (na.energy + nb.energy,)
+                        better = k2[0] < best_key[0] - 1e-6
+                    if better:
+                        best, best_key = (na, nb), k2
                 if best is not None:
                     cands[j], cands[j + 1] = best
                     changed = True
             if not changed:
                 break
-        return cands
+        return cands, chunks
 
     # ------------------------------------------------------------------ re-optimisation
     def reopt(self, cands: list[_Cand], seconds: float | None) -> list[_Cand]:
@@ -652,14 +689,14 @@ class _Planner:
                 continue
             fixed = False
             # hand the last sensor to the next sortie, or the first to the previous one
-            if j + 1 < len(out) and len(c.idx) > 1:
+            if j + 1 < len(out) and len(c.idx) > 1 and c.be == out[j + 1].bs:
                 na = sch(m.points(c.idx[:-1], c.bs, c.be))
                 nb = sch(m.points(np.concatenate([c.idx[-1:], out[j + 1].idx]),
                                          out[j + 1].bs, out[j + 1].be))
                 if self._ok(na) and self._ok(nb):
                     out[j], out[j + 1] = na, nb
                     fixed = True
-            if not fixed and j > 0 and len(c.idx) > 1:
+            if not fixed and j > 0 and len(c.idx) > 1 and out[j - 1].be == c.bs:
                 na = sch(m.points(c.idx[1:], c.bs, c.be))
                 nb = sch(m.points(np.concatenate([out[j - 1].idx, c.idx[:1]]),
                                          out[j - 1].bs, out[j - 1].be))
@@ -866,18 +903,21 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     # 2-4. split, local moves, re-optimisation, rounds; from the single tour and a VRP start
     pl = _Planner(model, objective=objective, uavs=int(uavs), swap_s=float(swap_s),
                   cap=int(cap), seed=seed, solve_fn=solve_fn, workers=nw, client=client,
-                  deadline=deadline - 0.1 * tl_total if timed else math.inf,
+                  deadline=deadline - min(0.4 * tl_total, max(0.1 * tl_total,
+                                                               SCHEDULE_S_PER_SENSOR * problem.n))
+                  if timed else math.inf,
                   max_iterations=max_iterations, timed=timed, improve=improve)
     best, best_key, best_chunks = None, None, None
 
-    def improve_cands(cands: list[_Cand]) -> list[_Cand]:
-        cands = pl.local(cands)
+    def improve_cands(cands: list[_Cand], chunks: list[int] | None
+                      ) -> tuple[list[_Cand], list[int] | None]:
+        cands, chunks = pl.local(cands, chunks)
         secs = max(0.0, 0.5 * pl.left()) if timed else None
         if not timed or secs > 0.2:
             big = (secs is not None and secs >= 20.0) or (secs is None and problem.n >= 2000)
             pl.workers = nw if (workers is not None or big) else 1
             cands = pl.reopt(cands, secs)
-        return cands
+        return cands, chunks
 
     starts: list[tuple[str, Any]] = [("tour", spath)]
     use_vrp = improve and (vrp if vrp is not None else True)
@@ -906,7 +946,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
             scale /= ratio
         if vc:
             stats["vrp_routes"] = len(vc)
-            if len(b) == 1:
+            if len(b) == 1 or int(uavs) >= len(b):   # closed routes: a UAV per base at least
                 starts.append(("vrp", vc))
             starts.append(("vrp-tour", _tour_of(vc)))
     rounds = 1 if not improve else max(1, int(max_rounds))
@@ -917,10 +957,11 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
             saved_deadline = pl.deadline
             pl.deadline = min(saved_deadline, end_of_start)
         if kind == "vrp":
-            cands = improve_cands(start)
-            key = pl.key(cands)
+            cands, chunks = improve_cands(start, None)
+            key = pl.key(cands, chunks)
+            stats.setdefault("starts", []).append((kind, key))
             if best_key is None or key < best_key:
-                best, best_key, best_chunks = cands, key, None
+                best, best_key, best_chunks = cands, key, chunks
                 stats["start"] = kind
         else:
             giant = start
@@ -928,9 +969,10 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
             for rnd in range(rounds):
                 cands, chunks = pl.split(giant)
                 if improve:
-                    cands = improve_cands(cands)
-                key = pl.key(cands)
+                    cands, chunks = improve_cands(cands, chunks)
+                key = pl.key(cands, chunks)
                 stats["rounds"] = stats["rounds"] + 1
+                stats.setdefault("starts", []).append((kind, key))
                 if best_key is None or key < best_key:
                     best, best_key, best_chunks = cands, key, chunks
                     stats["start"] = kind
