@@ -172,7 +172,10 @@ def row(label, size, n, r, nb, uav, seconds, check, quick):
                  pl.total_energy_j)
             key_d = (dm.n_sorties, dm.total_energy_j) if uavs == 1 else \
                 (dm.makespan_s, dm.total_energy_j)
-            wins.append("yes" if key_d < key_o else ("tie" if key_d == key_o else "NO"))
+            w = "yes" if key_d < key_o else ("tie" if key_d == key_o else "NO")
+            if "uavs_needed" in pl.stats and pl.stats["uavs_needed"] > uavs:
+                w += "*"
+            wins.append(w)
         cells.append("/".join(wins))
         out.append(cells)
         print(" | ".join(cells), flush=True)
@@ -225,8 +228,8 @@ def main() -> int:
         "energy (sorties, then energy); 4 UAVs: objective time (makespan, then energy).",
         "Every plan passes the independent checker of tests/test_sorties.py. PyVRP's routes are",
         "closed at their depot, so with 4 bases one UAV cannot fly them without ferry flights:",
-        "its makespan is then that of one UAV per base used (marked), and it loses the 1-UAV",
-        "row on feasibility only if its sorties and energy are not better.",
+        "its makespan is then that of one UAV per base used (marked), and the comparison is",
+        "marked * (the numbers compared as if (b) were flyable by the fleet).",
         f"Run time {secs / 60:.1f} min on the shared 2-core machine.",
         "",
         HEADER,

@@ -66,7 +66,7 @@ from .result import Result
 from .served import first_service, path_length, prune_waypoints, simplify_path
 from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
 
-__all__ = ["Sortie", "SortiePlan", "plan_sorties", "planning_radii", "required_energy",
+__all__ = ["Sortie", "SortiePlan", "BoundSortie", "plan_sorties", "planning_radii", "required_energy",
            "OBJECTIVES"]
 
 OBJECTIVES = ("energy", "time")
@@ -190,6 +190,17 @@ class SortiePlan:
         """Time at which the last UAV lands (s from the mission's start)."""
         return float(max((s.t_takeoff_s + s.duration_s for s in self.sorties), default=0.0))
 
+    def bind(self, ids: Sequence[str]) -> tuple["BoundSortie", ...]:
+        """The sorties with the sensor ids and bases attached, each with a no-argument
+        ``to_dict()`` (what :attr:`dronemule.mission.mission.Mission.sorties` expects)."""
+        return tuple(BoundSortie(s, tuple(ids), self.bases) for s in self.sorties)
+
+    def totals(self) -> dict[str, Any]:
+        """The plan-level fields of :meth:`to_dict` without the ``sorties`` list."""
+        d = self.to_dict(())
+        d.pop("sorties")
+        return d
+
     def to_dict(self, ids: Sequence[str]) -> dict[str, Any]:
         """plan.json's ``sorties`` list and the totals.
 
@@ -199,7 +210,7 @@ class SortiePlan:
             Sensor identifiers (the problem's ``ids``).
         """
         return {
-            "sorties": [s.to_dict(ids, self.bases) for s in self.sorties],
+            "sorties": [s.to_dict(ids, self.bases) for s in self.sorties] if len(ids) else [],
             "n_sorties": self.n_sorties,
             "n_uavs": int(self.uavs),
             "uavs_used": len({s.uav for s in self.sorties}),
@@ -213,6 +224,19 @@ class SortiePlan:
             "reference": {"e_single_j": float(self.stats.get("e_single_j", math.nan)),
                           "sorties_ref": int(self.stats.get("sorties_ref", 0))},
         }
+
+
+@dataclass(frozen=True, eq=False)
+class BoundSortie:
+    """A :class:`Sortie` with what its ``to_dict`` needs (sensor ids and the bases)."""
+
+    sortie: Sortie
+    ids: tuple[str, ...]
+    bases: np.ndarray
+
+    def to_dict(self) -> dict[str, Any]:
+        """The element of plan.json's ``sorties`` (see :meth:`Sortie.to_dict`)."""
+        return self.sortie.to_dict(self.ids, self.bases)
 
 
 # --------------------------------------------------------------------------- model
@@ -924,10 +948,11 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     if use_vrp:
         from . import vrpstart
 
-        secs = 0.25 / 3 * max(0.0, pl.left()) if timed else None
+        vrp_total = 0.4 * max(0.0, pl.left()) if timed else None
         its = None if timed else max(300, 5 * int(max_iterations or 0))
         scale, vc, vkey = 1.0, None, None
-        for _ in range(3):      # tighten the distance limit until the routes fit
+        for share in (0.5, 0.3, 0.2):  # tighten the distance limit until the routes fit
+            secs = None if vrp_total is None else share * vrp_total
             routes = vrpstart.vrp_routes(model.c, model.rp, model.T, b, model.cj, model.c0,
                                          ph, float(budget_j), secs, its, seed,
                                          limit_scale=scale)
