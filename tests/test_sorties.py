@@ -19,7 +19,7 @@ import pytest
 from checks import reaches_all
 from dronemule import InfeasibleError, MaxIterations, Problem, solve
 from dronemule.planning import fleet, split
-from dronemule.planning.sorties import plan_sorties
+from dronemule.planning.sorties import check_reachable, plan_sorties
 
 C_J_PER_M = 213_444.0 / 30_000.0      # linear UAV model, defaults of the reference note
 P_HOVER = 168.5                       # reference hover power (W), passed explicitly
@@ -158,6 +158,9 @@ def test_unreachable_sensor_names_it():
     assert "s6" in msg and "170000" in msg and "\n" not in msg
     need = C_J_PER_M * 2 * (40_000.0 - 200.0)
     assert f"{need:.0f}" in msg
+    with pytest.raises(InfeasibleError, match="s6"):
+        check_reachable(p, 170_000.0)
+    check_reachable(p, 1.01 * need)     # just enough for the far sensor: no error
 
 
 def test_fleet_makespan_not_worse_than_one_uav():

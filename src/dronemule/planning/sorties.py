@@ -24,6 +24,11 @@ Algorithm
    evaluated with the exact collection points of its own sub-sequence
    (:func:`~dronemule.planning.points_exact.solve_points`, base to base), and adjacent sorties
    are merged or trade boundary sensors while that lowers the objective.
+   A second start, when PyVRP is installed and N <= 2,500, is a distance-limited VRP on
+   disk-aware distances (:mod:`dronemule.planning.vrpstart`; the limit is tightened until the
+   routes fit): its routes as sorties (one base, or at least one UAV per base), and the routes
+   flown one after the other as a giant tour for the same split. Each start gets a share of
+   the time; the best plan by the objective wins.
 3. *Re-optimisation.* Every sortie is re-planned as its own close-enough tour from its start
    base to its end base (``solve(sub_problem, "best")``, warm-started with its order; in
    parallel on local processes, or on a Dask cluster), kept when it is better.
@@ -38,6 +43,10 @@ With uploads, sorties are planned with each disk shrunk to ``sqrt(rho^2 - (V T /
 that a path touching the shrunk disk crosses the real one on a chord long enough for the
 upload: flying costs less than hovering with both UAV models, and the schedule adds holds only
 where windows collide.
+
+Cost: the split DPs are O(N cap B^2) (``cap`` sensors a sortie at most, B bases), the local
+moves and re-optimisations are bounded by the time limit, and the final schedules get a
+reserve of the limit that grows with N, so 10,000 sensors plan within the limit plus ~10%.
 
 Model of the fleet: a UAV swaps its battery where it landed (``swap_s``) and leaves from there
 (no ferry flights); its first sortie may leave from any base. The chain of sorties of step 2
@@ -66,8 +75,8 @@ from .result import Result
 from .served import first_service, path_length, prune_waypoints, simplify_path
 from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
 
-__all__ = ["Sortie", "SortiePlan", "BoundSortie", "plan_sorties", "planning_radii", "required_energy",
-           "OBJECTIVES"]
+__all__ = ["Sortie", "SortiePlan", "BoundSortie", "plan_sorties", "check_reachable",
+           "planning_radii", "required_energy", "OBJECTIVES"]
 
 OBJECTIVES = ("energy", "time")
 LIGHT_MARGIN = 2e-3
@@ -468,6 +477,37 @@ def required_energy(problem: Problem, bases: np.ndarray, uav: UavParams | None =
     return np.min(np.diagonal(e, axis1=1, axis2=2), axis=1) if problem.n else np.zeros(0)
 
 
+def check_reachable(problem: Problem, budget_j: float, bases: np.ndarray | None = None,
+                    uav: UavParams | None = None, upload_s: float | np.ndarray | None = None, *,
+                    hover_power_w: float | None = None) -> None:
+    """Raise :class:`InfeasibleError` (one line: the sensor, the energy it needs, the budget)
+    when a sensor cannot be collected by any sortie; the test :func:`plan_sorties` makes
+    first, for callers that plan the single tour before calling it.
+
+    Parameters are those of :func:`plan_sorties` (``bases`` default: the start, and the end
+    of an open problem).
+    """
+    u = UavParams() if uav is None else uav
+    ph = float(propulsion_power(0.0, u)) if hover_power_w is None else float(hover_power_w)
+    t = np.broadcast_to(np.asarray(0.0 if upload_s is None else upload_s, float),
+                        (problem.n,)).copy()
+    m = _Model(problem, _default_bases(problem, bases), float(budget_j), u, t, u.speed_mps, 1,
+               ph, default_holds, True)
+    m.check_reachable(problem.ids)
+
+
+def _default_bases(problem: Problem, bases: np.ndarray | None) -> np.ndarray:
+    if bases is None:
+        bl = [problem.start] + ([problem.end] if not problem.closed and
+                                not np.allclose(problem.end, problem.start) else [])
+        return np.array(bl, float)
+    b = np.asarray(bases, float)
+    if b.ndim != 2 or b.shape[1] != 2 or len(b) == 0 or not np.all(np.isfinite(b)):
+        raise InputError("bases must be a non-empty list of finite points (x, y)",
+                         field="bases")
+    return b
+
+
 # --------------------------------------------------------------------------- re-optimisation
 def _default_solve(problem: Problem, *, stop: StoppingCriterion, seed: int,
                    warm: Result | None = None) -> Result:
@@ -865,15 +905,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     v = u.speed_mps if speed_mps is None else float(speed_mps)
     if not (math.isfinite(v) and v > 0):
         raise InputError(f"speed must be > 0, got {speed_mps}", field="speed")
-    if bases is None:
-        bl = [problem.start] + ([problem.end] if not problem.closed and
-                                not np.allclose(problem.end, problem.start) else [])
-        b = np.array(bl, float)
-    else:
-        b = np.asarray(bases, float)
-        if b.ndim != 2 or b.shape[1] != 2 or len(b) == 0 or not np.all(np.isfinite(b)):
-            raise InputError("bases must be a non-empty list of finite points (x, y)",
-                             field="bases")
+    b = _default_bases(problem, bases)
     t = np.broadcast_to(np.asarray(0.0 if upload_s is None else upload_s, float),
                         (problem.n,)).copy()
     if not np.all(np.isfinite(t)) or np.any(t < 0):

@@ -176,6 +176,12 @@ def split_energy(inp: SplitInput) -> list[tuple[int, int, int, int, int]]:
 
 
 @njit(cache=True)
+def _lex_less(u, t, e, u0, t0, e0):
+    """(u, t, e) < (u0, t0, e0) lexicographically."""
+    return u < u0 or (u == u0 and (t < t0 or (t == t0 and e < e0)))
+
+
+@njit(cache=True)
 def _split_time(s, h, ex, d, c, c0, ph, v, budget, se, st, cap, tmax, swap):
     n = s.shape[0]
     nb = d.shape[1]
@@ -195,9 +201,9 @@ def _split_time(s, h, ex, d, c, c0, ph, v, budget, se, st, cap, tmax, swap):
         dmin[l] = m
     for k in range(n):
         # best state at k over the bases, to open a new UAV at any base
-        fu, ft, fe, fb = big, np.inf, np.inf, -1
+        fu, fe, fb = big, np.inf, -1
         if k == 0:
-            fu, ft, fe, fb = 0, 0.0, 0.0, 0
+            fu, fe, fb = 0, 0.0, 0
         else:
             for b in range(nb):
                 if uu[k, b] < fu or (uu[k, b] == fu and ee[k, b] < fe):
@@ -220,19 +226,16 @@ def _split_time(s, h, ex, d, c, c0, ph, v, budget, se, st, cap, tmax, swap):
                     # continue the current UAV (it is at bs)
                     if cont and tt[k, bs] + swap + t <= tmax:
                         nu, nt, ne = uu[k, bs], tt[k, bs] + swap + t, ee[k, bs] + e
-                        if (nu < uu[l + 1, be] or (nu == uu[l + 1, be] and (
-                                nt < tt[l + 1, be] or (nt == tt[l + 1, be] and ne < ee[l + 1, be])))):
+                        if _lex_less(nu, nt, ne, uu[l + 1, be], tt[l + 1, be], ee[l + 1, be]):
                             uu[l + 1, be], tt[l + 1, be], ee[l + 1, be] = nu, nt, ne
                             pk[l + 1, be], pb[l + 1, be], pnew[l + 1, be] = k, bs, False
-                    # a new UAV, positioned at bs
+                    # a new UAV, positioned at bs; pk keeps the sortie's own start base
                     if fb >= 0:
                         nu, nt, ne = fu + 1, t, fe + e
-                        if (nu < uu[l + 1, be] or (nu == uu[l + 1, be] and (
-                                nt < tt[l + 1, be] or (nt == tt[l + 1, be] and ne < ee[l + 1, be])))):
+                        if _lex_less(nu, nt, ne, uu[l + 1, be], tt[l + 1, be], ee[l + 1, be]):
                             uu[l + 1, be], tt[l + 1, be], ee[l + 1, be] = nu, nt, ne
-                            pk[l + 1, be], pb[l + 1, be], pnew[l + 1, be] = k, fb, True
-                            # remember the sortie's own start base in the sign of pk
                             pk[l + 1, be] = -(k * nb + bs) - 2
+                            pb[l + 1, be], pnew[l + 1, be] = fb, True
     return uu, tt, ee, pk, pb, pnew
 
 
