@@ -1,6 +1,6 @@
 """``make bench``: run every benchmark and assemble docs/benchmarks.md from docs/bench/*.md.
 
-    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale] [--time-limit 60]
+    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,upload] [--time-limit 60]
 
 Each ``benchmarks/bench_NAME.py`` writes its own section ``docs/bench/NAME.md``; a benchmark
 that needs the shared CETSP instances skips cleanly when ``../shared/cetsp`` is absent.
@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ("points", "methods", "cetsp", "scale")
+ORDER = ("points", "methods", "cetsp", "scale", "upload")
 
 
 def main() -> int:

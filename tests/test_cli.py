@@ -217,8 +217,9 @@ def test_ensure_a1_gives_every_sensor_its_upload_distance(tmp_path, capsys):
     rng = np.random.default_rng(7)
     rows = [(f"s{i}", *np.round(rng.uniform(0, 20000, 2), 3)) for i in range(8)]
     f = write_csv(tmp_path / "d.csv", rows)
+    # the paper's model (assumption A1 and its check): --ideal-upload
     base = ["plan", f, "--range", 2000, "--start", "0,10000", "--end", "20000,10000",
-            "--method", "exact"]
+            "--method", "exact", "--ideal-upload"]
     code, _, err = run(base + ["--output", tmp_path / "a"], capsys)
     plain = json.loads((tmp_path / "a" / "plan.json").read_text())
     assert code == 0 and plain["a1_flagged"] > 0 and "A1" in err

@@ -229,8 +229,11 @@ def check_cli(argv: list[str], out: Path) -> int:
     if code == 2:
         assert len(lines) == 1 and lines[0].startswith("error: "), (err, argv)
     else:
-        assert not lines, (err, argv)
         doc = json.loads((out / "plan.json").read_text())
+        # besides warnings, exactly the schedule summary of an upload-aware plan (issue 11)
+        want = 1 if "schedule" in doc else 0
+        assert len(lines) == want and all(ln.startswith("schedule: ") for ln in lines), \
+            (err, argv)
         assert doc["feasible"]
     return code
 

@@ -67,9 +67,12 @@ def test_api_writes_the_cli_files(farm, tmp_path, capsys):
     cli_out, api_out = tmp_path / "cli", tmp_path / "api"
     code = main(["plan", str(farm), "--range", "600", "--altitude", "60", "--start",
                  "-38.15,144.30", "--end", "-38.10,144.42", "--max-iterations", "40",
-                 "--seed", "1", "--export", "all", "-q", "--output", str(cli_out)])
+                 "--seed", "1", "--export", "all", "-q", "--ideal-upload",
+                 "--output", str(cli_out)])
     _, err = capsys.readouterr()
     assert code == 0, err
+    # the A1 plan (--ideal-upload) is Mission.from_result(...) without a schedule; the
+    # upload-aware default against the API: tests/test_upload_cli.py
     dep = load_deployment(farm, range_m=600, altitude=60, start=START, end=END)
     res = solve(dep.problem, "best", stop=MaxIterations(40), seed=1)
     written = Mission.from_result(res, dep).write(api_out, formats="all")

@@ -5,13 +5,25 @@ Argparse around the library: :func:`~dronemule.mission.deployment.load_deploymen
 :func:`~dronemule.planning.solve.solve` with a stopping criterion built from ``--time-limit``
 and ``--max-iterations``, :meth:`Mission.from_result <dronemule.mission.mission.Mission.from_result>`
 and :meth:`Mission.write <dronemule.mission.mission.Mission.write>`.
+
+Upload-aware by default (issue 11, ``shared/reference/mission-timeline.md``): every written plan
+comes with a collection schedule (one upload window per sensor, at most ``--channels`` at a
+time) and the holds that make it feasible, verified by an independent re-simulation before
+anything is written. ``--method best`` plans for the least mission energy (flight + hover,
+:func:`~dronemule.planning.upload_aware.plan_upload_aware`); ``exact`` and ``paper`` keep their
+paths and get the holds computed afterwards. ``--ideal-upload`` is the paper's assumption A1
+(instant uploads), today's behaviour with its A1 report. Exit codes: 0 done, 2 bad input,
+3 no solution, 1 internal error (among them a schedule that fails its check: a bug).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from typing import Any
+
+import numpy as np
 
 from ..errors import InputError
 from .common import add_deployment_args, load_from_args, positive, prepare_output_dir, warn
@@ -42,14 +54,22 @@ def register(sub: Any) -> None:
                    help="flight-plan files beside plan.json for geographic input: "
                         "plan,waypoints,kml,geojson,csv or all")
     p.add_argument("--speed", type=float, default=None, metavar="M/S",
-                   help="cruise speed (default 60 km/h = 16.67 m/s, the paper's)")
+                   help="cruise speed (default the scenario's, 60 km/h = 16.67 m/s)")
     p.add_argument("--data-bits", type=float, default=None, metavar="B",
-                   help="bits each sensor uploads, for the A1 check (default 4e5)")
+                   help="bits each sensor uploads where its data_bits column/property gives "
+                        "none (default the scenario's radio.bits, 4e5)")
+    p.add_argument("--channels", type=int, default=1, metavar="K",
+                   help="receiver channels: uploads at the same time (default 1)")
     p.add_argument("--scenario", default=None, metavar="FILE.toml",
-                   help="radio/UAV parameters for the A1 check (see optimize-range)")
+                   help="radio/UAV parameters ([radio] bits, bandwidth, SNR; [uav] speed, "
+                        "model, e_max_j, p_hover_w): see the README")
+    p.add_argument("--ideal-upload", action="store_true",
+                   help="the paper's assumption A1: uploads take no time, no schedule or holds "
+                        "(the A1 report flags sensors in range too briefly)")
     p.add_argument("--ensure-a1", action="store_true",
-                   help="plan so that each sensor is in range for the distance its upload "
-                        "needs (V T_c) when the path crosses its region")
+                   help="plan on regions shrunk by V T_n / 2 (the 'shrink' candidate of the "
+                        "upload-aware search) and compute the holds on that path; with "
+                        "--ideal-upload: the old A1 check on that path, no schedule")
     p.add_argument("--home-amsl", type=float, default=0.0, metavar="M",
                    help="take-off point altitude above mean sea level, for exports")
     p.add_argument("--firmware", choices=("ardupilot", "px4", "generic"), default="ardupilot",
@@ -93,12 +113,14 @@ def stop_from_args(time_limit: float | None, max_iterations: int | None, n: int)
 def run(args: argparse.Namespace) -> int:
     """Run ``plan``; returns the exit code."""
     from ..mission.mission import Mission, check_exportable
-    from ..planning.solve import solve
 
     positive("time-limit", args.time_limit)
     positive("candidates", args.candidates)
     if args.max_iterations is not None and args.max_iterations < 0:
         raise InputError("--max-iterations must be >= 0", field="max-iterations")
+    if args.channels < 1:
+        raise InputError(f"--channels must be an integer >= 1, got {args.channels}",
+                         field="channels")
     formats: list[str] = []
     if args.export:
         from ..mission.export import parse_export_list
@@ -109,25 +131,38 @@ def run(args: argparse.Namespace) -> int:
     check_exportable(dep, formats)
     out = prepare_output_dir(args.output)
     problem = dep.problem
-    plan_problem = upload.a1_problem(problem) if args.ensure_a1 else problem
     progress = None
     if args.method == "best" and not args.quiet:
         from ..progress import ProgressPrinter
 
         progress = ProgressPrinter(label="best")
-    stop = stop_from_args(args.time_limit, args.max_iterations, problem.n)
-    res = solve(plan_problem, args.method, stop=stop, seed=args.seed,
-                candidates=args.candidates, progress=progress, tsp_backend=args.tsp_backend)
+    if args.ideal_upload:
+        res = _solve(args, upload.a1_problem(problem) if args.ensure_a1 else problem,
+                     stop_from_args(args.time_limit, args.max_iterations, problem.n), progress)
+        mission = Mission.from_result(res, dep, scenario=scenario, speed_mps=args.speed,
+                                      data_bits=args.data_bits, ensure_a1=args.ensure_a1,
+                                      home_amsl_m=args.home_amsl, firmware=args.firmware)
+    else:
+        mission = _upload_aware(args, dep, scenario, upload, progress)
     if progress is not None:
         progress.close()
-    mission = Mission.from_result(res, dep, scenario=scenario, speed_mps=args.speed,
-                                  data_bits=args.data_bits, ensure_a1=args.ensure_a1,
-                                  home_amsl_m=args.home_amsl, firmware=args.firmware)
     written = mission.write(out, formats)
-    if mission.a1_flagged:
+    res = mission.result
+    if args.ideal_upload and mission.a1_flagged:
         warn(f"assumption A1: {mission.a1_flagged} of {problem.n} sensors are in range for "
              f"less than the {upload.need_m:.1f} m their upload needs (see 'a1' in plan.json; "
-             f"--ensure-a1)")
+             f"drop --ideal-upload for a schedule with holds)")
+    if mission.schedule is not None:
+        tl, en = mission.schedule, mission.energy_j()
+        sys.stderr.write(
+            f"schedule: {tl.duration_s:,.1f} s flight ({tl.hold_total_s:,.1f} s of holds at "
+            f"{int(np.count_nonzero(tl.holds_s))} points), {problem.n} uploads on "
+            f"{tl.channels} channel(s); energy {en['total']:,.0f} J (flight "
+            f"{en['flight']:,.0f} J, hover {en['hover']:,.0f} J) = "
+            f"{100 * mission.battery_share:.1f}% of the battery\n")
+        if mission.battery_share > 1:
+            warn(f"the mission needs {100 * mission.battery_share:.1f}% of the battery "
+                 f"(uav.e_max_j = {scenario.uav.e_max_j:g} J)")
     msg = (f"{res.method}: {mission.length_m:,.2f} m through {len(res.path) - 2} waypoints, "
            f"{problem.n} sensors served; wrote {written[0]}, {written[1]}")
     exports = [w for w in written[2:] if w.name != "plan.html"]
@@ -137,3 +172,111 @@ def run(args: argparse.Namespace) -> int:
     if res.interrupted:
         warn("interrupted: wrote the best plan found so far")
     return 0
+
+
+def _solve(args: argparse.Namespace, problem: Any, stop: Any, progress: Any) -> Any:
+    """One call of the planner the options choose."""
+    from ..planning.solve import solve
+
+    return solve(problem, args.method, stop=stop, seed=args.seed, candidates=args.candidates,
+                 progress=progress, tsp_backend=args.tsp_backend)
+
+
+#: most planner calls of the upload-aware ``best`` search (the ideal plan included); the time
+#: limit is shared among them
+MAX_SOLVES = 8
+
+
+def _upload_aware(args: argparse.Namespace, dep: Any, scenario: Any, upload: Any,
+                  progress: Any) -> Any:
+    """Plan with a collection schedule: the Mission with its timeline set."""
+    import dataclasses
+
+    from ..mission.mission import Mission
+    from ..mission.timeline import schedule, upload_times
+    from ..planning.stop import MaxIterations
+    from ..planning.upload_aware import plan_upload_aware, shrunk_problem
+
+    problem = dep.problem
+    bits = dep.bits(upload.data_bits)
+    tt = upload_times(bits, scenario.radio)
+    v, k = upload.speed_mps, int(args.channels)
+    uav = scenario.uav
+    if uav.speed_mps != v:
+        uav = dataclasses.replace(uav, speed_kmh=3.6 * v)
+    calls = MAX_SOLVES if args.method == "best" and not args.ensure_a1 else 1
+    deadline = _deadline(args.time_limit, args.max_iterations, problem.n)
+    made, interrupted = [0], [False]
+
+    def solve_fn(pr: Any) -> Any:
+        # after a Ctrl-C, the candidates still to come get no search (construction only)
+        stop = MaxIterations(0) if interrupted[0] else _share(deadline, calls - made[0],
+                                                               args.max_iterations)
+        made[0] += 1
+        r = _solve(args, pr, stop, progress)
+        interrupted[0] |= bool(r.interrupted)
+        return r
+
+    candidates: list[dict[str, Any]] = []
+    if args.ensure_a1:
+        depth = (bits >= 0)  # every sensor: the full shrink V T_n / 2
+        res = solve_fn(shrunk_problem(problem, tt, v, depth) if np.any(tt > 0) else problem)
+        res = res.for_problem(problem)
+        tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
+    elif args.method == "best" and not (first := solve_fn(problem)).interrupted:
+        plan = plan_upload_aware(problem, solve_fn, tt, v, channels=k, uav=uav,
+                                 hover_power_w=scenario.uav.hover_power_w,
+                                 max_solves=MAX_SOLVES, ideal=first)
+        res, tl = plan.best.result.for_problem(problem), plan.best.timeline
+        candidates = plan.report()
+        if interrupted[0] and not res.interrupted:   # report the Ctrl-C on the plan written
+            res = res.with_path(res.path, res.order, interrupted=True)
+    elif args.method == "best":   # Ctrl-C in the first search: its plan, holds afterwards
+        res = first
+        tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
+    else:
+        res = solve_fn(problem)
+        tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
+    if len(tl.path) != len(res.path) or not np.array_equal(tl.path, res.path):
+        res = res.with_path(tl.path, res.order)
+    params: dict[str, Any] = {"upload_aware": True, "channels": k,
+                              "data_bits_per_sensor": bool(
+                                  dep.data_bits is not None
+                                  and np.any(~np.isnan(np.asarray(dep.data_bits, float)))),
+                              "hover_power_w": scenario.uav.hover_power_w,
+                              "holds_exact": bool(tl.exact),
+                              "holds_lower_bound_s": float(tl.lower_bound_s)}
+    if candidates:
+        params["upload_candidates"] = candidates
+    mission = Mission.from_result(res, dep, scenario=scenario, speed_mps=args.speed,
+                                  data_bits=args.data_bits, ensure_a1=args.ensure_a1,
+                                  parameters=params, home_amsl_m=args.home_amsl,
+                                  firmware=args.firmware)
+    return mission.replace(schedule=tl)
+
+
+def _deadline(time_limit: float | None, max_iterations: int | None, n: int) -> float | None:
+    """The ``perf_counter`` time planning must end by (None: iterations only), with the
+    reserve of :func:`stop_from_args` kept back for writing."""
+    from . import T_PROCESS
+
+    if time_limit is None and max_iterations is None:
+        time_limit = 10.0
+    if time_limit is None:
+        return None
+    reserve = min(0.2 * time_limit, 0.05 * time_limit + 0.3 + 2.5e-4 * n)
+    return T_PROCESS + max(0.05 * time_limit, time_limit - reserve)
+
+
+def _share(deadline: float | None, calls_left: int, max_iterations: int | None) -> Any:
+    """The stopping criterion of one planner call: an equal share of the time left among the
+    calls still possible, and the iteration budget (each call, so it stays deterministic)."""
+    from ..planning.stop import MaxIterations, MaxRuntime, MultipleCriteria
+
+    crit: list[Any] = []
+    if deadline is not None:
+        left = max(0.0, deadline - time.perf_counter())
+        crit.append(MaxRuntime(left / max(1, calls_left)))
+    if max_iterations is not None:
+        crit.append(MaxIterations(max_iterations))
+    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)

@@ -281,6 +281,10 @@ blade_angular_velocity_rad_s, rotor_radius_m, induced_power_correction, weight_n
 fuselage_drag_ratio : float
         Rotary-wing model constants delta, rho, s, A, Omega, R, k, W and d0 (Zeng et al.):
         0.012, 1.225 kg/m^3, 0.05, 0.503 m^2, 300 rad/s, 0.4 m, 0.1, 20 N, 0.6.
+    p_hover_w : float or None
+        Hover power (W) of the holds of an upload timeline, for both models (``None``: the
+        rotary-wing model's ``P(0)``, 168.5 W with the defaults; see :attr:`hover_power_w`).
+        Left out of :meth:`to_dict` when ``None``, so existing outputs are unchanged.
     """
 
     speed_kmh: float = 60.0
@@ -299,13 +303,15 @@ fuselage_drag_ratio : float
     induced_power_correction: float = 0.1
     weight_n: float = 20.0
     fuselage_drag_ratio: float = 0.6
+    p_hover_w: float | None = None
 
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {"model": ("linear", "rotary"),
                                                       "c0_mode": ("fixed", "match_emax")}
-    _optional: ClassVar[tuple[str, ...]] = ("c_j_per_m",)
+    _optional: ClassVar[tuple[str, ...]] = ("c_j_per_m", "p_hover_w")
     _positive: ClassVar[tuple[str, ...]] = (
         "speed_kmh", "e_max_j", "d_max_m", "c_j_per_m", "air_density_kg_m3", "rotor_solidity",
-        "rotor_disc_area_m2", "blade_angular_velocity_rad_s", "rotor_radius_m", "weight_n")
+        "rotor_disc_area_m2", "blade_angular_velocity_rad_s", "rotor_radius_m", "weight_n",
+        "p_hover_w")
     _nonnegative: ClassVar[tuple[str, ...]] = ("profile_drag_coeff", "induced_power_correction",
                                                "fuselage_drag_ratio")
 
@@ -320,6 +326,20 @@ fuselage_drag_ratio : float
     def speed_mps(self) -> float:
         """Cruise speed in m/s."""
         return self.speed_kmh / 3.6
+
+    @property
+    def hover_power_w(self) -> float:
+        """Hover power of the holds (W): ``p_hover_w``, else the rotary model's ``P(0)``."""
+        if self.p_hover_w is not None:
+            return float(self.p_hover_w)
+        return float(propulsion_power(0.0, self))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a plain dict; ``p_hover_w`` only when set (older outputs unchanged)."""
+        d = super().to_dict()
+        if d.get("p_hover_w") is None:
+            d.pop("p_hover_w", None)
+        return d
 
     def rotor_constants(self) -> dict[str, float]:
         """Zeng's derived constants ``P0`` (W), ``Pi`` (W), ``v0`` (m/s) and ``U_tip`` (m/s)."""

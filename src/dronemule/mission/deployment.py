@@ -44,6 +44,9 @@ class Deployment:
     inputs : dict
         ``range_m``, ``start`` and ``end`` as passed to :func:`load_deployment` (points as
         ``"A,B"`` text), recorded in ``plan.json``'s ``parameters``.
+    data_bits : array (N,) or None
+        Per-sensor ``data_bits`` as read (CSV column, GeoJSON property; NaN where a sensor
+        gives none, None for formats without it), for the upload timeline.
     """
 
     problem: Problem
@@ -54,6 +57,15 @@ class Deployment:
     geographic: bool = False
     given_ranges: np.ndarray | None = None
     inputs: Mapping[str, Any] = field(default_factory=dict)
+    data_bits: np.ndarray | None = None
+
+    def bits(self, default: float) -> np.ndarray:
+        """Bits per sensor: its own ``data_bits`` where given, else ``default``."""
+        b = np.full(self.problem.n, float(default))
+        if self.data_bits is not None:
+            own = np.asarray(self.data_bits, float)
+            b = np.where(np.isnan(own), b, own)
+        return b
 
 
 def point_text(pt: Sequence[float] | None) -> str | None:
@@ -175,7 +187,8 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         prob = Problem(ms.xy, r, np.asarray(start, float),
                        None if is_closed else np.asarray(end, float), closed=is_closed,
                        altitude=altitude, ids=ms.ids)
-        return Deployment(prob, source=str(p), given_ranges=r, inputs=inputs)
+        return Deployment(prob, source=str(p), given_ranges=r, inputs=inputs,
+                          data_bits=np.asarray(ms.data_bits, float))
     from .projection import LocalProjection
     from ..io.geojson_reader import read_geojson, read_latlon_csv
 
@@ -201,7 +214,7 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
     prob = Problem(np.column_stack([x, y]), r_plan, np.array([sx, sy], float), e,
                    closed=is_closed, altitude=altitude, ids=gs.ids)
     return Deployment(prob, projection=proj, lat=lat, lon=lon, source=str(p), geographic=True,
-                      given_ranges=r, inputs=inputs)
+                      given_ranges=r, inputs=inputs, data_bits=np.asarray(gs.data_bits, float))
 
 
 def _check_altitude(r: np.ndarray, h: float, ids: Sequence[str], src: str) -> None:

@@ -305,14 +305,42 @@ class Mission:
         return self.length_m / self.upload.speed_mps + float(np.sum(self.holds_s))
 
     def energy_j(self) -> dict[str, float]:
-        """Flight, hover and total energy (J): UAV model for the length, ``P(0)`` for holds."""
-        from ..energy.model import propulsion_power, uav_energy
+        """Flight, hover and total energy (J): the UAV model for the length at the cruise speed
+        ``upload.speed_mps``, its hover power (``uav.p_hover_w``, default ``P(0)``) for holds."""
+        from .timeline import mission_energy
 
         uav = self.scenario.uav
-        flight = float(uav_energy(self.length_m, uav))
-        hold = float(np.sum(self.holds_s))
-        hover = float(propulsion_power(0.0, uav)) * hold if hold > 0 else 0.0
-        return {"flight": flight, "hover": hover, "total": flight + hover}
+        if uav.speed_mps != self.upload.speed_mps:
+            uav = dataclasses.replace(uav, speed_kmh=3.6 * self.upload.speed_mps)
+        return mission_energy(self.length_m, float(np.sum(self.holds_s)), uav,
+                              hover_power_w=self.scenario.uav.hover_power_w)
+
+    @property
+    def battery_share(self) -> float:
+        """Total energy over the battery's usable energy ``E_max``."""
+        return self.energy_j()["total"] / float(self.scenario.uav.e_max_j)
+
+    def verify(self, doc: Mapping[str, Any] | None = None) -> None:
+        """Re-check the written schedule from ``plan.json`` alone (independent re-simulation).
+
+        Raises
+        ------
+        TimelineCheckError
+            A window out of range, too short, or over the channel limit: a bug, never bad
+            input (exit 1, an internal error; nothing is written).
+        """
+        if self.schedule is None:
+            return
+        from .timeline_check import TimelineCheckError, check_plan_dict
+
+        d = self.to_dict() if doc is None else doc
+        pr = self.problem
+        probs = check_plan_dict(dict(d), pr.centers, pr.radii, self.schedule.upload_s,
+                                list(pr.ids))
+        if probs:
+            more = f" (and {len(probs) - 1} more)" if len(probs) > 1 else ""
+            raise TimelineCheckError(f"internal error: the plan's upload schedule fails its "
+                                     f"independent check: {probs[0]}{more}")
 
     def serves(self) -> tuple[tuple[str, ...], ...]:
         """Sensor ids served at each path point: the nearer end of each sensor's first leg
@@ -362,6 +390,13 @@ class Mission:
         return doc
 
     # ------------------------------------------------------------------ files
+    def _plot_schedule(self) -> dict[str, Any]:
+        """Holds and upload start times for ``plan.png`` (none under assumption A1)."""
+        if self.schedule is None:
+            return {}
+        return {"holds_s": self.holds_s,
+                "upload_start_s": np.asarray(self.schedule.windows, float)[:, 0]}
+
     def flight_plan(self, doc: Mapping[str, Any] | None = None) -> FlightPlan:
         """The :class:`~dronemule.mission.export.flightplan.FlightPlan` the exporters write."""
         from .export.flightplan import FlightPlan
@@ -398,7 +433,8 @@ class Mission:
         list of Path
             ``plan.json``, ``plan.png``, the exports in ``formats`` order, then ``plan.html``.
             Every file is written atomically (temporary file, then rename); the exports are
-            all rendered before the first is written.
+            all rendered before the first is written, and a plan with a :attr:`schedule` is
+            verified first (:meth:`verify`).
         """
         from ..io.atomic import atomic_write_json
         from ..plotting.plan import plot_plan
@@ -413,12 +449,13 @@ class Mission:
             raise InputError(f"cannot create the output folder: {exc.strerror}",
                              file=str(out), field="output") from None
         doc = self.to_dict()
+        self.verify(doc)
         exports: list[Path] = []
         if names:
             exports = export_all(self.flight_plan(doc), out, names, stem="plan")
         written = [atomic_write_json(out / "plan.json", doc),
                    plot_plan(self.result, out / "plan.png", title=title,
-                             geographic=self.deployment.geographic)]
+                             geographic=self.deployment.geographic, **self._plot_schedule())]
         written += exports
         if html:
             from ..plotting.html import write_plan_html

@@ -1,5 +1,9 @@
 """Map of a plan (``plan.png``): regions, sensors, waypoints, path, start and end.
 
+With an upload schedule the holds are circles at their path points (area proportional to the
+seconds held, the longest one labelled) and the sensors are coloured by the start of their
+upload window (colour bar in seconds from take-off).
+
 Kept apart from solving; uses matplotlib's Agg canvas directly (no pyplot global state).
 """
 
@@ -11,6 +15,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
+from numpy.typing import ArrayLike
 
 from ..io.atomic import atomic_write
 from ..planning.result import Result
@@ -28,11 +33,14 @@ def _nice_length(span: float) -> float:
 
 
 def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
-              geographic: bool = False, dpi: int = 130) -> Path:
+              geographic: bool = False, dpi: int = 130, holds_s: ArrayLike | None = None,
+              upload_start_s: ArrayLike | None = None) -> Path:
     """Draw the plan and write it as a PNG (atomically).
 
     With ``geographic`` the axes are metres of the local projection and the map gets a scale
-    bar and a north arrow (grid north of the projection).
+    bar and a north arrow (grid north of the projection). ``holds_s`` (one per vertex of
+    ``result.path``) marks the holds, ``upload_start_s`` (one per sensor) colours the sensors
+    by the time their upload starts.
     """
     pr = result.problem
     fig = Figure(figsize=(7.5, 7.0))
@@ -47,7 +55,16 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
                                             facecolors=(0.3, 0.6, 1.0, 0.12),
                                             edgecolors=(0.2, 0.4, 0.9, 0.6), linewidths=0.6))
         ms = 9 if pr.n <= 200 else 2
-        ax.scatter(c[served, 0], c[served, 1], s=ms, c="tab:blue", zorder=3, label="sensor")
+        if upload_start_s is not None:
+            t = np.asarray(upload_start_s, float)
+            sc = ax.scatter(c[served, 0], c[served, 1], s=ms * 1.6, c=t[served],
+                            cmap="viridis", edgecolors="k", linewidths=0.2, zorder=3,
+                            label="sensor (colour: upload start)")
+            cb = fig.colorbar(sc, ax=ax, shrink=0.75, pad=0.02)
+            cb.set_label("upload starts at (s from take-off)", fontsize=8)
+        else:
+            ax.scatter(c[served, 0], c[served, 1], s=ms, c="tab:blue", zorder=3,
+                       label="sensor")
         if np.any(~served):
             ax.scatter(c[~served, 0], c[~served, 1], s=ms * 2, c="red", marker="x", zorder=4,
                        label="not reached")
@@ -56,6 +73,17 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
     if len(p) > 2:
         ax.scatter(p[1:-1, 0], p[1:-1, 1], s=14 if len(p) < 500 else 2, c="tab:orange",
                    edgecolors="k", linewidths=0.4, zorder=6, label="waypoint")
+    if holds_s is not None and len(p):
+        h = np.asarray(holds_s, float)
+        on = np.flatnonzero(h > 0)
+        if on.size:
+            hmax = float(h[on].max())
+            ax.scatter(p[on, 0], p[on, 1], s=20.0 + 300.0 * h[on] / hmax,
+                       facecolors="none", edgecolors="tab:red", linewidths=1.2,
+                       zorder=6, label=f"hold (area ~ s; {h.sum():,.1f} s in all)")
+            j = int(on[np.argmax(h[on])])
+            ax.annotate(f"{hmax:.1f} s", xy=(p[j, 0], p[j, 1]), xytext=(6, 6),
+                        textcoords="offset points", fontsize=7, color="tab:red", zorder=8)
     ax.scatter([pr.start[0]], [pr.start[1]], marker="^", s=90, c="tab:green", edgecolors="k",
                zorder=7, label="start")
     if not pr.closed:

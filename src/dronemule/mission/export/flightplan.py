@@ -13,6 +13,13 @@ commands:
 * the last point is ``NAV_LAND`` (open path) or ``NAV_RETURN_TO_LAUNCH`` (closed tour, the
   point being the start again).
 
+Holds (upload-aware plans, ``holds_s`` and ``schedule`` of ``plan.json``): the hold at a path
+point is its ``NAV_WAYPOINT``'s hold time (param1, seconds, as QGroundControl and ArduPilot
+read it). Take-off and landing commands have no hold time, so a hold at path point 0 becomes a
+``NAV_WAYPOINT`` on the start, at flight altitude, right after take-off, and a hold at the last
+point a ``NAV_WAYPOINT`` on it before ``NAV_LAND`` / ``NAV_RETURN_TO_LAUNCH`` (see
+:meth:`FlightPlan.mission_points`). :attr:`FlightPlan.windows` gives each sensor's upload window.
+
 Sensor attribution (:meth:`FlightPlan.from_plan`): a sensor whose plan entry says ``segment``
 ``k`` (first within range on the leg ``path[k] -> path[k+1]``) is served by whichever of the
 two ends of that leg is nearer to the sensor (ties: ``path[k+1]``), so a waypoint lists the
@@ -110,6 +117,11 @@ class FlightPlan:
         The planning plane's CRS (``LocalProjection.crs``).
     firmware_type, vehicle_type : int
         MAV_AUTOPILOT (3 ArduPilot, 12 PX4, 0 generic) and MAV_TYPE (2 quadrotor) for ``.plan``.
+    holds_s : array (n,), optional
+        Hover time at each path point (s); None: an A1 plan without a schedule (no holds, and
+        the exports keep their A1 form).
+    windows : mapping, optional
+        Sensor id to its upload window ``(t_start_s, t_end_s, channel)``.
     """
 
     x: np.ndarray
@@ -127,6 +139,8 @@ class FlightPlan:
     method: str = ""
     firmware_type: int = 3
     vehicle_type: int = 2
+    holds_s: Any = None
+    windows: Mapping[str, tuple[float, float, int]] = field(default_factory=dict)
     _served_by: Mapping[str, int] = field(default_factory=dict, init=False, repr=False,
                                           compare=False)
 
@@ -152,12 +166,22 @@ class FlightPlan:
             i = int(bad[0])
             raise InputError(f"path point {i}: ({lat[i]}, {lon[i]}) is not a WGS84 "
                              f"latitude/longitude", field="lat")
+        timed = self.holds_s is not None
+        holds = np.zeros(n) if not timed else np.array(self.holds_s, dtype=np.float64).reshape(-1)
+        if holds.size != n:
+            raise InputError(f"holds_s has {holds.size} entries for {n} path points",
+                             field="holds_s")
+        bad = np.flatnonzero(~np.isfinite(holds) | (holds < 0))
+        if bad.size:
+            raise InputError(f"path point {int(bad[0])}: hold {holds[bad[0]]} s is not a "
+                             f"finite number >= 0", field="holds_s")
         closed = bool(self.closed)
         if closed and (n == 1 or abs(lat[-1] - lat[0]) > _SAME_DEG
                        or abs(lon[-1] - lon[0]) > _SAME_DEG):
             x, y = np.append(x, x[0]), np.append(y, y[0])
             lat, lon = np.append(lat, lat[0]), np.append(lon, lon[0])
             serves = serves + ((),)
+            holds = np.append(holds, 0.0)
             for a in (x, y, lat, lon):
                 a.setflags(write=False)
         if x.size < 2:
@@ -201,6 +225,16 @@ class FlightPlan:
         object.__setattr__(self, "vehicle_type", int(self.vehicle_type))
         object.__setattr__(self, "crs", str(self.crs))
         object.__setattr__(self, "_served_by", served_by)
+        holds.setflags(write=False)
+        object.__setattr__(self, "holds_s", holds if timed else None)
+        wins: dict[str, tuple[float, float, int]] = {}
+        for sid, w in dict(self.windows or {}).items():
+            if str(sid) not in by_id:
+                raise InputError(f"window of unknown sensor '{sid}'", field="schedule")
+            a, b, ch = w
+            wins[str(sid)] = (_finite(a, f"window of {sid}"), _finite(b, f"window of {sid}"),
+                              int(ch))
+        object.__setattr__(self, "windows", wins)
 
     # ------------------------------------------------------------------ derived values
     @property
@@ -213,6 +247,42 @@ class FlightPlan:
         """``takeoff``, ``waypoint`` ..., then ``land`` (open) or ``return`` (closed)."""
         last = ROLE_RETURN if self.closed else ROLE_LAND
         return (ROLE_TAKEOFF,) + (ROLE_WAYPOINT,) * (self.n - 2) + (last,)
+
+    @property
+    def timed(self) -> bool:
+        """Whether the plan has an upload schedule (holds and windows)."""
+        return self.holds_s is not None
+
+    @property
+    def holds(self) -> np.ndarray:
+        """Hover time at each path point (zeros for an A1 plan)."""
+        return np.zeros(self.n) if self.holds_s is None else self.holds_s
+
+    def mission_points(self) -> list[tuple[str, int, float]]:
+        """The positioned mission items as ``(role, path point, hold s)``, in order.
+
+        ``takeoff`` at point 0; a ``waypoint`` at point 0 when it has a hold (take-off has no
+        hold time: the UAV climbs above the start, then holds there as at a waypoint); a
+        ``waypoint`` per intermediate point with its hold; a ``waypoint`` at the last point
+        when it has a hold, then ``land`` / ``return`` there. Holds go into the waypoints'
+        param1 (NAV_WAYPOINT hold time, seconds).
+        """
+        h = self.holds
+        out: list[tuple[str, int, float]] = [(ROLE_TAKEOFF, 0, 0.0)]
+        if h[0] > 0:
+            out.append((ROLE_WAYPOINT, 0, float(h[0])))
+        out += [(ROLE_WAYPOINT, i, float(h[i])) for i in range(1, self.n - 1)]
+        if h[-1] > 0:
+            out.append((ROLE_WAYPOINT, self.n - 1, float(h[-1])))
+        out.append((ROLE_RETURN if self.closed else ROLE_LAND, self.n - 1, 0.0))
+        return out
+
+    def arrival_s(self) -> np.ndarray:
+        """Time (s from take-off) the UAV reaches each path point, holds included, at the
+        cruise speed in the planning plane (the timeline's clock)."""
+        seg = np.hypot(np.diff(self.x), np.diff(self.y)) / self.cruise_speed_mps
+        h = self.holds
+        return np.concatenate([[0.0], np.cumsum(seg + h[:-1])])
 
     @property
     def home_lat(self) -> float:
@@ -285,14 +355,31 @@ class FlightPlan:
             start = path[0]
         if start is None and path.shape[0] == 0:
             raise InputError("the plan has neither a path nor a start", field="path")
+        raw_h = plan.get("holds_s")
+        holds = None
+        if raw_h is not None:
+            holds = np.asarray(_ro(raw_h, "holds_s"), float).copy()
+            if holds.size != path.shape[0]:
+                raise InputError(f"holds_s has {holds.size} entries for {path.shape[0]} path "
+                                 f"points", field="holds_s")
         shift = 0
         if start is not None and (path.shape[0] == 0 or not _same(path[0], start)):
             path = np.vstack([start[None, :], path])
             shift = 1
+            holds = None if holds is None else np.concatenate([[0.0], holds])
         if not closed and end is not None and not _same(path[-1], end):
             path = np.vstack([path, end[None, :]])
+            holds = None if holds is None else np.append(holds, 0.0)
         if closed and not (path.shape[0] > 1 and _same(path[-1], path[0])):
             path = np.vstack([path, path[:1]])
+            holds = None if holds is None else np.append(holds, 0.0)
+        windows: dict[str, tuple[float, float, int]] = {}
+        for e in plan.get("schedule") or []:
+            if not isinstance(e, Mapping):
+                raise InputError("schedule entries must be objects", field="schedule")
+            windows[str(e.get("id"))] = (_finite(e.get("t_start_s"), "schedule t_start_s"),
+                                         _finite(e.get("t_end_s"), "schedule t_end_s"),
+                                         int(e.get("channel", 0)))
         lat, lon = projection.to_latlon(path[:, 0], path[:, 1])
         lat, lon = np.atleast_1d(np.asarray(lat, float)), np.atleast_1d(np.asarray(lon, float))
         if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon))):
@@ -329,7 +416,7 @@ class FlightPlan:
                    crs=str(getattr(projection, "crs", "")),
                    name=name or f"dronemule {plan.get('method', 'mission')}",
                    method=str(plan.get("method", "")), firmware_type=firmware_type,
-                   vehicle_type=vehicle_type)
+                   vehicle_type=vehicle_type, holds_s=holds, windows=windows)
 
 
 def nearer_end(path: np.ndarray, k: int, centre: np.ndarray) -> int:

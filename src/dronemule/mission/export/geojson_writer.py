@@ -9,6 +9,9 @@
 
 Positions are 2D ``[lon, lat]`` in WGS84 degrees (8 decimals): the mission altitude is above
 home, not above the ellipsoid, so it lives in ``properties``. No ``crs`` member.
+
+Upload-aware plans (:attr:`FlightPlan.timed`) add ``hold_s`` and ``t_arrive_s`` to each
+waypoint and ``t_start_s``, ``t_end_s`` and ``channel`` (its upload window) to each sensor.
 """
 
 from __future__ import annotations
@@ -44,19 +47,25 @@ def to_dict(m: FlightPlan) -> dict[str, Any]:
          "home_amsl_m": m.home_amsl_m, "cruise_speed_mps": m.cruise_speed_mps,
          "planning_crs": m.crs, "n_points": m.n},
         "path")]
+    arrive = m.arrival_s() if m.timed else None
     for i in range(m.n):
-        feats.append(_feature(
-            {"type": "Point", "coordinates": _pos(m.lon[i], m.lat[i])},
-            {"kind": "waypoint", "seq": i, "role": roles[i], "sensors": list(m.serves[i]),
-             "alt_rel_home_m": m.altitude_m, "x": round(float(m.x[i]), 4),
-             "y": round(float(m.y[i]), 4), "cum_dist_m": round(float(cum[i]), 3)},
-            f"wp-{i}"))
+        props: dict[str, Any] = {
+            "kind": "waypoint", "seq": i, "role": roles[i], "sensors": list(m.serves[i]),
+            "alt_rel_home_m": m.altitude_m, "x": round(float(m.x[i]), 4),
+            "y": round(float(m.y[i]), 4), "cum_dist_m": round(float(cum[i]), 3)}
+        if arrive is not None:
+            props["hold_s"] = float(m.holds[i])
+            props["t_arrive_s"] = round(float(arrive[i]), 3)
+        feats.append(_feature({"type": "Point", "coordinates": _pos(m.lon[i], m.lat[i])},
+                              props, f"wp-{i}"))
     for s in m.sensors:
-        feats.append(_feature(
-            {"type": "Point", "coordinates": _pos(s.lon, s.lat)},
-            {"kind": "sensor", "id": s.id, "range_m": s.range_m, "served_by": m.served_by(s.id),
-             "x": round(s.x, 4), "y": round(s.y, 4)},
-            f"sensor-{s.id}"))
+        props = {"kind": "sensor", "id": s.id, "range_m": s.range_m,
+                 "served_by": m.served_by(s.id), "x": round(s.x, 4), "y": round(s.y, 4)}
+        w = m.windows.get(s.id)
+        if m.timed and w is not None:
+            props.update(t_start_s=w[0], t_end_s=w[1], channel=w[2])
+        feats.append(_feature({"type": "Point", "coordinates": _pos(s.lon, s.lat)}, props,
+                              f"sensor-{s.id}"))
     return {"type": "FeatureCollection", "features": feats}
 
 

@@ -10,6 +10,10 @@ so this is right whatever the terrain; with the default home AMSL 0 it is only r
 at sea level, as the Document's description says). Element ids are valid ``xs:ID`` values.
 Written with the standard library (:mod:`xml.etree.ElementTree`), so a plain install exports
 KML; text XML 1.0 cannot hold (control characters) is an :class:`~dronemule.errors.InputError`.
+
+Upload-aware plans (:attr:`FlightPlan.timed`) add ``hold_s`` and ``t_arrive_s`` to each
+waypoint's ExtendedData (and the hold to its description), and ``t_start_s``, ``t_end_s`` and
+``channel`` (its upload window) to each sensor's.
 """
 
 from __future__ import annotations
@@ -119,14 +123,20 @@ def build(m: FlightPlan) -> ET.Element:
     folder = _el(doc, "Folder", id=xml_id("folder", "waypoints", used))
     _el(folder, "name", "Waypoints")
     roles = m.roles
+    arrive = m.arrival_s() if m.timed else None
     for i in range(m.n):
         pm = _el(folder, "Placemark", id=xml_id("wp", str(i), used))
         served = m.serves[i]
         _el(pm, "name", f"{i} {roles[i]}")
-        _el(pm, "description", "serves: " + (", ".join(served) if served else "none"))
+        desc = "serves: " + (", ".join(served) if served else "none")
+        pairs = [("seq", str(i)), ("role", roles[i]), ("sensors", ";".join(served)),
+                 ("alt_rel_home_m", f"{m.altitude_m:g}")]
+        if arrive is not None:
+            desc += f"; hold {float(m.holds[i]):.3f} s"
+            pairs += [("hold_s", repr(float(m.holds[i]))), ("t_arrive_s", f"{arrive[i]:.3f}")]
+        _el(pm, "description", desc)
         _el(pm, "styleUrl", "#style-waypoint")
-        _data(pm, [("seq", str(i)), ("role", roles[i]), ("sensors", ";".join(served)),
-                   ("alt_rel_home_m", f"{m.altitude_m:g}")])
+        _data(pm, pairs)
         pt = _el(pm, "Point")
         _el(pt, "altitudeMode", "absolute")
         _el(pt, "coordinates", _coord(float(m.lon[i]), float(m.lat[i]), amsl))
@@ -140,8 +150,13 @@ def build(m: FlightPlan) -> ET.Element:
         _el(pm, "description", f"range {s.range_m:g} m; "
             + (f"served at path point {by}" if by is not None else "not served"))
         _el(pm, "styleUrl", "#style-sensor")
-        _data(pm, [("id", s.id), ("range_m", f"{s.range_m:g}"),
-                   ("served_by", "" if by is None else str(by))])
+        pairs = [("id", s.id), ("range_m", f"{s.range_m:g}"),
+                 ("served_by", "" if by is None else str(by))]
+        w = m.windows.get(s.id)
+        if m.timed and w is not None:
+            pairs += [("t_start_s", repr(w[0])), ("t_end_s", repr(w[1])),
+                      ("channel", str(w[2]))]
+        _data(pm, pairs)
         pt = _el(pm, "Point")
         _el(pt, "altitudeMode", "clampToGround")
         _el(pt, "coordinates", _coord(s.lon, s.lat))

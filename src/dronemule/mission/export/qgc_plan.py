@@ -7,6 +7,15 @@ end of an open path or ``NAV_RETURN_TO_LAUNCH`` (20) for a closed tour. Position
 use frame 2. Home is only ``plannedHomePosition`` ``[lat, lon, AMSL]``, never an item. Every
 item has exactly 7 params (``null`` = NaN, e.g. yaw "auto"), ``doJumpId`` runs 1..n, and
 ``geoFence`` / ``rallyPoints`` are present (empty), as QGC and MAVSDK require.
+
+Holds of an upload-aware plan are each ``NAV_WAYPOINT``'s param1 (hold time in seconds, the
+unrounded value of ``plan.json``'s ``holds_s``). ``NAV_TAKEOFF`` and ``NAV_LAND`` have no hold
+time, so a hold at the take-off point is an extra ``NAV_WAYPOINT`` on the start (after
+``DO_CHANGE_SPEED``: the UAV climbs, then holds at flight altitude above the start), and a hold
+at the landing point (or the return point of a closed tour) an extra ``NAV_WAYPOINT`` on it just
+before ``NAV_LAND`` / ``NAV_RETURN_TO_LAUNCH``. A waypoint is used rather than
+``NAV_LOITER_TIME`` because the reference note expresses every hold as a waypoint's hold time,
+both autopilots honour it, and readers then find every hold in one place (param1 of command 16).
 """
 
 from __future__ import annotations
@@ -63,8 +72,9 @@ def items(m: FlightPlan) -> list[dict[str, Any]]:
     out.append(_positioned(CMD_TAKEOFF, 1, [0, 0, 0, None], m.lat[0], m.lon[0], alt))
     out.append(_plain(CMD_CHANGE_SPEED, 2,
                       [SPEED_TYPE_GROUND, _num(m.cruise_speed_mps, 3), -1, 0, 0, 0, 0]))
-    for i in range(1, m.n - 1):
-        out.append(_positioned(CMD_WAYPOINT, len(out) + 1, [0, 0, 0, None], m.lat[i], m.lon[i],
+    for role, i, hold in m.mission_points()[1:-1]:
+        p1: float | int = float(hold) if hold > 0 else 0
+        out.append(_positioned(CMD_WAYPOINT, len(out) + 1, [p1, 0, 0, None], m.lat[i], m.lon[i],
                                alt))
     if m.closed:
         out.append(_plain(CMD_RTL, len(out) + 1, [0, 0, 0, 0, 0, 0, 0]))

@@ -7,10 +7,15 @@ flight altitude, ``DO_CHANGE_SPEED`` (178, frame 2) to the cruise speed, one ``N
 without a position in frame 2 (MISSION), as in the ``.plan``. Twelve
 TAB-separated fields per row, LF line ends, 8 decimals for degrees; yaw is written 0 (as
 Mission Planner does: the autopilot's yaw behaviour applies). No comment lines.
+
+Holds are each ``NAV_WAYPOINT``'s param1 (seconds), rounded *up* to the file's 6 decimals (a
+hold may never shrink, or a window could end before its upload); holds at take-off and landing
+are extra waypoints, as in the ``.plan`` (see :mod:`.qgc_plan`).
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from ...io.atomic import atomic_write_bytes
@@ -44,8 +49,9 @@ def rows(m: FlightPlan) -> list[str]:
     out.append(_row(1, 0, rel, CMD_TAKEOFF, (0, 0, 0, 0), m.lat[0], m.lon[0], m.altitude_m))
     out.append(_row(2, 0, FRAME_MISSION, CMD_CHANGE_SPEED,
                     (SPEED_TYPE_GROUND, m.cruise_speed_mps, -1, 0), 0.0, 0.0, 0.0))
-    for i in range(1, m.n - 1):
-        out.append(_row(len(out), 0, rel, CMD_WAYPOINT, (0, 0, 0, 0), m.lat[i], m.lon[i],
+    for _, i, hold in m.mission_points()[1:-1]:
+        p1 = math.ceil(hold * 1e6) / 1e6 if hold > 0 else 0.0
+        out.append(_row(len(out), 0, rel, CMD_WAYPOINT, (p1, 0, 0, 0), m.lat[i], m.lon[i],
                         m.altitude_m))
     if m.closed:
         out.append(_row(len(out), 0, FRAME_MISSION, CMD_RTL, (0, 0, 0, 0), 0.0, 0.0, 0.0))
