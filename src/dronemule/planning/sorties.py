@@ -799,6 +799,38 @@ class _Planner:
         return [best] + ([rest] if self._ok(rest) else self._split_exact(rest, sch))
 
 
+def _chain_routes(model: _Model, pl: "_Planner", routes: list[_Cand]) -> list[_Cand] | None:
+    """Closed routes at several bases made one chain: the bases visited in nearest-neighbour
+    order, and at each change the route of the current base that costs least to end at the
+    next base instead (within the budget) flown last. None when no route can make a change."""
+    by = {}
+    for c in routes:
+        by.setdefault(c.bs, []).append(c)
+    order = [routes[0].bs]
+    left = set(by) - {order[0]}
+    while left:
+        cur = model.bases[order[-1]]
+        nxt = min(left, key=lambda q: (float(np.hypot(*(model.bases[q] - cur))), q))
+        order.append(nxt)
+        left.discard(nxt)
+    out: list[_Cand] = []
+    for a, nb in zip(order, order[1:] + [None]):
+        group = list(by[a])
+        if nb is not None:
+            best, bi, best_fit = None, -1, False
+            for i, c in enumerate(group):
+                moved = model.points(c.idx, a, nb)
+                fit = pl._ok(moved)
+                if best is None or (fit, c.energy - moved.energy) \
+                        > (best_fit, group[bi].energy - best.energy):
+                    best, bi, best_fit = moved, i, fit
+            assert best is not None
+            tail = [best] if best_fit else pl._split_exact(best, lambda x: x)
+            group = group[:bi] + group[bi + 1:] + tail
+        out += group
+    return out
+
+
 def _tour_of(cands: list[_Cand]) -> np.ndarray:
     """The sorties flown one after the other, as a giant tour for the next split."""
     return simplify_path(np.vstack([c.path for c in cands]))
@@ -1003,8 +1035,12 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
             scale /= ratio
         if vc:
             stats["vrp_routes"] = len(vc)
-            if len(b) == 1 or int(uavs) >= len(b):   # closed routes: a UAV per base at least
+            if len(b) == 1 or int(uavs) >= len({c.bs for c in vc}):  # a UAV per base
                 starts.append(("vrp", vc))
+            else:
+                chained = _chain_routes(model, pl, vc)
+                if chained is not None:
+                    starts.append(("vrp", chained))
             starts.append(("vrp-tour", _tour_of(vc)))
     rounds = 1 if not improve else max(1, int(max_rounds))
     for si, (kind, start) in enumerate(starts):
