@@ -36,6 +36,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from dronemule.mission.timeline import upload_times
 from dronemule.planning.problem import Problem
 from dronemule.planning.solve import solve
+from dronemule.planning.stop import MaxIterations
 from dronemule.planning.upload_aware import plan_upload_aware
 
 SIDE = 20_000.0
@@ -70,7 +71,7 @@ def main() -> int:
         deps = [d for d in deps if d[1] < 50]
     # compile the numba kernels first so that no timing below includes JIT compilation
     warm = Problem.from_points([[0, 5], [3, 0], [6, 5], [9, 0]], [1, 0, 2, 0.5], (0, 0), None)
-    plan_upload_aware(warm, lambda p: solve(p, "best", max_iterations=5), 0.5, 1.0)
+    plan_upload_aware(warm, lambda p: solve(p, "best", stop=MaxIterations(5)), 0.5, 1.0)
 
     memo: dict[bytes, object] = {}
 
@@ -78,7 +79,7 @@ def main() -> int:
         # the same shrunk problem recurs across channel counts: solve it once
         key = np.asarray(p.ranges, float).tobytes()
         if key not in memo:
-            memo[key] = solve(p, "best", max_iterations=args.max_iterations, seed=0)
+            memo[key] = solve(p, "best", stop=MaxIterations(args.max_iterations), seed=0)
         return memo[key]
 
     rows = []

@@ -20,6 +20,7 @@ from hypothesis import strategies as st
 from dronemule.planning.ordering import path_length_of_order, tsp_order
 from dronemule.planning.problem import Problem
 from dronemule.planning.solve import solve
+from dronemule.planning.stop import MaxIterations
 
 KINDS = ("uniform", "overlap", "one_point", "identical", "collinear", "ends_inside",
          "range0", "tiny", "huge", "mixed")
@@ -113,7 +114,7 @@ def test_every_method_reaches_all_and_is_ordered(pr, seed):
         check_plan(res)
     assert np.array_equal(paper.order, exact.order)
     assert exact.length <= paper.length * (1 + 1e-9) + 1e-9
-    best = solve(pr, "best", seed=seed, max_iterations=30)
+    best = solve(pr, "best", seed=seed, stop=MaxIterations(30))
     check_plan(best)
     assert best.length <= exact.length * (1 + 1e-12) + 1e-12
     # every sensor is in the order exactly once, unless it is collected at the start/end
@@ -125,8 +126,8 @@ def test_every_method_reaches_all_and_is_ordered(pr, seed):
 def test_same_seed_same_plan(pr, seed):
     for m in ("paper", "exact"):
         assert np.array_equal(solve(pr, m).path, solve(pr, m).path)
-    a = solve(pr, "best", seed=seed, max_iterations=25)
-    b = solve(pr, "best", seed=seed, max_iterations=25)
+    a = solve(pr, "best", seed=seed, stop=MaxIterations(25))
+    b = solve(pr, "best", seed=seed, stop=MaxIterations(25))
     assert np.array_equal(a.path, b.path)
     assert np.array_equal(a.order, b.order)
 
@@ -157,7 +158,7 @@ def test_one_and_two_sensors(n, closed):
     for kind in KINDS:
         pr = make_problem(kind, n, 7, closed, 0.0)
         for m in ("paper", "exact", "best"):
-            check_plan(solve(pr, m, max_iterations=10))
+            check_plan(solve(pr, m, stop=MaxIterations(10)))
 
 
 _TINY = """
@@ -167,12 +168,13 @@ sys.path.insert(0, {tests!r})
 from checks import reaches_all
 from dronemule.planning.problem import Problem
 from dronemule.planning.solve import solve
+from dronemule.planning.stop import MaxIterations
 c = np.array([[489.835, 281.032], [222.261, 192.436], [781.759, 967.291], [137.225, 379.803],
               [38.900, 391.817], [479.652, 299.718], [464.475, 186.590], [948.044, 294.650]])
 r = np.array([2.2e-07, 6.4e-08, 0.0, 2.4e-07, 9.7e-07, 5.6e-07, 3.3e-07, 1.7e-07])
 pr = Problem.from_points(c, r, [379.57, 895.53], [-2.87, 215.63])
 exact = solve(pr, "exact")
-best = solve(pr, "best", seed=0, max_iterations=30)
+best = solve(pr, "best", seed=0, stop=MaxIterations(30))
 assert reaches_all(best.path, pr.centers, pr.radii).all()
 assert best.length <= exact.length * (1 + 1e-12)
 print("ok")
