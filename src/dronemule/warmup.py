@@ -30,6 +30,14 @@ def warm_up() -> float:
                 solve(pr, method, stop=MaxIterations(30), tsp_backend=backend)
     big = rng.uniform(0, 1000, (400, 2))
     solve(Problem.from_points(big, 15.0, (0.0, 0.0), None), "best", stop=MaxIterations(20))
+    # the upload kernels: time in range (A1) and the collection schedule with holds
+    from .energy.upload import a1_check
+    from .mission.timeline import schedule
+
+    res = solve(pr, "exact")
+    a1_check(res.path, pr.centers, pr.radii, 16.7, 1.4)
+    for k in (1, 3):
+        schedule(res.path, pr.centers, pr.radii, np.full(pr.n, 1.4), 16.7, channels=k)
     return time.perf_counter() - t
 
 
