@@ -156,7 +156,7 @@ def test_tiny_data_no_holds_and_the_ideal_length(tmp_path, capsys):
     code, _, err = run(common + ["--ideal-upload", "--output", tmp_path / "a"], capsys)
     assert code == 0, err
     ideal = json.loads((tmp_path / "a" / "plan.json").read_text())
-    for bits in (1e-6, 1e-3):
+    for bits in (0.0, 1e-6, 1e-3):
         out = tmp_path / f"b{bits}"
         code, _, err = run(common + ["--data-bits", bits, "--output", out], capsys)
         assert code == 0, err

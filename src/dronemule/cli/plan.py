@@ -206,14 +206,18 @@ def _upload_aware(args: argparse.Namespace, dep: Any, scenario: Any, upload: Any
         uav = dataclasses.replace(uav, speed_kmh=3.6 * v)
     calls = MAX_SOLVES if args.method == "best" and not args.ensure_a1 else 1
     deadline = _deadline(args.time_limit, args.max_iterations, problem.n)
-    made, interrupted = [0], [False]
+    made, interrupted, overhead = [0], [False], [0.0]
 
     def solve_fn(pr: Any) -> Any:
         # after a Ctrl-C, the candidates still to come get no search (construction only)
-        stop = MaxIterations(0) if interrupted[0] else _share(deadline, calls - made[0],
-                                                               args.max_iterations)
+        stop = MaxIterations(0) if interrupted[0] else _share(
+            deadline, calls - made[0], args.max_iterations, overhead[0])
         made[0] += 1
+        t0 = time.perf_counter()
         r = _solve(args, pr, stop, progress)
+        budget = getattr(stop, "seconds", None)
+        if budget is not None:   # what a call takes beyond its budget (set-up, checks)
+            overhead[0] = max(overhead[0], time.perf_counter() - t0 - budget + 0.05)
         interrupted[0] |= bool(r.interrupted)
         return r
 
@@ -224,9 +228,15 @@ def _upload_aware(args: argparse.Namespace, dep: Any, scenario: Any, upload: Any
         res = res.for_problem(problem)
         tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
     elif args.method == "best" and not (first := solve_fn(problem)).interrupted:
+        more = MAX_SOLVES - 1
+        if deadline is not None:   # fewer candidates when their overhead would eat the time
+            left = deadline - time.perf_counter()
+            while more > 2 and left / more < 2.0 * overhead[0]:
+                more -= 1
+            calls = 1 + more
         plan = plan_upload_aware(problem, solve_fn, tt, v, channels=k, uav=uav,
                                  hover_power_w=scenario.uav.hover_power_w,
-                                 max_solves=MAX_SOLVES, ideal=first)
+                                 max_solves=1 + more, ideal=first)
         res, tl = plan.best.result.for_problem(problem), plan.best.timeline
         candidates = plan.report()
         if interrupted[0] and not res.interrupted:   # report the Ctrl-C on the plan written
@@ -268,15 +278,18 @@ def _deadline(time_limit: float | None, max_iterations: int | None, n: int) -> f
     return T_PROCESS + max(0.05 * time_limit, time_limit - reserve)
 
 
-def _share(deadline: float | None, calls_left: int, max_iterations: int | None) -> Any:
+def _share(deadline: float | None, calls_left: int, max_iterations: int | None,
+           overhead: float = 0.0) -> Any:
     """The stopping criterion of one planner call: an equal share of the time left among the
-    calls still possible, and the iteration budget (each call, so it stays deterministic)."""
+    calls still possible (less the overhead each call was seen to take beyond its budget),
+    and the iteration budget (each call, so it stays deterministic)."""
     from ..planning.stop import MaxIterations, MaxRuntime, MultipleCriteria
 
     crit: list[Any] = []
     if deadline is not None:
-        left = max(0.0, deadline - time.perf_counter())
-        crit.append(MaxRuntime(left / max(1, calls_left)))
+        n = max(1, calls_left)
+        left = max(0.0, deadline - time.perf_counter() - n * overhead)
+        crit.append(MaxRuntime(left / n))
     if max_iterations is not None:
         crit.append(MaxIterations(max_iterations))
     return crit[0] if len(crit) == 1 else MultipleCriteria(crit)

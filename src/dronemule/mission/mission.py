@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ..energy.model import RadioParams, Scenario, transmit_time
+from ..energy.model import Scenario, transmit_time
 from ..errors import InfeasibleError, InputError
 from ..planning.problem import Problem
 from ..planning.result import Result
@@ -69,16 +69,16 @@ class UploadModel:
                       data_bits: float | None = None) -> "UploadModel":
         """The scenario's radio and UAV (default :class:`Scenario`), with optional overrides."""
         sc = Scenario() if scenario is None else scenario
-        radio = sc.radio
+        bits = sc.radio.bits
         if data_bits is not None:
             if not (math.isfinite(data_bits) and data_bits >= 0):
                 raise InputError(f"data_bits must be a finite number >= 0, got {data_bits}",
                                  field="data_bits")
-            radio = RadioParams.from_dict({**radio.to_dict(), "bits": data_bits})
+            bits = float(data_bits)     # 0 allowed here (T_c = 0), unlike radio.bits
         speed = sc.uav.speed_mps if speed_mps is None else speed_mps
         if not (math.isfinite(speed) and speed > 0):
             raise InputError(f"speed must be a finite number > 0, got {speed}", field="speed")
-        return cls(float(speed), float(transmit_time(radio)), float(radio.bits))
+        return cls(float(speed), float(transmit_time(sc.radio, bits=bits)), float(bits))
 
     @property
     def need_m(self) -> float:
