@@ -386,3 +386,82 @@ def test_cli_default_is_the_api_timeline(tmp_path, capsys):
     for key in ("path", "holds_s", "schedule", "duration_s", "energy_j", "speed_mps",
                 "channels", "length_m"):
         assert doc[key] == api[key], key
+
+
+# --------------------------------------------------------------------------- FlightPlan holds
+def _timed_flight_plan(closed):
+    """test_export's planner-like plan with holds at take-off, one waypoint and the end."""
+    import test_export as te
+
+    from dronemule.mission.export import FlightPlan
+
+    plan, proj = te._plan(closed, include_return=closed)
+    n = len(plan["path"])
+    holds = [0.0] * n
+    holds[0], holds[2], holds[-1] = 4.25, 12.5, 7.125
+    plan = dict(plan, holds_s=holds,
+                schedule=[{"id": s["id"], "t_start_s": 1.0 + i, "t_end_s": 2.0 + i,
+                           "channel": 0} for i, s in enumerate(plan["sensors"])])
+    return FlightPlan.from_plan(plan, proj, home_amsl_m=te.HOME_AMSL), plan, holds
+
+
+@pytest.mark.parametrize("closed", [False, True], ids=["open", "closed"])
+def test_flight_plan_holds_in_every_export(tmp_path, closed):
+    from pymavlink import mavwp
+
+    from dronemule.mission.export import export_all
+
+    m, plan, holds = _timed_flight_plan(closed)
+    assert m.timed and list(m.holds) == holds
+    paths = dict(zip(["plan", "waypoints"], export_all(m, tmp_path, "plan,waypoints")))
+    items = json.loads(paths["plan"].read_text())["mission"]["items"]
+    cmds = [it["command"] for it in items]
+    # take-off, speed, the start's hold as a waypoint on it, waypoints, end hold, land / RTL
+    assert cmds[0] == 22 and cmds[1] == 178 and cmds[2] == 16
+    assert cmds[-1] == (20 if closed else 21) and cmds[-2] == 16
+    wps = [it for it in items if it["command"] == 16]
+    assert len(wps) == (m.n - 2) + 2
+    assert wps[0]["params"][0] == 4.25 and wps[-1]["params"][0] == 7.125
+    assert [w["params"][0] for w in wps[1:-1]] == holds[1:-1]
+    assert wps[0]["params"][4:6] == pytest.approx([m.lat[0], m.lon[0]], abs=1e-8)
+    assert wps[-1]["params"][4:6] == pytest.approx([m.lat[-1], m.lon[-1]], abs=1e-8)
+    loader = mavwp.MAVWPLoader()
+    n = loader.load(str(paths["waypoints"]))
+    got = [loader.wp(i).param1 for i in range(1, n) if loader.wp(i).command == 16]
+    assert got == pytest.approx([4.25, *holds[1:-1], 7.125], abs=1e-6)
+
+
+def test_flight_plan_holds_align_with_a_completed_path():
+    """A plan.json path without its start: the holds shift with it (the start gets 0)."""
+    import test_export as te
+
+    from dronemule.errors import InputError
+    from dronemule.mission.export import FlightPlan
+
+    plan, proj = te._plan(False)
+    plan = dict(plan, path=plan["path"][1:], holds_s=[1.5] * (len(plan["path"]) - 1))
+    for s in plan["sensors"]:
+        s["segment"] -= 1 if s["segment"] > 0 else 0
+    m = FlightPlan.from_plan(plan, proj)
+    assert list(m.holds) == [0.0] + [1.5] * (m.n - 1)
+    with pytest.raises(InputError, match="holds_s"):
+        FlightPlan.from_plan(dict(plan, holds_s=[1.0]), proj)
+    with pytest.raises(InputError, match="hold"):
+        FlightPlan.from_plan(dict(plan, holds_s=[-1.0] * len(plan["path"])), proj)
+
+
+@pytest.mark.timeout(60)
+def test_mavsdk_imports_holds(tmp_path):
+    """MAVSDK (PX4 heartbeat) reads the hold times back from both files."""
+    import test_export as te
+
+    from dronemule.mission.export import export_all
+
+    pytest.importorskip("mavsdk")
+    m, _, holds = _timed_flight_plan(False)
+    plan_path, wpl_path = export_all(m, tmp_path, "plan,waypoints")
+    px4 = te._mavsdk_import(plan_path, wpl_path, autopilot=12)
+    want = [4.25, *holds[1:-1], 7.125]
+    for key in ("plan", "wpl"):
+        got = [it["param1"] for it in px4[key] if it["command"] == 16 and it["frame"] == 3]
+        assert got == pytest.approx(want, abs=1e-6), key
