@@ -32,7 +32,12 @@ from .common import add_deployment_args, load_from_args, positive, prepare_outpu
 def register(sub: Any) -> None:
     """Add the ``plan`` sub-command."""
     p = sub.add_parser("plan", help="plan a collection flight",
-                       description="Plan a UAV flight that comes within range of every sensor.")
+                       description="Plan a UAV flight that comes within range of every sensor "
+                       "and collects its data: by default with a collection schedule (one "
+                       "upload window per sensor, at most --channels at a time) and the holds "
+                       "it needs, verified before writing (--method best: least energy, flight "
+                       "+ hover). --ideal-upload: the paper's instant uploads (assumption A1). "
+                       "Exit 0 done, 2 bad input, 3 no solution, 1 internal error.")
     add_deployment_args(p)
     p.add_argument("--method", choices=("paper", "exact", "best"), default="best",
                    help="paper: the paper's two steps with K candidates; exact: same order, "
@@ -41,11 +46,13 @@ def register(sub: Any) -> None:
                    help="candidate points per boundary for --method paper (default 16)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the route search")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
-                   help="seconds for --method best, whole process (default 10, or none "
-                        "when --max-iterations is given)")
+                   help="seconds for --method best, whole process, shared among the "
+                        "candidates of the upload-aware search (default 10, or none when "
+                        "--max-iterations is given)")
     p.add_argument("--max-iterations", type=int, default=None, metavar="N",
-                   help="iteration budget for --method best (deterministic; with no "
-                        "--time-limit given explicitly it replaces it)")
+                   help="iteration budget for --method best, per candidate of the "
+                        "upload-aware search (deterministic; with no --time-limit given "
+                        "explicitly it replaces it)")
     p.add_argument("--tsp-backend", choices=("auto", "ortools", "greedy"), default="auto",
                    help="order of visit: OR-Tools routing (the paper's), the scalable greedy + "
                         "2-opt/Or-opt backend, or auto (OR-Tools up to 300 sensors)")
