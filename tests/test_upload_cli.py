@@ -108,7 +108,7 @@ BASE = ["--range", 250, "--start", "0,2500", "--end", "10000,2500", "-q"]
 
 
 @pytest.mark.parametrize("channels", [1, 3])
-@pytest.mark.parametrize("method", ["best", "exact"])
+@pytest.mark.parametrize("method", ["best", "exact", "paper"])
 def test_every_sensor_has_a_checked_window(tmp_path, capsys, channels, method):
     f = clustered_csv(tmp_path / "d.csv")
     out = tmp_path / "o"
