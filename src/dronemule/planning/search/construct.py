@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..geometry import in_disks
 from ..ordering import hilbert_keys
 
 
@@ -27,8 +28,7 @@ def essential_disks(centers: np.ndarray, radii: np.ndarray, start: np.ndarray,
         return np.zeros(0, np.int64)
     keep = np.ones(n, bool)
     for p in (start, end):
-        d2 = ((centers - p) ** 2).sum(axis=1)
-        keep &= ~(d2 <= radii * radii)
+        keep &= ~in_disks(p, centers, radii, search=True)
     idx = np.flatnonzero(keep)
     if idx.size <= 1:
         return idx.astype(np.int64)
