@@ -10,6 +10,7 @@ import numpy as np
 from numba import njit
 
 from .banded import _band_solve
+from .layout import add_segment_block, band_add, seg_vec
 
 # --------------------------------------------------------------------------------------------
 # Log-barrier method (the fallback of the primal-dual method below). The waypoints are u_i = c_i + v_i, x = (v_1x, v_1y, ..., v_Mx, v_My), and
@@ -19,26 +20,6 @@ from .banded import _band_solve
 # (eps = 1/tau), which leaves the smooth segment term  h(d) = tau t - log(2 t eps)  and the same
 # central path as the SOCP, without its ill-conditioning near t = |d|.
 # --------------------------------------------------------------------------------------------
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _seg(x: np.ndarray, dd: np.ndarray, j: int, m: int) -> tuple[float, float]:
-    sx = dd[j, 0]
-    sy = dd[j, 1]
-    if j >= 1:
-        sx -= x[2 * j - 2]
-        sy -= x[2 * j - 1]
-    if j < m:
-        sx += x[2 * j]
-        sy += x[2 * j + 1]
-    return sx, sy
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _badd(ab: np.ndarray, i: int, j: int, v: float) -> None:
-    if i > j:
-        i, j = j, i
-    ab[j + 4, 4 + i - j] += v
-
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
@@ -54,7 +35,7 @@ def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
     for k in range(4):
         ab[k, 4] = 1.0
     for j in range(m + 1):
-        sx, sy = _seg(x, dd, j, m)
+        sx, sy = seg_vec(x, dd[j, 0], dd[j, 1], j, m, 2, 0)
         nn = math.hypot(sx, sy)
         s = math.hypot(eps, nn)
         t = eps + s
@@ -72,25 +53,13 @@ def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
             hxx = tan
             hyy = tan
             hxy = 0.0
-        p = 2 * j - 2
-        q = 2 * j
         if j >= 1:
-            g[p] -= gx
-            g[p + 1] -= gy
-            _badd(ab, p, p, hxx)
-            _badd(ab, p, p + 1, hxy)
-            _badd(ab, p + 1, p + 1, hyy)
+            g[2 * j - 2] -= gx
+            g[2 * j - 1] -= gy
         if j < m:
-            g[q] += gx
-            g[q + 1] += gy
-            _badd(ab, q, q, hxx)
-            _badd(ab, q, q + 1, hxy)
-            _badd(ab, q + 1, q + 1, hyy)
-            if j >= 1:
-                _badd(ab, p, q, -hxx)
-                _badd(ab, p, q + 1, -hxy)
-                _badd(ab, p + 1, q, -hxy)
-                _badd(ab, p + 1, q + 1, -hyy)
+            g[2 * j] += gx
+            g[2 * j + 1] += gy
+        add_segment_block(ab, j, m, hxx, hxy, hyy)
     for i in range(m):
         p = 2 * i
         vx = x[p]
@@ -102,9 +71,9 @@ def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
         k = 4.0 * inv * inv
         g[p] += 2.0 * vx * inv
         g[p + 1] += 2.0 * vy * inv
-        _badd(ab, p, p, k * vx * vx + 2.0 * inv)
-        _badd(ab, p, p + 1, k * vx * vy)
-        _badd(ab, p + 1, p + 1, k * vy * vy + 2.0 * inv)
+        band_add(ab, p, p, k * vx * vx + 2.0 * inv)
+        band_add(ab, p, p + 1, k * vx * vy)
+        band_add(ab, p + 1, p + 1, k * vy * vy + 2.0 * inv)
     return True
 
 
@@ -157,22 +126,15 @@ def _dphi(x: np.ndarray, dx: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: fl
     lin = 0.0
     logs = 0.0
     for j in range(m + 1):
-        sx, sy = _seg(x, dd, j, m)
-        ex = 0.0
-        ey = 0.0
-        if j >= 1:
-            ex -= dx[2 * j - 2]
-            ey -= dx[2 * j - 1]
-        if j < m:
-            ex += dx[2 * j]
-            ey += dx[2 * j + 1]
+        sx, sy = seg_vec(x, dd[j, 0], dd[j, 1], j, m, 2, 0)
+        ex, ey = seg_vec(dx, 0.0, 0.0, j, m, 2, 0)
         s0 = math.hypot(eps, math.hypot(sx, sy))
         s1 = math.hypot(eps, math.hypot(sx + alpha * ex, sy + alpha * ey))
         dn2 = alpha * (2.0 * (sx * ex + sy * ey) + alpha * (ex * ex + ey * ey))
         dt = dn2 / (s0 + s1)
         lin += dt
         logs += math.log1p(dt / (eps + s0))
-    for i in range(m):
+    for i in range(m):  # the per-disk loads of _max_step, kept inline in both hot loops
         p = 2 * i
         vx = x[p]
         vy = x[p + 1]
@@ -191,7 +153,7 @@ def _dphi(x: np.ndarray, dx: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: fl
 def _length(x: np.ndarray, dd: np.ndarray, m: int) -> float:
     tot = 0.0
     for j in range(m + 1):
-        sx, sy = _seg(x, dd, j, m)
+        sx, sy = seg_vec(x, dd[j, 0], dd[j, 1], j, m, 2, 0)
         tot += math.hypot(sx, sy)
     return tot
 

@@ -12,6 +12,7 @@ from numba import njit
 from ...errors import InputError
 from .barrier import _barrier_core, _length
 from .primal_dual import _pd_core
+from .layout import seg_vec
 from .reflection import _clip_all, _sweep, path_length
 
 # A disk whose radius is below this fraction of the instance's size pins its point at the centre.
@@ -44,14 +45,7 @@ def _start_point(dd: np.ndarray, c: np.ndarray, r: np.ndarray, u0: np.ndarray,
     if with_t:
         tot = 0.0
         for j in range(m + 1):
-            sx = dd[j, 0]
-            sy = dd[j, 1]
-            if j >= 1:
-                sx -= x[3 * j - 2]
-                sy -= x[3 * j - 1]
-            if j < m:
-                sx += x[3 * j + 1]
-                sy += x[3 * j + 2]
+            sx, sy = seg_vec(x, dd[j, 0], dd[j, 1], j, m, 3, 1)
             x[3 * j] = math.hypot(sx, sy)
             tot += x[3 * j]
         pad = 1e-2 * max(tot, 1e-3) / (m + 1)

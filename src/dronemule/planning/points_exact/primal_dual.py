@@ -10,7 +10,8 @@ import numpy as np
 from numba import njit
 
 from .banded import _band_backsolve, _band_factor
-from .barrier import _badd, _first_root
+from .barrier import _first_root
+from .layout import add_segment_block, band_add, seg_vec
 
 # --------------------------------------------------------------------------------------------
 # Primal-dual interior-point method on the SOCP itself (the main solver).
@@ -36,14 +37,7 @@ def _cone_s(x: np.ndarray, dd: np.ndarray, r: np.ndarray, S: np.ndarray) -> None
     """Cone slacks ``s = A x + b`` of the iterate ``x``."""
     m = r.shape[0]
     for j in range(m + 1):
-        sx = dd[j, 0]
-        sy = dd[j, 1]
-        if j >= 1:
-            sx -= x[3 * j - 2]
-            sy -= x[3 * j - 1]
-        if j < m:
-            sx += x[3 * j + 1]
-            sy += x[3 * j + 2]
+        sx, sy = seg_vec(x, dd[j, 0], dd[j, 1], j, m, 3, 1)
         S[j, 0] = x[3 * j]
         S[j, 1] = sx
         S[j, 2] = sy
@@ -57,14 +51,7 @@ def _cone_s(x: np.ndarray, dd: np.ndarray, r: np.ndarray, S: np.ndarray) -> None
 def _a_mul(dx: np.ndarray, m: int, out: np.ndarray) -> None:
     """``out = A dx`` (cone by cone)."""
     for j in range(m + 1):
-        ex = 0.0
-        ey = 0.0
-        if j >= 1:
-            ex -= dx[3 * j - 2]
-            ey -= dx[3 * j - 1]
-        if j < m:
-            ex += dx[3 * j + 1]
-            ey += dx[3 * j + 2]
+        ex, ey = seg_vec(dx, 0.0, 0.0, j, m, 3, 1)
         out[j, 0] = dx[3 * j]
         out[j, 1] = ex
         out[j, 2] = ey
@@ -194,30 +181,16 @@ def _normal_matrix(wb: np.ndarray, sc: np.ndarray, m: int, ab: np.ndarray,
             hxx = ie2
             hyy = ie2
             hxy = 0.0
-        p = 2 * j - 2
-        q = 2 * j
-        if j >= 1:
-            _badd(ab, p, p, hxx)
-            _badd(ab, p, p + 1, hxy)
-            _badd(ab, p + 1, p + 1, hyy)
-        if j < m:
-            _badd(ab, q, q, hxx)
-            _badd(ab, q, q + 1, hxy)
-            _badd(ab, q + 1, q + 1, hyy)
-            if j >= 1:
-                _badd(ab, p, q, -hxx)
-                _badd(ab, p, q + 1, -hxy)
-                _badd(ab, p + 1, q, -hxy)
-                _badd(ab, p + 1, q + 1, -hyy)
+        add_segment_block(ab, j, m, hxx, hxy, hyy)
     for i in range(m):
         k = m + 1 + i
         w1 = wb[k, 1]
         w2 = wb[k, 2]
         ie2 = sc[k, 1] * sc[k, 1]
         p = 2 * i
-        _badd(ab, p, p, ie2 * (1.0 + 2.0 * w1 * w1))
-        _badd(ab, p, p + 1, ie2 * 2.0 * w1 * w2)
-        _badd(ab, p + 1, p + 1, ie2 * (1.0 + 2.0 * w2 * w2))
+        band_add(ab, p, p, ie2 * (1.0 + 2.0 * w1 * w1))
+        band_add(ab, p, p + 1, ie2 * 2.0 * w1 * w2)
+        band_add(ab, p + 1, p + 1, ie2 * (1.0 + 2.0 * w2 * w2))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
