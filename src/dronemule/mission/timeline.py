@@ -9,8 +9,8 @@ gives the exact arc-length intervals in range; :func:`mission_energy` prices fli
 Algorithm and what is proven
 ----------------------------
 1. *Intervals.* Each sensor's in-range set along the path is a union of closed arc-length
-   intervals (closed-form segment/disk intersection, radii with the service slack :data:`EPS`,
-   at least the slack of the planners' final coverage check). Each sensor uses its longest interval (a path may enter a disk more
+   intervals (closed-form segment/disk intersection with the service radius of the planners'
+   final coverage check, :func:`dronemule.planning.geometry.segment_disk_intervals`). Each sensor uses its longest interval (a path may enter a disk more
    than once; this choice is a heuristic).
 2. *Hold sites suffice (proven).* Call ``S(x)`` the set of sensors whose chosen interval contains
    arc position ``x``. It is constant between consecutive interval end points, and at an end
@@ -70,9 +70,9 @@ from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from ..errors import InfeasibleError, InputError
+from ..planning.geometry import cover_slack, segment_disk_intervals
 
 __all__ = [
-    "EPS",
     "EXACT_LIMIT",
     "Timeline",
     "in_range_intervals",
@@ -81,12 +81,6 @@ __all__ = [
     "upload_times",
 ]
 
-EPS = 1e-9
-"""Service slack: a sensor is in range at distance ``<= rho + EPS max(1, rho) + ROUND_REL X``
-(``X`` the largest coordinate), at least what the planners' final check accepts
-(``planning.geometry.serves``: ``r (1 + 1e-9)`` plus 64 ulps of the coordinates)."""
-ROUND_REL = 64.0 * 2.0 ** -52
-"""Rounding allowance of a distance computed from coordinates of magnitude ``X``."""
 EXACT_LIMIT = 5040
 """Largest number of chain structures of a group that :func:`schedule` enumerates exhaustively."""
 SEARCH_EVALS = 20000
@@ -254,7 +248,7 @@ def _intervals_flat(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
     p = path if len(path) > 1 else np.vstack([path, path])
     seg, s = _arc(p)
     scale = max(1.0, float(np.max(np.abs(p))), float(np.max(np.abs(centers))))
-    rr = radii + EPS * np.maximum(1.0, radii) + ROUND_REL * scale
+    rr = radii + cover_slack(radii, scale)  # a bound of the per-pair slack, for the KD-tree only
     a, b = p[:-1], p[1:]
     mids = 0.5 * (a + b)
     tree = cKDTree(centers)
@@ -271,31 +265,14 @@ def _intervals_flat(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
     j = np.concatenate(pn)
     if k.size == 0:
         return empty
-    ax, ay = a[k, 0], a[k, 1]
+    # the chord of every candidate pair with the final check's own service radius, so a path
+    # that check accepts has an interval for every sensor it serves
+    t0, t1 = segment_disk_intervals(a[k], b[k], centers[j], radii[j], slack=True)
+    keep = t0 <= t1
     ln = seg[k]
-    wx, wy = centers[j, 0] - ax, centers[j, 1] - ay
-    r = rr[j]
-    ok_len = ln > 0
-    lns = np.where(ok_len, ln, 1.0)
-    ux, uy = (b[k, 0] - ax) / lns, (b[k, 1] - ay) / lns
-    along = wx * ux + wy * uy
-    perp = wx * uy - wy * ux                     # cross product: no cancellation
-    h2 = r * r - perp * perp
-    h = np.sqrt(np.maximum(h2, 0.0))
-    lo = np.maximum(0.0, along - h)
-    hi = np.minimum(ln, along + h)
-    keep = ok_len & (h2 >= 0) & (lo <= hi)
-    # vertices inside the disk are inside their segments' intervals, whatever the rounding
-    in_a = np.hypot(wx, wy) <= r
-    in_b = np.hypot(centers[j, 0] - b[k, 0], centers[j, 1] - b[k, 1]) <= r
-    lo = np.where(in_a, 0.0, lo)
-    hi = np.where(in_b, ln, hi)
-    keep |= in_a | in_b
-    lo = np.where(keep & ~in_a & (lo > hi), hi, lo)
-    hi = np.maximum(hi, lo)          # a vertex on the boundary: at least the point itself
-    glo = s[k] + lo
-    ghi = np.where(hi >= ln, s[k + 1], s[k] + hi)
-    glo = np.where(lo <= 0.0, s[k], np.minimum(glo, ghi))
+    glo = s[k] + t0 * ln
+    ghi = np.where(t1 >= 1.0, s[k + 1], s[k] + t1 * ln)
+    glo = np.where(t0 <= 0.0, s[k], np.minimum(glo, ghi))
     j, glo, ghi = j[keep], glo[keep], ghi[keep]
     order = np.lexsort((glo, j))
     return _merge(j[order], glo[order], ghi[order])
@@ -311,7 +288,7 @@ def in_range_intervals(path: ArrayLike, centers: ArrayLike, radii: ArrayLike) ->
     centers : array_like (N, 2)
         Sensor positions.
     radii : array_like (N,) or float
-        Horizontal radii ``rho_n`` (the service slack of :data:`EPS` is added).
+        Horizontal radii ``rho_n`` (the final check's service slack is added).
 
     Returns
     -------
