@@ -368,3 +368,17 @@ def test_clusters_and_boundaries_agree_on_common_points():
         if p is not None:
             for ci, ri in zip(c, r):
                 assert Point(*p).distance(Point(*ci)) <= ri * (1 + 1e-9) + 1e-13
+
+
+def test_point_segment_distances_against_dense_sampling():
+    from dronemule.planning.geometry import point_segment_distances
+
+    rng = np.random.default_rng(11)
+    a = rng.uniform(-50, 50, (40, 2))
+    b = a + rng.uniform(-20, 20, (40, 2))
+    b[:3] = a[:3]  # zero-length segments
+    p = np.array([3.0, -7.0])
+    t = np.linspace(0.0, 1.0, 20001)
+    ref = np.array([np.min(np.hypot(*(ai + t[:, None] * (bi - ai) - p).T)) for ai, bi in zip(a, b)])
+    got = point_segment_distances(p, a, b)
+    assert np.all(got <= ref + 1e-12) and np.all(ref - got <= 1e-3)

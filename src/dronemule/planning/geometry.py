@@ -87,6 +87,21 @@ def seg_dist(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -
     return math.sqrt(seg_d2(ax, ay, bx, by, cx, cy))
 
 
+def point_segment_distances(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`seg_dist` from the point ``p`` to each segment ``a[i] b[i]`` (K, 2), as (K,)."""
+    a, b = (np.ascontiguousarray(v, dtype=np.float64).reshape(-1, 2) for v in (a, b))
+    q = np.asarray(p, dtype=np.float64).reshape(2)
+    out = np.empty(a.shape[0])
+    _seg_dists(float(q[0]), float(q[1]), a, b, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _seg_dists(px: float, py: float, a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    for i in range(a.shape[0]):
+        out[i] = seg_dist(a[i, 0], a[i, 1], b[i, 0], b[i, 1], px, py)
+
+
 @njit(cache=True, nogil=True)
 def _scale(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
     return max(max(abs(ax), abs(ay)), max(abs(bx), abs(by)), max(abs(cx), abs(cy)))

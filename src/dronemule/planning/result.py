@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from .geometry import polyline_length as path_length
 from .problem import Problem
-from .served import first_service, path_length
+from .served import first_service
 
 __all__ = ["Result", "SolveStats"]
 

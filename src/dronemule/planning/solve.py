@@ -24,14 +24,15 @@ from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
-from .clusters import cluster_in_order, expand
 from ..errors import InputError
+from .clusters import cluster_in_order, expand
+from .geometry import polyline_length as path_length
 from .ordering import tsp_order
 from .points_dp import cluster_candidates, layered_dp
 from .points_exact import solve_points
 from .problem import Problem
-from .served import first_service, path_length, prune_waypoints, simplify_path
 from .result import Result, SolveStats
+from .served import first_service, prune_waypoints, simplify_path
 from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
 
 if TYPE_CHECKING:  # the search (numba kernels) is imported only when ``best`` runs

@@ -36,6 +36,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ...errors import InputError
+from ...planning.geometry import point_segment_distances
 
 __all__ = ["FlightPlanSensor", "FlightPlan", "nearer_end", "ROLE_TAKEOFF", "ROLE_WAYPOINT",
            "ROLE_LAND", "ROLE_RETURN"]
@@ -464,15 +465,6 @@ def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return bool(np.hypot(*(a - b)) <= _SAME_M)
 
 
-def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distances from p to the segments a[i]-b[i]."""
-    ab = b - a
-    L2 = np.einsum("ij,ij->i", ab, ab)
-    t = np.where(L2 > 0, np.einsum("ij,ij->i", p - a, ab) / np.where(L2 > 0, L2, 1), 0.0)
-    q = a + np.clip(t, 0, 1)[:, None] * ab
-    return np.hypot(*(p - q).T)
-
-
 def _leg(s: Mapping[str, Any], j: int, path: np.ndarray, shift: int,
          centre: np.ndarray) -> int | None:
     """Index k of the leg path[k] -> path[k+1] that serves sensor j, or None."""
@@ -495,4 +487,4 @@ def _leg(s: Mapping[str, Any], j: int, path: np.ndarray, shift: int,
         return k
     at = s.get("served_at")
     p = _point(at, f"sensors[{j}].served_at") if at is not None else centre
-    return int(np.argmin(_seg_dist(p, path[:-1], path[1:])))
+    return int(np.argmin(point_segment_distances(p, path[:-1], path[1:])))
