@@ -1,7 +1,16 @@
 """dronemule: plan UAV data-collection flights over IoT sensors with communication ranges.
 
 The flight must come within each sensor's range (the close-enough TSP with disk
-neighbourhoods). From a sensors file to the files a ground-control station loads::
+neighbourhoods). From a sensors file to the files a ground-control station loads, exactly as
+``dronemule plan`` plans them (upload-aware: a collection schedule with holds)::
+
+    from dronemule import load_deployment, plan_mission, PlanOptions
+    dep = load_deployment("farm.geojson", range_m=600, altitude=60,
+                          start=(-38.15, 144.30), end=(-38.10, 144.42))
+    mission = plan_mission(dep, PlanOptions(method="best", seed=1, channels=1), time_limit=5)
+    mission.write("out/", formats="all")
+
+or step by step, with the paper's instant uploads (``--ideal-upload``)::
 
     from dronemule import load_deployment, solve, Mission, MaxRuntime
     dep = load_deployment("farm.geojson", range_m=600, altitude=60,
@@ -19,6 +28,7 @@ from .errors import DronemuleError, InfeasibleError, InputError
 from .io.cetsp import read_cetsp
 from .mission.deployment import Deployment, load_deployment
 from .mission.mission import Mission, UploadModel
+from .mission.planner import PlanOptions, plan_mission
 from .planning.problem import Problem
 from .planning.result import Result, SolveStats
 from .planning.solve import METHODS, solve, visiting_order
@@ -29,7 +39,8 @@ __version__ = "0.1.0"
 __all__ = [
     "Problem", "Result", "SolveStats", "solve", "METHODS", "visiting_order", "SearchParams",
     "MaxRuntime", "MaxIterations", "NoImprovement", "MultipleCriteria",
-    "load_deployment", "Deployment", "Mission", "UploadModel", "read_cetsp",
+    "load_deployment", "Deployment", "Mission", "UploadModel", "PlanOptions", "plan_mission",
+    "read_cetsp",
     "DronemuleError", "InputError", "InfeasibleError",
     "optimize_range", "range_planner", "reproduce",
 ]
