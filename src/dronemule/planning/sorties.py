@@ -79,6 +79,8 @@ __all__ = ["Sortie", "SortiePlan", "BoundSortie", "plan_sorties", "check_reachab
            "planning_radii", "required_energy", "OBJECTIVES"]
 
 OBJECTIVES = ("energy", "time")
+VRP_SHARE = 0.4
+"""Share of the search time the VRP start gets (up to three PyVRP runs) when it is used."""
 LIGHT_MARGIN = 2e-3
 """Share of the budget kept free when a sortie's hold is only estimated (fewer repairs)."""
 SCHEDULE_S_PER_SENSOR = 1.5e-3
@@ -1012,7 +1014,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     if use_vrp:
         from . import vrpstart
 
-        vrp_total = 0.4 * max(0.0, pl.left()) if timed else None
+        vrp_total = VRP_SHARE * max(0.0, pl.left()) if timed else None
         its = None if timed else max(300, 5 * int(max_iterations or 0))
         scale, vc, vkey = 1.0, None, None
         for share in (0.5, 0.3, 0.2):  # tighten the distance limit until the routes fit
