@@ -1011,6 +1011,8 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
 
     starts: list[tuple[str, Any]] = [("tour", spath)]
     use_vrp = improve and (vrp if vrp is not None else True)
+    if timed and VRP_SHARE * pl.left() < 1.0:   # PyVRP runs at least 0.5 s an attempt
+        use_vrp = False
     if use_vrp:
         from . import vrpstart
 
