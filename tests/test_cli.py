@@ -219,7 +219,8 @@ def test_ensure_a1_gives_every_sensor_its_upload_distance(tmp_path, capsys):
     f = write_csv(tmp_path / "d.csv", rows)
     # the paper's model (assumption A1 and its check): --ideal-upload
     base = ["plan", f, "--range", 2000, "--start", "0,10000", "--end", "20000,10000",
-            "--method", "exact", "--ideal-upload"]
+            "--method", "exact", "--ideal-upload",
+            "--battery-j", "1e9"]   # one flight (sorties: tests/test_sorties_cli.py)
     code, _, err = run(base + ["--output", tmp_path / "a"], capsys)
     plain = json.loads((tmp_path / "a" / "plan.json").read_text())
     assert code == 0 and plain["a1_flagged"] > 0 and "A1" in err
@@ -252,7 +253,8 @@ def test_ctrl_c_keeps_the_best_plan(tmp_path):
     out = tmp_path / "o"
     exe = Path(sys.executable).with_name("dronemule")
     p = subprocess.Popen([str(exe), "plan", str(f), "--range", "700", "--start", "0,10000",
-                          "--time-limit", "120", "--output", str(out)],
+                          "--time-limit", "120", "--output", str(out),
+                          "--battery-j", "1e9"],   # one flight (sorties: test_sorties_cli)
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = _time.monotonic() + 90
     line = ""

@@ -51,7 +51,8 @@ def test_geojson_plan_exports_all(tmp_path, capsys):
     out = tmp_path / "mission"
     code = main(["plan", str(f), "--range", "600", "--altitude", "60", "--start",
                  "-38.15,144.30", "--end", "-38.10,144.42", "--method", "exact",
-                 "--export", "all", "--output", str(out)])
+                 "--export", "all", "--output", str(out),
+                 "--battery-j", "1e9"])   # one flight (sorties: tests/test_sorties_cli.py)
     _, err = capsys.readouterr()
     assert code == 0, err
     for name in ("plan.json", "plan.png", "plan.plan", "plan.waypoints", "plan.kml",

@@ -81,6 +81,9 @@ def register(sub: Any) -> None:
                    help="take-off point altitude above mean sea level, for exports")
     p.add_argument("--firmware", choices=("ardupilot", "px4", "generic"), default="ardupilot",
                    help="autopilot named in the .plan export (default ardupilot)")
+    from .sorties import add_sortie_args
+
+    add_sortie_args(p)
     p.add_argument("--quiet", "-q", action="store_true", help="no progress line")
     p.set_defaults(func=run)
 
@@ -120,8 +123,10 @@ def stop_from_args(time_limit: float | None, max_iterations: int | None, n: int)
 def run(args: argparse.Namespace) -> int:
     """Run ``plan``; returns the exit code."""
     from ..mission.mission import Mission, check_exportable
+    from . import sorties as fleet_cli
 
     positive("time-limit", args.time_limit)
+    fleet_cli.check_sortie_args(args)
     positive("candidates", args.candidates)
     if args.max_iterations is not None and args.max_iterations < 0:
         raise InputError("--max-iterations must be >= 0", field="max-iterations")
@@ -136,6 +141,8 @@ def run(args: argparse.Namespace) -> int:
     scenario, upload = _a1_params(args)
     dep = load_from_args(args)
     check_exportable(dep, formats)
+    fleet = fleet_cli.fleet_from_args(args, dep, scenario, upload)
+    fleet_cli.check_reachable(fleet, dep.problem)   # exit 3 before anything is written
     out = prepare_output_dir(args.output)
     problem = dep.problem
     progress = None
@@ -150,16 +157,35 @@ def run(args: argparse.Namespace) -> int:
                                       data_bits=args.data_bits, ensure_a1=args.ensure_a1,
                                       home_amsl_m=args.home_amsl, firmware=args.firmware)
     else:
-        mission = _upload_aware(args, dep, scenario, upload, progress)
+        mission = _upload_aware(args, dep, scenario, upload, progress,
+                                over=lambda r: fleet.flight_energy(r.length)
+                                > OVER_MARGIN * fleet.budget_j)
+    split = None
+    if not isinstance(mission, Mission) or mission.energy_j()["total"] > fleet.budget_j:
+        single = mission if not isinstance(mission, Mission) else mission.result
+        deadline = _deadline(args.time_limit, args.max_iterations, problem.n)
+        left = None if deadline is None else max(0.05 * (args.time_limit or 10.0),
+                                                 deadline - time.perf_counter())
+        if single.interrupted:   # Ctrl-C: split the plan found so far, without a search
+            left = min(left if left is not None else INTERRUPTED_SPLIT_S, INTERRUPTED_SPLIT_S)
+        mission, split = fleet_cli.plan_split_mission(args, dep, scenario, fleet, single,
+                                                      left)
     if progress is not None:
         progress.close()
-    written = mission.write(out, formats)
+    title = None
+    if split is not None:
+        title = (f"{split.n_sorties} sorties, {len({s.uav for s in split.sorties})} UAV(s): "
+                 f"{split.total_energy_j / 1e3:,.1f} kJ, makespan {split.makespan_s:,.0f} s, "
+                 f"{problem.n} sensors")
+    written = mission.write(out, formats, title=title)
     res = mission.result
     if args.ideal_upload and mission.a1_flagged:
         warn(f"assumption A1: {mission.a1_flagged} of {problem.n} sensors are in range for "
              f"less than the {upload.need_m:.1f} m their upload needs (see 'a1' in plan.json; "
              f"drop --ideal-upload for a schedule with holds)")
-    if mission.schedule is not None:
+    if split is not None:
+        fleet_cli.summary(split, fleet)
+    elif mission.schedule is not None:
         tl, en = mission.schedule, mission.energy_j()
         sys.stderr.write(
             f"schedule: {tl.duration_s:,.1f} s flight ({tl.hold_total_s:,.1f} s of holds at "
@@ -172,6 +198,10 @@ def run(args: argparse.Namespace) -> int:
                  f"(uav.e_max_j = {scenario.uav.e_max_j:g} J)")
     msg = (f"{res.method}: {mission.length_m:,.2f} m through {len(res.path) - 2} waypoints, "
            f"{problem.n} sensors served; wrote {written[0]}, {written[1]}")
+    if split is not None:
+        msg = (f"{res.method}: {split.n_sorties} sorties, "
+               f"{sum(s.length_m for s in split.sorties):,.2f} m flown, {problem.n} sensors "
+               f"served; wrote {written[0]}, {written[1]}")
     exports = [w for w in written[2:] if w.name != "plan.html"]
     if exports:
         msg += ", " + ", ".join(str(w) for w in exports)
@@ -194,9 +224,19 @@ def _solve(args: argparse.Namespace, problem: Any, stop: Any, progress: Any) -> 
 MAX_SOLVES = 8
 
 
+#: seconds of the split after a Ctrl-C in the single plan's search
+INTERRUPTED_SPLIT_S = 1.0
+
+#: a first (A1-ideal) plan whose flight alone needs this share of the sortie budget goes to
+#: the split at once (the time of the other upload-aware candidates goes to the sorties)
+OVER_MARGIN = 1.05
+
+
 def _upload_aware(args: argparse.Namespace, dep: Any, scenario: Any, upload: Any,
-                  progress: Any) -> Any:
-    """Plan with a collection schedule: the Mission with its timeline set."""
+                  progress: Any, over: Any = None) -> Any:
+    """Plan with a collection schedule: the Mission with its timeline set; or, when
+    ``over(first_result)`` says the first plan of ``best`` is far over the battery budget,
+    that :class:`~dronemule.planning.result.Result` (the giant tour of the sorties)."""
     import dataclasses
 
     from ..mission.mission import Mission
@@ -234,7 +274,10 @@ def _upload_aware(args: argparse.Namespace, dep: Any, scenario: Any, upload: Any
         res = solve_fn(shrunk_problem(problem, tt, v, depth) if np.any(tt > 0) else problem)
         res = res.for_problem(problem)
         tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
-    elif args.method == "best" and not (first := solve_fn(problem)).interrupted:
+    elif args.method == "best" and not (first := solve_fn(problem)).interrupted and \
+            over is not None and over(first):
+        return first
+    elif args.method == "best" and not first.interrupted:
         more = MAX_SOLVES - 1
         if deadline is not None:   # fewer candidates when their overhead would eat the time
             left = deadline - time.perf_counter()

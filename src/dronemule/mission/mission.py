@@ -188,6 +188,14 @@ class Mission:
     sorties : tuple
         Extension point (issue 12): the flights of a split mission, each with ``to_dict()``;
         empty for a single flight, whose fields stay at the top level of ``plan.json``.
+        With sorties, :attr:`schedule` is their joined timeline and ``result.path`` their
+        joined path (:mod:`dronemule.mission.sortie_mission`).
+    sortie_totals : dict
+        Plan-level fields of a split mission (``n_sorties``, ``energy_j_total``,
+        ``makespan_s``, ``bases``, ``budget_j``, ...), written at the top of ``plan.json``.
+    sortie_check : dict
+        ``budget_j``, ``c_j_per_m``, ``c0_j`` and ``hover_power_w`` of the independent check
+        of the sorties (:func:`dronemule.mission.sortie_check.check_sorties`) before writing.
     """
 
     result: Result
@@ -201,6 +209,8 @@ class Mission:
     firmware: str = "ardupilot"
     schedule: Any = None
     sorties: tuple[Any, ...] = ()
+    sortie_totals: Mapping[str, Any] = field(default_factory=dict)
+    sortie_check: Mapping[str, float] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -309,6 +319,10 @@ class Mission:
         ``upload.speed_mps``, its hover power (``uav.p_hover_w``, default ``P(0)``) for holds."""
         from .timeline import mission_energy
 
+        if self.sorties:   # the sum of the sorties (c0 counts once per sortie)
+            e = [s.to_dict()["energy_j"] for s in self.sorties]
+            f, h = float(sum(x["flight"] for x in e)), float(sum(x["hover"] for x in e))
+            return {"flight": f, "hover": h, "total": f + h}
         uav = self.scenario.uav
         if uav.speed_mps != self.upload.speed_mps:
             uav = dataclasses.replace(uav, speed_kmh=3.6 * self.upload.speed_mps)
@@ -335,6 +349,11 @@ class Mission:
 
         d = self.to_dict() if doc is None else doc
         pr = self.problem
+        if self.sorties:
+            from .sortie_check import check_sorties_or_raise
+
+            check_sorties_or_raise(d, pr.centers, pr.radii, self.schedule.upload_s,
+                                   list(pr.ids), **dict(self.sortie_check))
         probs = check_plan_dict(dict(d), pr.centers, pr.radii, self.schedule.upload_s,
                                 list(pr.ids))
         if probs:
@@ -386,6 +405,7 @@ class Mission:
             doc.update(self.schedule.to_dict(list(self.problem.ids)))
             doc["energy_j"] = self.energy_j()
         if self.sorties:
+            doc.update(self.sortie_totals)
             doc["sorties"] = [s.to_dict() for s in self.sorties]
         return doc
 
@@ -451,11 +471,24 @@ class Mission:
         doc = self.to_dict()
         self.verify(doc)
         exports: list[Path] = []
-        if names:
+        plot_kw = self._plot_schedule()
+        if self.sorties:
+            from .sortie_mission import sortie_docs
+
+            subs = sortie_docs(doc, self.problem)
+            plot_kw.update(sorties=[(int(s["uav"]), np.asarray(s["path"], float))
+                                    for s in doc["sorties"]],
+                           bases=np.asarray(doc.get("bases") or [], float).reshape(-1, 2))
+            if names:
+                from .export.sorties import export_sorties
+
+                exports = export_sorties([(u, k, self.flight_plan(sd)) for u, k, sd in subs],
+                                         out, names)
+        elif names:
             exports = export_all(self.flight_plan(doc), out, names, stem="plan")
         written = [atomic_write_json(out / "plan.json", doc),
                    plot_plan(self.result, out / "plan.png", title=title,
-                             geographic=self.deployment.geographic, **self._plot_schedule())]
+                             geographic=self.deployment.geographic, **plot_kw)]
         written += exports
         if html:
             from ..plotting.html import write_plan_html

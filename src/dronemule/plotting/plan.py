@@ -10,6 +10,7 @@ Kept apart from solving; uses matplotlib's Agg canvas directly (no pyplot global
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -34,13 +35,16 @@ def _nice_length(span: float) -> float:
 
 def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
               geographic: bool = False, dpi: int = 130, holds_s: ArrayLike | None = None,
-              upload_start_s: ArrayLike | None = None) -> Path:
+              upload_start_s: ArrayLike | None = None,
+              sorties: Sequence[tuple[int, np.ndarray]] | None = None,
+              bases: ArrayLike | None = None) -> Path:
     """Draw the plan and write it as a PNG (atomically).
 
     With ``geographic`` the axes are metres of the local projection and the map gets a scale
     bar and a north arrow (grid north of the projection). ``holds_s`` (one per vertex of
     ``result.path``) marks the holds, ``upload_start_s`` (one per sensor) colours the sensors
-    by the time their upload starts.
+    by the time their upload starts. ``sorties`` (``(uav, path)`` per sortie, issue 12) draws
+    each sortie instead of ``result.path``, coloured per UAV, and ``bases`` marks the bases.
     """
     pr = result.problem
     fig = Figure(figsize=(7.5, 7.0))
@@ -69,8 +73,29 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
             ax.scatter(c[~served, 0], c[~served, 1], s=ms * 2, c="red", marker="x", zorder=4,
                        label="not reached")
     p = result.path
-    ax.plot(p[:, 0], p[:, 1], "-", color="tab:orange", lw=1.4, zorder=5, label="flight path")
-    if len(p) > 2:
+    if sorties:
+        cmap = ["tab:orange", "tab:purple", "tab:cyan", "tab:brown", "tab:pink", "tab:olive",
+                "tab:gray", "tab:blue"]
+        uavs = sorted({int(u) for u, _ in sorties})
+        labelled: set[int] = set()
+        for u, sp in sorties:
+            sp = np.asarray(sp, float)
+            col = cmap[uavs.index(int(u)) % len(cmap)]
+            lab = None if int(u) in labelled else (f"UAV {u}" if len(uavs) > 1
+                                                   else "sorties")
+            labelled.add(int(u))
+            ax.plot(sp[:, 0], sp[:, 1], "-", color=col, lw=1.3, zorder=5, label=lab)
+        p_draw = np.vstack([np.asarray(sp, float) for _, sp in sorties])
+    else:
+        ax.plot(p[:, 0], p[:, 1], "-", color="tab:orange", lw=1.4, zorder=5,
+                label="flight path")
+        p_draw = p
+    if sorties:
+        inner = np.vstack([np.asarray(sp, float)[1:-1] for _, sp in sorties])
+        if len(inner):
+            ax.scatter(inner[:, 0], inner[:, 1], s=10 if len(inner) < 500 else 2, c="w",
+                       edgecolors="k", linewidths=0.4, zorder=6, label="waypoint")
+    elif len(p) > 2:
         ax.scatter(p[1:-1, 0], p[1:-1, 1], s=14 if len(p) < 500 else 2, c="tab:orange",
                    edgecolors="k", linewidths=0.4, zorder=6, label="waypoint")
     if holds_s is not None and len(p):
@@ -84,12 +109,16 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
             j = int(on[np.argmax(h[on])])
             ax.annotate(f"{hmax:.1f} s", xy=(p[j, 0], p[j, 1]), xytext=(6, 6),
                         textcoords="offset points", fontsize=7, color="tab:red", zorder=8)
+    if bases is not None and len(np.asarray(bases)):
+        b = np.asarray(bases, float).reshape(-1, 2)
+        ax.scatter(b[:, 0], b[:, 1], marker="P", s=110, c="gold", edgecolors="k", zorder=7,
+                   label="base")
     ax.scatter([pr.start[0]], [pr.start[1]], marker="^", s=90, c="tab:green", edgecolors="k",
                zorder=7, label="start")
-    if not pr.closed:
+    if not pr.closed and not sorties:
         ax.scatter([pr.end[0]], [pr.end[1]], marker="s", s=70, c="tab:red", edgecolors="k",
                    zorder=7, label="end")
-    pts = np.vstack([c - r[:, None], c + r[:, None], p]) if pr.n else p
+    pts = np.vstack([c - r[:, None], c + r[:, None], p_draw]) if pr.n else p_draw
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     pad = 0.04 * max(float((hi - lo).max()), 1.0)
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
