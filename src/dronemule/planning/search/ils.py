@@ -3,6 +3,9 @@
 Outline
 -------
 1. Preprocess: drop the disks served at start/end and the disks that contain another disk.
+   Large, heavily overlapping instances (gate in :class:`SearchParams`) are first reduced to
+   proxy disks (:mod:`.reduce`); the search runs on them for ``reduce_share`` of the time and
+   its tour, which serves every original disk, is the start of the search on the original.
 2. Start: a TSP tour of the disk centres (Hilbert curve, then the 2-opt + Or-opt of the TSP
    backend, :func:`..ordering.improve_order`), points moved to the
    exact reflection points (Gauss-Seidel), non-turning waypoints dropped, missed disks
@@ -23,6 +26,7 @@ from __future__ import annotations
 
 import math
 import time
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
@@ -35,6 +39,7 @@ from ..stop import StoppingCriterion
 from . import localsearch as ls
 from .construct import essential_disks, hilbert_order, knn_lists
 from .coverage import build_grid, uncovered_disks
+from .reduce import Reduction, gate, reduce_disks, unfold
 from ..geometry import path_length, polyline_length, reflection_point
 
 
@@ -62,6 +67,11 @@ class SearchParams:
     free_ls_prob: float = 0.25    # share of iterations whose local search may drop disks (repaired after)
     safe_moves: bool = True       # local-search moves must keep every disk served
     point_tol: float = 1e-6       # Gauss-Seidel stops when no point moves more (x scale)
+    reduce: bool = True           # search a proxy reduction first (:mod:`.reduce`) when gated:
+    reduce_min_disks: int = 2000  # ... more essential disks than this and centres in, on average,
+    reduce_min_overlap: float = 1.0  # ... at least this many other disks
+    reduce_ratio: float = 0.7     # a proxy keeps >= this fraction of its smallest member radius
+    reduce_share: float = 0.25    # share of the time left given to the reduced instance
 
 
 @dataclass(frozen=True)
@@ -327,10 +337,25 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     best = _State(K, K, ctx.start, ctx.end)
     cand = _State(K, K, ctx.start, ctx.end)
     init_wp = None  # (waypoints, original order, length) of the caller's order
+    red = sub = None
+    if params.reduce and gate(ctx.ce, ctx.re, params.reduce_min_disks, params.reduce_min_overlap):
+        red = reduce_disks(ctx.ce, ctx.re, params.reduce_ratio)
+    reduced = False
     try:
-        if initial_order is not None and len(initial_order):
+        # (when reduced, the caller's order is not re-solved here: ``solve`` keeps ``exact``
+        # whenever it is shorter, and the set-up time goes to the reduced search instead)
+        if red is None and initial_order is not None and len(initial_order):
             init_wp = _initial_from_order(problem, ctx, initial_order)
-        if K > 0:
+        if red is not None:
+            t_sub = time.perf_counter() - t0
+            sub = _reduced_search(problem, ctx, red, stop, seed, progress, params)
+            interrupted = sub.interrupted
+            it += sub.iterations
+            history.extend((t_sub + t, L) for t, L in sub.history)
+            reduced = _load_unfolded(ctx, best, red, sub)
+            if interrupted:
+                raise KeyboardInterrupt
+        if K > 0 and not reduced:
             order = _centre_tour(ctx)
             best.m = 0
             ctx.load_order(best, order, params.sweeps * 4)
@@ -366,6 +391,10 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         t_left = stop.remaining()
         # time kept for the final polish (it grows with the number of disks)
         reserve = min(0.05 * t_left, 0.01 * t_left + 1e-4 * K) if math.isfinite(t_left) else 0.0
+        if reduced and math.isfinite(t_left):
+            # the polish on the original disks pays after a reduction (members are larger
+            # than their proxies): keep its full time (about 1e-4 s per disk)
+            reserve = min(t_left, 0.01 * t_left + _POLISH_S * K)
         while K > 0 and not stop(best_len) and not (reserve and stop.remaining() < reserve):
             if len(pop) < npop:
                 # another trajectory from a random-insertion construction (counts as an iteration)
@@ -441,6 +470,10 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         interrupted = True
     wp = best.P[1: best.m + 1].copy()
     order = ctx.E[best.seq[1: best.m + 1]] if best.m else np.zeros(0, np.int64)
+    if red is not None and sub is not None and not reduced and sub.waypoints.shape[0]:
+        # interrupted before the unfolded start was loaded: the reduced tour serves them all
+        wp = np.array(sub.waypoints, float)
+        order = ctx.E[unfold(red, sub.waypoints, sub.order, ctx.ce, ctx.re)]
     wp, order = _finalise(problem, ctx, wp, order)
     length = polyline_length(np.vstack([problem.start[None], wp, problem.end[None]]))
     if init_wp is not None and init_wp[2] < length:
@@ -451,6 +484,65 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         history.append((secs, length))
     return SearchResult(waypoints=wp, order=np.asarray(order, np.int64), length=float(length),
                         iterations=it, seconds=secs, history=history, interrupted=interrupted)
+
+
+#: seconds per essential disk kept for the final polish after a reduction (measured: 0.55 s
+#: at 15k disks on the loaded 2-core machine)
+_POLISH_S = 1e-4
+
+
+class _Share:
+    """The outer criterion, cut at ``seconds`` from now (the reduced search's budget)."""
+
+    def __init__(self, outer: StoppingCriterion, seconds: float):
+        """Stop with ``outer`` or after ``seconds`` (inf: only with ``outer``)."""
+        self.outer = outer
+        self.deadline = time.perf_counter() + seconds
+
+    def start(self) -> None:
+        """The outer clock is already running."""
+        self.outer.start()
+
+    def remaining(self) -> float:
+        """Time left: the outer one, at most up to the deadline."""
+        return min(self.outer.remaining(), max(0.0, self.deadline - time.perf_counter()))
+
+    def __call__(self, best_length: float) -> bool:
+        return bool(self.outer(best_length)) or time.perf_counter() >= self.deadline
+
+
+def _reduced_search(problem: Problem, ctx: _Ctx, red: Reduction, stop: StoppingCriterion,
+                    seed: int, progress: Callable[[float, float, int], None] | None,
+                    params: SearchParams) -> SearchResult:
+    """The search on the proxy disks, for ``reduce_share`` of the time left."""
+    sub = Problem(red.centers, red.radii, ctx.start, ctx.end, closed=problem.closed)
+    left = stop.remaining()
+    share = (params.reduce_share * max(0.0, left - 2 * _POLISH_S * ctx.K)
+             if math.isfinite(left) else math.inf)
+    return search(sub, _Share(stop, share), seed=seed, progress=progress,
+                  params=dataclasses.replace(params, reduce=False))
+
+
+def _load_unfolded(ctx: _Ctx, s: _State, red: Reduction, sub: SearchResult) -> bool:
+    """Make s the reduced search's tour, each waypoint turning at its tightest member disk;
+    True when s then serves every essential disk (after a repair if needed)."""
+    m = int(sub.waypoints.shape[0])
+    if m == 0 or m > s.P.shape[0] - 2:
+        return False
+    seq = unfold(red, sub.waypoints, sub.order, ctx.ce, ctx.re)
+    if np.unique(seq).size != m:
+        return False
+    s.m = m
+    s.P[0] = ctx.start
+    s.P[1: m + 1] = sub.waypoints
+    s.P[m + 1] = ctx.end
+    s.seq[:] = -1
+    s.seq[1: m + 1] = seq
+    s.pos[:] = -1
+    ls.set_pos(s.seq, m, s.pos)
+    if not ctx.feasible(s):
+        ctx.repair(s)
+    return ctx.feasible(s)
 
 
 def _initial_from_order(problem: Problem, ctx: _Ctx,

@@ -1,0 +1,143 @@
+"""Tests of the proxy reduction for heavy overlap (planning/search/reduce.py) and its gate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dronemule.planning.search.ils as ils
+from dronemule.planning.problem import Problem
+from dronemule.planning.search import SearchParams, search
+from dronemule.planning.search.reduce import gate, overlap_degree, reduce_disks
+from dronemule.planning.served import first_service
+from dronemule.planning.solve import solve
+from dronemule.planning.stop import MaxIterations
+
+
+def _overlapping(n: int, seed: int) -> Problem:
+    """n disks in [-1, 1]^2 with radii U(0.06, 0.1): each centre lies in ~4 other disks."""
+    rng = np.random.RandomState(seed)
+    c = rng.uniform(-1, 1, (n, 2))
+    r = rng.uniform(0.06, 0.1, n)
+    return Problem.from_points(c, r, start=(-1.2, -1.2))
+
+
+def _sparse(n: int, seed: int) -> Problem:
+    """n disks in a square of side 100 sqrt(n) with radii U(5, 30): little overlap, like the
+    shared CETSP instances."""
+    rng = np.random.RandomState(seed)
+    side = 100.0 * np.sqrt(n)
+    c = rng.uniform(0, side, (n, 2))
+    r = rng.uniform(5, 30, n)
+    return Problem.from_points(c, r, start=(0.0, 0.0))
+
+
+def _seg_dist(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distances of the points c to the segment ab (plain numpy)."""
+    ab = b - a
+    l2 = float(ab @ ab)
+    if l2 == 0.0:
+        return np.hypot(*(c - a).T)
+    t = np.clip(((c - a) @ ab) / l2, 0.0, 1.0)
+    return np.hypot(*(c - (a + t[:, None] * ab)).T)
+
+
+def _serves_all(path: np.ndarray, c: np.ndarray, r: np.ndarray) -> bool:
+    """Every disk within reach of some segment (numpy, independent of the package)."""
+    d = np.full(r.size, np.inf)
+    for k in range(path.shape[0] - 1):
+        d = np.minimum(d, _seg_dist(path[k], path[k + 1], c))
+    return bool(np.all(d <= r * (1 + 1e-9)))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_proxies_inside_every_member_and_a_partition(seed):
+    p = _overlapping(1500, seed)
+    c, r = p.centers, p.radii
+    red = reduce_disks(c, r, 0.5)
+    assert red.size < 0.8 * p.n  # heavy overlap: a real reduction
+    assert np.array_equal(np.sort(red.members), np.arange(p.n))  # each disk in one proxy
+    for q in range(red.size):
+        mem = red.members_of(q)
+        d = np.hypot(*(c[mem] - red.centers[q]).T)
+        # the farthest point of the proxy from each member centre is inside that member
+        assert np.all(d + red.radii[q] <= r[mem]), q
+        if mem.size > 1:
+            # ... and the proxy keeps the minimum radius ratio
+            assert red.radii[q] >= 0.5 * r[mem].min() * (1 - 1e-6)
+
+
+def test_min_ratio_trades_size_for_room():
+    p = _overlapping(1200, 3)
+    sizes = [reduce_disks(p.centers, p.radii, m).size for m in (0.0, 0.5, 0.9)]
+    assert sizes[0] < sizes[1] < sizes[2] <= p.n
+
+
+def test_tour_of_reduced_instance_serves_the_original():
+    p = _overlapping(1500, 4)
+    red = reduce_disks(p.centers, p.radii, 0.7)
+    q = Problem(red.centers, red.radii, p.start, p.end, closed=True)
+    res = solve(q, "exact")
+    path = np.asarray(res.path)
+    seg, _ = first_service(path, p.centers, p.radii)
+    assert np.all(seg >= 0)
+    assert _serves_all(path, p.centers, p.radii)
+
+
+@pytest.mark.parametrize("n,seed", [(100, 0), (500, 1), (1000, 2), (2000, 3)])
+def test_gate_off_for_small_instances_with_little_overlap(n, seed):
+    p = _sparse(n, seed)
+    assert overlap_degree(p.centers, p.radii) < 1.0
+    prm = SearchParams()
+    assert not gate(p.centers, p.radii, prm.reduce_min_disks, prm.reduce_min_overlap)
+
+
+def test_gate_needs_both_size_and_overlap():
+    prm = SearchParams()
+    small = _overlapping(1500, 5)  # heavy overlap but below the size threshold
+    assert overlap_degree(small.centers, small.radii) >= prm.reduce_min_overlap
+    assert not gate(small.centers, small.radii, prm.reduce_min_disks, prm.reduce_min_overlap)
+    big = _overlapping(2500, 5)
+    assert gate(big.centers, big.radii, prm.reduce_min_disks, prm.reduce_min_overlap)
+    sparse = _sparse(2500, 5)
+    assert not gate(sparse.centers, sparse.radii, prm.reduce_min_disks, prm.reduce_min_overlap)
+
+
+def _gated_params() -> SearchParams:
+    """The reduction on from 400 essential disks (small instances keep the test fast)."""
+    return SearchParams(reduce_min_disks=400)
+
+
+def test_gated_search_is_feasible_and_never_longer_than_exact(monkeypatch):
+    calls = []
+    orig = ils.reduce_disks
+
+    def spy(*a, **k):
+        out = orig(*a, **k)
+        calls.append(out.size)
+        return out
+
+    monkeypatch.setattr(ils, "reduce_disks", spy)
+    p = _overlapping(900, 6)
+    exact = solve(p, "exact")
+    res = solve(p, "best", stop=MaxIterations(60), seed=0, params=_gated_params())
+    assert calls and calls[0] < p.n  # the reduction did run
+    path = np.asarray(res.path)
+    assert _serves_all(path, p.centers, p.radii)
+    seg, _ = first_service(path, p.centers, p.radii)
+    assert np.all(seg >= 0)
+    assert res.length <= exact.length + 1e-9 * exact.length
+    # the search itself (before solve's fallback) returns a feasible tour too
+    sr = search(p, MaxIterations(30), seed=1, params=_gated_params())
+    w = np.vstack([p.start, sr.waypoints, p.end])
+    assert _serves_all(w, p.centers, p.radii)
+    assert np.isclose(sr.length, np.sum(np.hypot(*np.diff(w, axis=0).T)))
+
+
+def test_gated_search_is_deterministic_with_seed_and_max_iterations():
+    p = _overlapping(900, 7)
+    a = search(p, MaxIterations(40), seed=3, params=_gated_params())
+    b = search(p, MaxIterations(40), seed=3, params=_gated_params())
+    assert a.iterations == b.iterations
+    assert np.array_equal(a.waypoints, b.waypoints)
+    assert np.array_equal(a.order, b.order)
