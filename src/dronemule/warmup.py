@@ -30,6 +30,10 @@ def warm_up() -> float:
                 solve(pr, method, stop=MaxIterations(30), tsp_backend=backend)
     big = rng.uniform(0, 1000, (400, 2))
     solve(Problem.from_points(big, 15.0, (0.0, 0.0), None), "best", stop=MaxIterations(20))
+    # the proxy reduction of heavy overlap (gated off at this size unless forced)
+    from .planning.search import SearchParams
+    solve(Problem.from_points(big, 40.0, (0.0, 0.0), None), "best", stop=MaxIterations(5),
+          params=SearchParams(reduce_min_disks=0, reduce_min_overlap=0.0))
     # the upload kernels: time in range (A1) and the collection schedule with holds
     from .energy.upload import a1_check
     from .mission.timeline import schedule

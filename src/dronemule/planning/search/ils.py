@@ -3,9 +3,11 @@
 Outline
 -------
 1. Preprocess: drop the disks served at start/end and the disks that contain another disk.
-   Large, heavily overlapping instances (gate in :class:`SearchParams`) are first reduced to
-   proxy disks (:mod:`.reduce`); the search runs on them for ``reduce_share`` of the time and
-   its tour, which serves every original disk, is the start of the search on the original.
+   Large, heavily overlapping instances (gate: more than ``reduce_min_disks`` essential disks
+   whose centres lie on average in >= ``reduce_min_overlap`` other disks) are instead reduced
+   to proxy disks (:mod:`.reduce`, several proxy radius ratios within ``reduce_share`` of the
+   time); each reduced start tour serves every original disk, is unfolded onto the original
+   disks and polished there, and the shortest is the start of step 3 (step 2 is skipped).
 2. Start: a TSP tour of the disk centres (Hilbert curve, then the 2-opt + Or-opt of the TSP
    backend, :func:`..ordering.improve_order`), points moved to the
    exact reflection points (Gauss-Seidel), non-turning waypoints dropped, missed disks
@@ -71,7 +73,8 @@ class SearchParams:
     reduce_min_disks: int = 2000  # ... more essential disks than this and centres in, on average,
     reduce_min_overlap: float = 1.0  # ... at least this many other disks
     reduce_ratio: float = 0.7     # a proxy keeps >= this fraction of its smallest member radius
-    reduce_share: float = 0.25    # share of the time left given to the reduced instance
+    reduce_share: float = 0.7     # share of the time left for the reduced starts ...
+    reduce_starts: int = 24       # ... at most this many (proxy radius ratios differ)
 
 
 @dataclass(frozen=True)
@@ -337,22 +340,21 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     best = _State(K, K, ctx.start, ctx.end)
     cand = _State(K, K, ctx.start, ctx.end)
     init_wp = None  # (waypoints, original order, length) of the caller's order
-    red = sub = None
-    if params.reduce and gate(ctx.ce, ctx.re, params.reduce_min_disks, params.reduce_min_overlap):
-        red = reduce_disks(ctx.ce, ctx.re, params.reduce_ratio)
+    gated = bool(params.reduce and gate(ctx.ce, ctx.re, params.reduce_min_disks,
+                                        params.reduce_min_overlap))
     reduced = False
+    fallback = None  # a reduced tour not loaded (it serves every disk all the same)
     try:
         # (when reduced, the caller's order is not re-solved here: ``solve`` keeps ``exact``
-        # whenever it is shorter, and the set-up time goes to the reduced search instead)
-        if red is None and initial_order is not None and len(initial_order):
+        # whenever it is shorter, and the set-up time goes to the reduced starts instead)
+        if not gated and initial_order is not None and len(initial_order):
             init_wp = _initial_from_order(problem, ctx, initial_order)
-        if red is not None:
-            t_sub = time.perf_counter() - t0
-            sub = _reduced_search(problem, ctx, red, stop, seed, progress, params)
-            interrupted = sub.interrupted
-            it += sub.iterations
-            history.extend((t_sub + t, L) for t, L in sub.history)
-            reduced = _load_unfolded(ctx, best, red, sub)
+        if gated:
+            n_it, interrupted, reduced, fallback = _reduced_starts(problem, ctx, best, stop,
+                                                                   seed, params)
+            it += n_it
+            if reduced:
+                history.append((time.perf_counter() - t0, best.length()))
             if interrupted:
                 raise KeyboardInterrupt
         if K > 0 and not reduced:
@@ -393,7 +395,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         reserve = min(0.05 * t_left, 0.01 * t_left + 1e-4 * K) if math.isfinite(t_left) else 0.0
         if reduced and math.isfinite(t_left):
             # the polish on the original disks pays after a reduction (members are larger
-            # than their proxies): keep its full time (about 1e-4 s per disk)
+            # than their proxies): keep its full time
             reserve = min(t_left, 0.01 * t_left + _POLISH_S * K)
         while K > 0 and not stop(best_len) and not (reserve and stop.remaining() < reserve):
             if len(pop) < npop:
@@ -470,8 +472,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         interrupted = True
     wp = best.P[1: best.m + 1].copy()
     order = ctx.E[best.seq[1: best.m + 1]] if best.m else np.zeros(0, np.int64)
-    if red is not None and sub is not None and not reduced and sub.waypoints.shape[0]:
-        # interrupted before the unfolded start was loaded: the reduced tour serves them all
+    if fallback is not None and not reduced:
+        # no unfolded start was loaded (interrupted): the reduced tour serves every disk
+        red, sub = fallback
         wp = np.array(sub.waypoints, float)
         order = ctx.E[unfold(red, sub.waypoints, sub.order, ctx.ce, ctx.re)]
     wp, order = _finalise(problem, ctx, wp, order)
@@ -486,9 +489,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
                         iterations=it, seconds=secs, history=history, interrupted=interrupted)
 
 
-#: seconds per essential disk kept for the final polish after a reduction (measured: 0.55 s
-#: at 15k disks on the loaded 2-core machine)
-_POLISH_S = 1e-4
+#: seconds per essential disk kept for the final polish after a reduction (each start is
+#: polished already, so the last one is short: 0.2-0.3 s at 15k disks on the 2-core machine)
+_POLISH_S = 3e-5
 
 
 class _Share:
@@ -511,16 +514,55 @@ class _Share:
         return bool(self.outer(best_length)) or time.perf_counter() >= self.deadline
 
 
-def _reduced_search(problem: Problem, ctx: _Ctx, red: Reduction, stop: StoppingCriterion,
-                    seed: int, progress: Callable[[float, float, int], None] | None,
-                    params: SearchParams) -> SearchResult:
-    """The search on the proxy disks, for ``reduce_share`` of the time left."""
-    sub = Problem(red.centers, red.radii, ctx.start, ctx.end, closed=problem.closed)
+def _start_ratio(first: float, k: int) -> float:
+    """The proxy radius ratio of the k-th reduced start: ``first``, then a deterministic
+    low-discrepancy walk over [0.45, 0.8] (the start tours differ a lot between ratios)."""
+    if k == 0:
+        return first
+    return 0.45 + 0.35 * ((k * 0.6180339887498949) % 1.0)
+
+
+def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCriterion,
+                    seed: int, params: SearchParams
+                    ) -> tuple[int, bool, bool, tuple[Reduction, SearchResult] | None]:
+    """Start tours from proxy reductions, each unfolded onto the original disks and polished
+    there; the shortest goes into ``best``. Up to ``reduce_starts`` of them within
+    ``reduce_share`` of the time left (at least one; each calls ``stop`` once, so a
+    MaxIterations budget gives the same starts every run).
+
+    Returns (iterations, interrupted, loaded, a reduced tour kept for the case none loaded).
+    """
     left = stop.remaining()
-    share = (params.reduce_share * max(0.0, left - 2 * _POLISH_S * ctx.K)
-             if math.isfinite(left) else math.inf)
-    return search(sub, _Share(stop, share), seed=seed, progress=progress,
-                  params=dataclasses.replace(params, reduce=False))
+    budget = (params.reduce_share * left - _POLISH_S * ctx.K) if math.isfinite(left) else math.inf
+    deadline = time.perf_counter() + budget
+    sub_params = dataclasses.replace(params, reduce=False)
+    tmp = _State(ctx.K, ctx.K, ctx.start, ctx.end)
+    best_len = math.inf
+    its = 0
+    fallback = None
+    interrupted = False
+    try:
+        for k in range(max(1, params.reduce_starts)):
+            if k > 0 and (stop(best_len) or time.perf_counter() >= deadline):
+                break
+            red = reduce_disks(ctx.ce, ctx.re, _start_ratio(params.reduce_ratio, k))
+            sp = Problem(red.centers, red.radii, ctx.start, ctx.end, closed=problem.closed)
+            # the construction of the search on the proxies only (its loop stops at once)
+            sub = search(sp, _Share(stop, 0.0), seed=seed + k, params=sub_params)
+            its += sub.iterations + 1
+            interrupted = sub.interrupted
+            if _load_unfolded(ctx, tmp, red, sub):
+                _exact_polish(ctx, tmp, params.final_sweeps)
+                if tmp.length() < best_len:
+                    best.copy_from(tmp)
+                    best_len = tmp.length()
+            elif fallback is None:
+                fallback = (red, sub)
+            if interrupted:
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    return its, interrupted, math.isfinite(best_len), fallback
 
 
 def _load_unfolded(ctx: _Ctx, s: _State, red: Reduction, sub: SearchResult) -> bool:
