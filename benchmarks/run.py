@@ -1,6 +1,7 @@
 """``make bench``: run every benchmark and assemble docs/benchmarks.md from docs/bench/*.md.
 
-    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,upload] [--time-limit 60]
+    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,upload,sorties]
+        [--time-limit 60]
 
 Each ``benchmarks/bench_NAME.py`` writes its own section ``docs/bench/NAME.md``; a benchmark
 that needs the shared CETSP instances skips cleanly when ``../shared/cetsp`` is absent.
@@ -15,7 +16,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ("points", "methods", "cetsp", "scale", "upload")
+ORDER = ("points", "methods", "cetsp", "scale", "upload", "sorties")
 
 
 def main() -> int:
@@ -33,6 +34,8 @@ def main() -> int:
         cmd = [sys.executable, str(script)]
         if name == "cetsp":
             cmd += ["--time-limit", str(args.time_limit)]
+        if name == "sorties":   # N = 200 only (about 9 min); the N = 1,000 rows take 15 min
+            cmd += ["--quick"]
         print(f"== {name}: {' '.join(cmd)}", flush=True)
         t = time.perf_counter()
         rc = subprocess.call(cmd, cwd=ROOT)

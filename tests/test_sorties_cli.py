@@ -13,8 +13,10 @@ small battery) so that several sorties are needed and each run takes a few secon
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -131,10 +133,10 @@ def check_fleet(doc, swap):
     by = {}
     for s in doc["sorties"]:
         by.setdefault(s["uav"], []).append(s)
-    for u, ss in by.items():
+    for ss in by.values():
         ss.sort(key=lambda s: s["index"])
         assert [s["index"] for s in ss] == list(range(1, len(ss) + 1))
-        for a, b in zip(ss, ss[1:]):
+        for a, b in itertools.pairwise(ss):
             assert b["t_takeoff_s"] >= a["t_takeoff_s"] + a["duration_s"] + swap - 1e-6
             assert np.allclose(a["path"][-1], b["path"][0])
     return by
@@ -146,8 +148,8 @@ BASE = ["--range", RANGE, "--max-iterations", 30, "--battery-j", BATTERY, "-q"]
 # --------------------------------------------------------------------------- tests
 def test_one_uav_one_base_splits_into_checked_sorties(tmp_path, capsys):
     f, pts = deployment(tmp_path)
-    code, out, err = run(["plan", f, "--start", "4000,4000", "--scenario", scenario(tmp_path),
-                          *BASE, "--output", tmp_path / "o"], capsys)
+    code, _, err = run(["plan", f, "--start", "4000,4000", "--scenario", scenario(tmp_path),
+                        *BASE, "--output", tmp_path / "o"], capsys)
     assert code == 0, err
     doc = json.loads((tmp_path / "o" / "plan.json").read_text())
     budget = BATTERY * (1 - RESERVE)
@@ -204,8 +206,7 @@ def test_unreachable_sensor_exits_3_naming_it(tmp_path, capsys):
     assert len(lines) == 1 and lines[0].startswith("error:") and "far-away" in lines[0]
     # the energy it needs (a round trip of about 2 x 35.7 km) and the budget are named
     need = C_J_PER_M * 2 * (36_000 - RANGE) - C0_J
-    nums = [float(x.replace(",", "")) for x in
-            __import__("re").findall(r"(\d[\d,]*) J", lines[0])]
+    nums = [float(x.replace(",", "")) for x in re.findall(r"(\d[\d,]*) J", lines[0])]
     assert any(abs(x - need) < 0.02 * need for x in nums)
     assert any(abs(x - BATTERY * (1 - RESERVE)) < 1 for x in nums)
     assert not out.exists() or not any(out.iterdir())
@@ -337,3 +338,42 @@ def test_bad_options_exit_2(tmp_path, capsys, extra, field):
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error:") and field in lines[0]
     assert not (out / "plan.json").exists()
+
+
+def test_web_offers_the_options_and_serves_sortie_files(tmp_path):
+    """GET /api/options lists the new options; a sorties plan offers its per-sortie files
+    (and only names of the fixed pattern); --bases cannot name a server file."""
+    from browser import wait_for
+    from starlette.testclient import TestClient
+
+    from dronemule.web.app import create_app
+
+    g = tmp_path / "farm.geojson"
+    _geojson(g)
+    with TestClient(create_app(jobs=1, allowed_hosts=None)) as c:
+        names = {o["name"] for o in c.get("/api/options").json()["plan"]}
+        assert {"battery_j", "reserve", "bases", "uavs", "swap_s", "objective"} <= names
+        fields = {"range": RANGE, "altitude": 40, "start": "-38.15,144.36",
+                  "bases": "-38.15,144.36;-38.14,144.37", "uavs": 2, "max_iterations": 30,
+                  "battery_j": 80_000}
+        bad = c.post("/api/plans", files={"sensors": ("farm.geojson", g.read_bytes())},
+                     data={**{k: str(v) for k, v in fields.items()}, "bases": str(g)})
+        assert bad.status_code == 400 and "bases" in bad.json()["error"]
+        r = c.post("/api/plans", files={"sensors": ("farm.geojson", g.read_bytes())},
+                   data={k: str(v) for k, v in fields.items()})
+        assert r.status_code == 202, r.text
+        url = f"/api/plans/{r.json()['id']}"
+        body = wait_for(lambda: (b := c.get(url).json())["status"] in
+                        ("done", "failed", "stopped") and b, 120, "the plan", step=0.2)
+        assert body["status"] == "done", body
+        stems = [f"plan_u{s['uav']}_s{s['index']}" for s in body["plan"]["sorties"]]
+        assert len(stems) >= 2
+        for stem in stems:
+            for suffix in (".plan", ".waypoints"):
+                assert stem + suffix in body["files"]
+                got = c.get(f"{url}/files/{stem}{suffix}")
+                assert got.status_code == 200 and len(got.content) > 0
+        assert json.loads(c.get(f"{url}/files/{stems[0]}.plan").content)["fileType"] == "Plan"
+        for name in ("plan_u1_s1.json", "plan_u1_s99.plan", "plan_u1_s1.plan.bak",
+                     "..%2Fplan_u1_s1.plan", "plan_ux_s1.plan"):
+            assert c.get(f"{url}/files/{name}").status_code == 404, name

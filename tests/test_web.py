@@ -196,7 +196,9 @@ def test_api_crashed_worker_is_500_and_server_keeps_serving(client, tmp_path, mo
 
 def test_api_queue_and_stop_before_start(client, tmp_path):
     f = _metric(tmp_path / "m.csv", n=40, span=20000)
-    first = _post(client, "/api/plans", f, range=900, start="0,0", time_limit=60).json()["id"]
+    # battery_j: one flight (sorties: tests/test_sorties_cli.py)
+    first = _post(client, "/api/plans", f, range=900, start="0,0", time_limit=60,
+                  battery_j=1e9).json()["id"]
     second = _post(client, "/api/plans", f, range=900, start="0,0", method="exact").json()["id"]
     wait_for(lambda: client.get(f"/api/plans/{first}").json()["status"] == "running", 60,
              "the first job to run")
@@ -278,6 +280,10 @@ def _page(d, url, sensors: Path, **fields):
              "the options")
     d.find_element("id", "sensors").send_keys(str(sensors))
     for k, v in fields.items():
+        if not d.find_elements("id", f"f-{k}"):   # under "More options" (may be folded)
+            box = d.find_element("css selector", f".only-plan [data-field='{k}']")
+            d.execute_script("arguments[0].value = arguments[1];", box, v)
+            continue
         box = d.find_element("id", f"f-{k}")
         box.clear()
         box.send_keys(v)
@@ -296,7 +302,7 @@ def test_serve_geojson_plan_and_download_plan_file(server, browser, tmp_path):
     feats = geojson_deployment(f)
     d = browser
     _page(d, server, f, range=GEO["range"], altitude=GEO["altitude"], end=GEO["end"],
-          time_limit="3")
+          time_limit="3", battery_j="1e9")   # one flight (sorties: test_sorties_cli.py)
     wait_for(lambda: len(overlay_paths(d, "dm-sensor")) == len(feats), 30, "the preview")
     # the start by clicking the map, near the middle
     d.find_element("id", "pick-start").click()
@@ -362,7 +368,8 @@ def test_serve_bad_csv_shows_the_error_and_keeps_serving(server, browser, tmp_pa
 def test_serve_stop_keeps_a_feasible_plan(server, browser, tmp_path):
     f = _metric(tmp_path / "many.csv", n=80, seed=4, span=30000)
     d = browser
-    _page(d, server, f, range="1200", start="0,0", end="30000,30000", time_limit="60")
+    _page(d, server, f, range="1200", start="0,0", end="30000,30000", time_limit="60",
+          battery_j="1e9")   # one flight (sorties: tests/test_sorties_cli.py)
     d.find_element("id", "run").click()
     wait_for(lambda: "best " in _status(d), 60, "a progress line")
     assert d.find_element("id", "stop").is_enabled()

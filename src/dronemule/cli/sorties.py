@@ -27,8 +27,15 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["add_sortie_args", "check_sortie_args", "parse_bases", "budget_of", "Fleet",
-           "fleet_from_args", "plan_split_mission"]
+__all__ = [
+    "Fleet",
+    "add_sortie_args",
+    "budget_of",
+    "check_sortie_args",
+    "fleet_from_args",
+    "parse_bases",
+    "plan_split_mission",
+]
 
 _PAIR = re.compile(r"^\s*[-+0-9.eE]+\s*,\s*[-+0-9.eE]+\s*(;\s*[-+0-9.eE]+\s*,\s*[-+0-9.eE]+\s*)*;?\s*$")
 
@@ -74,7 +81,7 @@ def budget_of(args: argparse.Namespace, scenario: Any) -> tuple[float, float]:
     return battery, battery * (1.0 - float(args.reserve))
 
 
-def _point_list(text: str, geographic: bool) -> list[tuple[float, float]]:
+def _point_list(text: str) -> list[tuple[float, float]]:
     pts = []
     for part in [t for t in text.split(";") if t.strip()]:
         a, b = (float(v) for v in part.split(","))
@@ -115,7 +122,7 @@ def parse_bases(text: str | None, dep: Any) -> np.ndarray | None:
     geo = bool(dep.geographic)
     if _PAIR.match(text):
         try:
-            pts = _point_list(text, geo)
+            pts = _point_list(text)
         except ValueError:
             pts = []
         if not pts:
@@ -187,11 +194,15 @@ def check_reachable(fleet: Fleet, problem: Any) -> None:
 
 def plan_split_mission(args: argparse.Namespace, dep: Any, scenario: Any, fleet: Fleet,
                        single: Any, time_limit: float | None) -> Any:
-    """The :class:`~dronemule.mission.mission.Mission` of the sorties (``single``: the single
-    plan, the giant tour of the split)."""
+    """``(Mission, SortiePlan)`` of the sorties (``single``: the single plan, the giant tour
+    of the split; ``time_limit``: seconds left, None with ``--max-iterations`` alone)."""
     from ..mission.mission import Mission
-    from ..mission.sortie_mission import (GeoSortie, joined_result, joined_timeline,
-                                          sortie_totals)
+    from ..mission.sortie_mission import (
+        GeoSortie,
+        joined_result,
+        joined_timeline,
+        sortie_totals,
+    )
     from ..planning.sorties import plan_sorties
 
     problem = dep.problem

@@ -476,6 +476,11 @@ class Mission:
             from .sortie_mission import sortie_docs
 
             subs = sortie_docs(doc, self.problem)
+            if "upload_start_s" in plot_kw:   # colour by mission time (take-off + window)
+                at = {str(w["id"]): s["t_takeoff_s"] + w["t_start_s"]
+                      for s in doc["sorties"] for w in s["schedule"]}
+                plot_kw["upload_start_s"] = np.array([at.get(str(i), np.nan)
+                                                      for i in self.problem.ids], float)
             plot_kw.update(sorties=[(int(s["uav"]), np.asarray(s["path"], float))
                                     for s in doc["sorties"]],
                            bases=np.asarray(doc.get("bases") or [], float).reshape(-1, 2))

@@ -10,13 +10,14 @@ every sensor is collected by exactly one sortie. A failure is a bug (exit 1, not
 from __future__ import annotations
 
 from collections import Counter
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from .timeline_check import TimelineCheckError, check_plan_dict
 
-__all__ = ["check_sorties", "check_sorties_or_raise", "BASE_TOL_M", "ENERGY_REL"]
+__all__ = ["BASE_TOL_M", "ENERGY_REL", "check_sorties", "check_sorties_or_raise"]
 
 BASE_TOL_M = 1e-6
 """A sortie end this close (m) to a base is at the base."""

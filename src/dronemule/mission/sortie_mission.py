@@ -14,8 +14,9 @@ speed plus the holds. ``energy_j`` is the sum of the sorties' energies (joins no
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 

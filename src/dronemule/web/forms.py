@@ -41,6 +41,10 @@ _RESERVED = {"output", "quiet", "scenario", "help", "version"}
 #: input suffixes the loader knows; the stored copy gets one of these, never the request's
 SUFFIXES = (".csv", ".txt", ".geojson", ".json", ".cetsp")
 _TRUE, _FALSE = {"1", "true", "on", "yes"}, {"0", "false", "off", "no"}
+#: options that take a list of points or a file on the command line: only the list here
+_POINT_LISTS = {"bases"}
+_POINT_LIST = re.compile(r"^\s*[-+0-9.eE]+\s*,\s*[-+0-9.eE]+\s*(;\s*[-+0-9.eE]+\s*,\s*"
+                         r"[-+0-9.eE]+\s*)*;?\s*$")
 
 
 class _RaisingParser(argparse.ArgumentParser):
@@ -117,6 +121,9 @@ def form_to_argv(command: str, fields: Mapping[str, str]) -> list[str]:
                 raise InputError(f"{opt} is a switch: expected true or false, got {value[:40]!r}",
                                  field=name)
             continue
+        if name in _POINT_LISTS and not _POINT_LIST.match(value):
+            raise InputError(f"{opt}: expected points 'A,B;A,B' (a file cannot be named here), "
+                             f"got {value[:40]!r}", field=name)
         argv.append(f"{opt}={value}")
     return argv
 

@@ -30,6 +30,8 @@ __all__ = ["CHILD", "PLAN_FILES", "RANGE_FILES", "Job", "JobManager"]
 #: files a plan job may offer, the only names GET .../files/{name} serves
 PLAN_FILES = ("plan.json", "plan.plan", "plan.waypoints", "plan.kml", "plan.geojson",
               "plan.csv", "plan.png", "plan.html")
+#: per-sortie exports of a split plan (issue 12), the only other names a plan job serves
+SORTIE_FILE = re.compile(r"^plan_u([0-9]{1,4})_s([0-9]{1,5})\.(plan|waypoints)$")
 RANGE_FILES = ("range.json", "range_curve.csv", "range.png", "plan.json", "plan.png",
                "plan.html")
 
@@ -97,10 +99,24 @@ class Job:
 
     def file(self, name: str) -> Path | None:
         """The file ``name`` if it is one of :attr:`file_names` and was written, else None."""
-        if name not in self.file_names or self.status not in ("done", "stopped"):
+        if self.status not in ("done", "stopped"):
             return None
-        p = self.out / self.file_names[self.file_names.index(name)]
+        if name in self.file_names:
+            p = self.out / self.file_names[self.file_names.index(name)]
+        elif self.kind == "plan" and SORTIE_FILE.fullmatch(name):
+            p = self.out / name       # the pattern holds no separator or dot-dot
+        else:
+            return None
         return p if p.is_file() else None
+
+    def sortie_files(self) -> list[str]:
+        """Per-sortie exports written (``plan_u1_s1.plan``, ...), by UAV, sortie, format."""
+        if self.kind != "plan" or self.status not in ("done", "stopped") or \
+                not self.out.is_dir():
+            return []
+        found = [(m, n) for n in os.listdir(self.out) if (m := SORTIE_FILE.fullmatch(n))]
+        found.sort(key=lambda mn: (int(mn[0][1]), int(mn[0][2]), mn[0][3]))
+        return [n for _, n in found if (self.out / n).is_file()]
 
     def _text(self, line: str) -> str:
         """A line of the child's output without the server's folder names."""
@@ -173,6 +189,7 @@ class Job:
         res = self.result() if self.finished is not None else {"plan": None, "map": None,
                                                                "range": None}
         files = [n for n in self.file_names if self.file(n) is not None]
+        files[1:1] = self.sortie_files()
         out = {"id": self.id, "kind": self.kind, "status": self.status,
                "progress": self.progress, "error": self.error, "warnings": self.warnings,
                "message": self.message, "files": files, "input": self.display,

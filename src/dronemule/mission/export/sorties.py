@@ -16,16 +16,22 @@ import io
 import json
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from ...errors import InputError
 from ...io.atomic import remove_quietly, write_temp
 from . import csv_writer, geojson_writer, kml, qgc_plan, wpl
 from .flightplan import FlightPlan
 
-__all__ = ["PER_SORTIE", "render_kml", "render_geojson", "render_csv", "export_sorties",
-           "sortie_stem"]
+__all__ = [
+    "PER_SORTIE",
+    "export_sorties",
+    "render_csv",
+    "render_geojson",
+    "render_kml",
+    "sortie_stem",
+]
 
 #: formats written once per sortie; the others hold every sortie in one file
 PER_SORTIE = {"plan": (qgc_plan.SUFFIX, qgc_plan.render), "waypoints": (wpl.SUFFIX, wpl.render)}
