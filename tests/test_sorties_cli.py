@@ -182,6 +182,19 @@ def test_two_bases_two_uavs_time_objective(tmp_path, capsys):
     assert np.allclose(doc["bases"], bases)
 
 
+def test_max_iterations_alone_is_deterministic(tmp_path, capsys):
+    f, _ = deployment(tmp_path, n=12, seed=6)
+    docs = []
+    for o in ("a", "b"):
+        code, _, err = run(["plan", f, "--start", "4000,4000", "--uavs", 2, *BASE,
+                            "--output", tmp_path / o], capsys)
+        assert code == 0, err
+        d = json.loads((tmp_path / o / "plan.json").read_text())
+        d.pop("stats"), d.pop("sortie_search")      # clock readings
+        docs.append(d)
+    assert docs[0]["n_sorties"] >= 2 and docs[0] == docs[1]
+
+
 def test_bases_from_a_file(tmp_path, capsys):
     f, pts = deployment(tmp_path, n=10, seed=8)
     bf = tmp_path / "bases.csv"
