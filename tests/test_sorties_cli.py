@@ -303,7 +303,24 @@ def test_geographic_sorties_export_per_sortie_files(tmp_path, capsys):
         loader = mavwp.MAVWPLoader()
         assert loader.load(str(out / f"{stem}.waypoints")) >= len(s["path"])
         assert abs(loader.wp(0).x - la0) < 1e-7 and abs(loader.wp(0).y - lo0) < 1e-7
-    # one KML with a Folder per sortie
+    # MAVSDK's importers (PX4 heartbeat) read the first sortie's files back as written
+    pytest.importorskip("mavsdk")
+    from test_export import _mavsdk_import
+
+    px4 = _mavsdk_import(out / f"{stems[0]}.plan", out / f"{stems[0]}.waypoints", autopilot=12)
+    first = json.loads((out / f"{stems[0]}.plan").read_text())["mission"]["items"]
+    assert [it["command"] for it in px4["plan"]] == [it["command"] for it in first]
+    assert [it["command"] for it in px4["wpl"]][1:] == [it["command"] for it in first]
+    # one KML with a Folder per sortie, valid against the KML 2.2 schema, ids unique
+    import fastkml
+    from lxml import etree
+
+    xsd = Path(fastkml.__file__).parent / "schema" / "ogckml22.xsd"
+    tree = etree.parse(str(out / "plan.kml"),
+                       etree.XMLParser(recover=False, resolve_entities=False, no_network=True))
+    etree.XMLSchema(etree.parse(str(xsd))).assertValid(tree)
+    ids = tree.xpath("//@id")
+    assert len(ids) == len(set(ids))
     ns = {"k": "http://www.opengis.net/kml/2.2"}
     root = ET.parse(out / "plan.kml").getroot()
     folders = root.findall("k:Document/k:Folder", ns)
