@@ -407,3 +407,24 @@ def test_web_offers_the_options_and_serves_sortie_files(tmp_path):
         for name in ("plan_u1_s1.json", "plan_u1_s99.plan", "plan_u1_s1.plan.bak",
                      "..%2Fplan_u1_s1.plan", "plan_ux_s1.plan"):
             assert c.get(f"{url}/files/{name}").status_code == 404, name
+
+
+def test_a_sortie_failing_its_check_is_an_internal_error(tmp_path, capsys, monkeypatch):
+    """The independent check runs before writing: a sortie over the budget it is checked
+    against (here half the real one) is exit 1 with nothing written."""
+    import dronemule.cli.sorties as fleet_cli
+
+    real = fleet_cli.plan_split_mission
+
+    def halved(*a, **kw):
+        m, sp = real(*a, **kw)
+        chk = dict(m.sortie_check)
+        chk["budget_j"] = 0.5 * chk["budget_j"]
+        return m.replace(sortie_check=chk), sp
+
+    monkeypatch.setattr(fleet_cli, "plan_split_mission", halved)
+    f, _ = deployment(tmp_path, n=10, seed=8)
+    out = tmp_path / "o"
+    code, _, err = run(["plan", f, "--start", "4000,4000", *BASE, "--output", out], capsys)
+    assert code == 1 and "internal error" in err and "budget" in err
+    assert not (out / "plan.json").exists()
