@@ -141,3 +141,16 @@ def test_gated_search_is_deterministic_with_seed_and_max_iterations():
     assert a.iterations == b.iterations
     assert np.array_equal(a.waypoints, b.waypoints)
     assert np.array_equal(a.order, b.order)
+
+
+def test_dense_cluster_with_far_outliers():
+    """Tiny radii and a huge extent (the grid stays about 4n cells): still a valid reduction."""
+    rng = np.random.RandomState(8)
+    c = np.vstack([rng.uniform(0, 0.01, (2500, 2)), rng.uniform(0, 1e6, (10, 2))])
+    r = np.full(c.shape[0], 1e-3)
+    red = reduce_disks(c, r, 0.5)
+    assert red.size < 0.5 * c.shape[0]
+    assert np.array_equal(np.sort(red.members), np.arange(c.shape[0]))
+    for q in range(red.size):
+        mem = red.members_of(q)
+        assert np.all(np.hypot(*(c[mem] - red.centers[q]).T) + red.radii[q] <= r[mem])

@@ -10,7 +10,8 @@ radius, so the reduced instance leaves the tour room to move. Every proxy lies s
 each of its members (re-checked with the core's strict predicate), so any path that serves a
 proxy serves all its members: a tour of the reduced instance is a tour of the original.
 
-k-d tree (scipy) for the candidate neighbours and a heap with lazy deletion: O(n log n).
+A uniform grid (cell 2 r_max) for the candidate neighbours and a heap with lazy deletion,
+compiled with numba: O(n log n) for bounded radius spread (0.2 s at n = 15k).
 :func:`overlap_degree` measures how much an instance overlaps (the gate of the search).
 """
 
@@ -213,11 +214,14 @@ def reduce_disks(centers: np.ndarray, radii: np.ndarray, min_ratio: float = 0.5)
     if n == 0:
         return Reduction(np.zeros((0, 2)), np.zeros(0), np.zeros(1, np.int64), np.zeros(0, np.int64))
     rmax = float(r.max())
-    cs = max(2.0 * rmax, 1e-300)
     x0 = float(c[:, 0].min())
     y0 = float(c[:, 1].min())
-    nx = int(min(max(1, np.ceil((c[:, 0].max() - x0) / cs) + 1), 1 << 20))
-    ny = int(min(max(1, np.ceil((c[:, 1].max() - y0) / cs) + 1), 1 << 20))
+    wx = float(c[:, 0].max()) - x0
+    wy = float(c[:, 1].max()) - y0
+    # cells of at least 2 r_max (neighbours in adjacent cells), at most about 4n of them
+    cs = max(2.0 * rmax, math.sqrt(wx * wy / (4.0 * n)), max(wx, wy) / (4.0 * n), 1e-300)
+    nx = int(wx / cs) + 1
+    ny = int(wy / cs) + 1
     cell = (np.minimum(((c[:, 0] - x0) / cs).astype(np.int64), nx - 1) * ny
             + np.minimum(((c[:, 1] - y0) / cs).astype(np.int64), ny - 1))
     items = np.argsort(cell, kind="stable").astype(np.int64)
