@@ -102,7 +102,9 @@ def test_cli_plan_killed_or_failing_keeps_plan_json_whole(tmp_path):
     small = _deployment(tmp_path / "small.csv", 50, 1)
     big = _deployment(tmp_path / "big.csv", 3000, 2)
     cli = [sys.executable, "-c", "import sys; from dronemule.cli import main; sys.exit(main())"]
-    base = ["--range", "150", "--start", "0,0", "--method", "exact", "-q", "-o", str(out)]
+    # one flight whatever the battery: the far corner is beyond a sortie from (0, 0)
+    base = ["--range", "150", "--start", "0,0", "--method", "exact", "--battery-j", "1e12", "-q",
+            "-o", str(out)]
     run = subprocess.run(cli + ["plan", str(small), *base], capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 0, run.stderr

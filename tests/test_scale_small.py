@@ -38,8 +38,9 @@ def csv2000(tmp_path_factory):
 def test_cli_plan_2000_sensors_reaches_every_sensor(csv2000, tmp_path, capsys, method):
     f, pr = csv2000
     out = tmp_path / method
+    # one flight whatever the battery (the sorties of a big area are tested elsewhere)
     code = main(["plan", str(f), "--range", "400", "--start", "0,0", "--method", method,
-                 "--max-iterations", "3", "-q", "-o", str(out)])
+                 "--max-iterations", "3", "--battery-j", "1e12", "-q", "-o", str(out)])
     _, err = capsys.readouterr()
     assert code == 0, err
     doc = json.loads((out / "plan.json").read_text())

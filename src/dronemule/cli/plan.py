@@ -2,8 +2,8 @@
 the ground-control exports.
 
 Argparse around the library: :func:`~dronemule.mission.deployment.load_deployment`,
-:func:`~dronemule.planning.solve.solve` with a stopping criterion built from ``--time-limit``
-and ``--max-iterations``, :meth:`Mission.from_result <dronemule.mission.mission.Mission.from_result>`
+:func:`~dronemule.mission.planner.plan_mission` (the searches within ``--time-limit`` /
+``--max-iterations``), the sortie split of :mod:`.sorties` when the plan exceeds the battery,
 and :meth:`Mission.write <dronemule.mission.mission.Mission.write>`.
 
 Upload-aware by default (issue 11, ``shared/reference/mission-timeline.md``): every written plan
@@ -99,27 +99,6 @@ def _a1_params(args: argparse.Namespace) -> Any:
     return sc, UploadModel.from_scenario(sc, speed_mps=args.speed, data_bits=args.data_bits)
 
 
-def stop_from_args(time_limit: float | None, max_iterations: int | None, n: int) -> Any:
-    """The stopping criterion of ``--time-limit`` / ``--max-iterations`` (None: 10 s).
-
-    The time limit counts the whole process: reading, planning and writing; 5% is kept back
-    plus what writing the outputs takes (about 2.5 s at 10,000 sensors).
-    """
-    from ..planning.stop import MaxIterations, MaxRuntime, MultipleCriteria
-    from . import T_PROCESS
-
-    if time_limit is None and max_iterations is None:
-        time_limit = 10.0
-    crit: list[Any] = []
-    if time_limit is not None:
-        reserve = min(0.2 * time_limit, 0.05 * time_limit + 0.3 + 2.5e-4 * n)
-        crit.append(MaxRuntime(max(0.05 * time_limit,
-                                   time_limit - reserve - (time.perf_counter() - T_PROCESS))))
-    if max_iterations is not None:
-        crit.append(MaxIterations(max_iterations))
-    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``plan``; returns the exit code."""
     from ..mission.mission import Mission, check_exportable
@@ -150,16 +129,18 @@ def run(args: argparse.Namespace) -> int:
         from ..progress import ProgressPrinter
 
         progress = ProgressPrinter(label="best")
-    if args.ideal_upload:
-        res = _solve(args, upload.a1_problem(problem) if args.ensure_a1 else problem,
-                     stop_from_args(args.time_limit, args.max_iterations, problem.n), progress)
-        mission = Mission.from_result(res, dep, scenario=scenario, speed_mps=args.speed,
-                                      data_bits=args.data_bits, ensure_a1=args.ensure_a1,
-                                      home_amsl_m=args.home_amsl, firmware=args.firmware)
-    else:
-        mission = _upload_aware(args, dep, scenario, upload, progress,
-                                over=lambda r: fleet.flight_energy(r.length)
-                                > OVER_MARGIN * fleet.budget_j)
+    from ..mission.planner import PlanOptions, plan_mission
+
+    options = PlanOptions(method=args.method, seed=args.seed, candidates=args.candidates,
+                          tsp_backend=args.tsp_backend, channels=args.channels,
+                          speed_mps=args.speed, data_bits=args.data_bits,
+                          ideal_upload=args.ideal_upload, ensure_a1=args.ensure_a1,
+                          home_amsl_m=args.home_amsl, firmware=args.firmware)
+    mission = plan_mission(dep, options, scenario=scenario, max_iterations=args.max_iterations,
+                           deadline=_deadline(args.time_limit, args.max_iterations, problem.n),
+                           progress=progress,
+                           over=lambda r: fleet.flight_energy(r.length)
+                           > OVER_MARGIN * fleet.budget_j)
     split = None
     if not isinstance(mission, Mission) or mission.energy_j()["total"] > fleet.budget_j:
         single = mission if not isinstance(mission, Mission) else mission.result
@@ -211,19 +192,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _solve(args: argparse.Namespace, problem: Any, stop: Any, progress: Any) -> Any:
-    """One call of the planner the options choose."""
-    from ..planning.solve import solve
-
-    return solve(problem, args.method, stop=stop, seed=args.seed, candidates=args.candidates,
-                 progress=progress, tsp_backend=args.tsp_backend)
-
-
-#: most planner calls of the upload-aware ``best`` search (the ideal plan included); the time
-#: limit is shared among them
-MAX_SOLVES = 8
-
-
 #: seconds of the split after a Ctrl-C in the single plan's search
 INTERRUPTED_SPLIT_S = 1.0
 
@@ -232,92 +200,10 @@ INTERRUPTED_SPLIT_S = 1.0
 OVER_MARGIN = 1.05
 
 
-def _upload_aware(args: argparse.Namespace, dep: Any, scenario: Any, upload: Any,
-                  progress: Any, over: Any = None) -> Any:
-    """Plan with a collection schedule: the Mission with its timeline set; or, when
-    ``over(first_result)`` says the first plan of ``best`` is far over the battery budget,
-    that :class:`~dronemule.planning.result.Result` (the giant tour of the sorties)."""
-    import dataclasses
-
-    from ..mission.mission import Mission
-    from ..mission.timeline import schedule, upload_times
-    from ..planning.stop import MaxIterations
-    from ..planning.upload_aware import plan_upload_aware, shrunk_problem
-
-    problem = dep.problem
-    bits = dep.bits(upload.data_bits)
-    tt = upload_times(bits, scenario.radio)
-    v, k = upload.speed_mps, int(args.channels)
-    uav = scenario.uav
-    if uav.speed_mps != v:
-        uav = dataclasses.replace(uav, speed_kmh=3.6 * v)
-    calls = MAX_SOLVES if args.method == "best" and not args.ensure_a1 else 1
-    deadline = _deadline(args.time_limit, args.max_iterations, problem.n)
-    made, interrupted, overhead = [0], [False], [0.0]
-
-    def solve_fn(pr: Any) -> Any:
-        # after a Ctrl-C, the candidates still to come get no search (construction only)
-        stop = MaxIterations(0) if interrupted[0] else _share(
-            deadline, calls - made[0], args.max_iterations, overhead[0])
-        made[0] += 1
-        t0 = time.perf_counter()
-        r = _solve(args, pr, stop, progress)
-        budget = getattr(stop, "seconds", None)
-        if budget is not None:   # what a call takes beyond its budget (set-up, checks)
-            overhead[0] = max(overhead[0], time.perf_counter() - t0 - budget + 0.05)
-        interrupted[0] |= bool(r.interrupted)
-        return r
-
-    candidates: list[dict[str, Any]] = []
-    if args.ensure_a1:
-        depth = (bits >= 0)  # every sensor: the full shrink V T_n / 2
-        res = solve_fn(shrunk_problem(problem, tt, v, depth) if np.any(tt > 0) else problem)
-        res = res.for_problem(problem)
-        tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
-    elif args.method == "best" and not (first := solve_fn(problem)).interrupted and \
-            over is not None and over(first):
-        return first
-    elif args.method == "best" and not first.interrupted:
-        more = MAX_SOLVES - 1
-        if deadline is not None:   # fewer candidates when their overhead would eat the time
-            left = deadline - time.perf_counter()
-            while more > 2 and left / more < 2.0 * overhead[0]:
-                more -= 1
-            calls = 1 + more
-        plan = plan_upload_aware(problem, solve_fn, tt, v, channels=k, uav=uav,
-                                 hover_power_w=scenario.uav.hover_power_w,
-                                 max_solves=1 + more, ideal=first)
-        res, tl = plan.best.result.for_problem(problem), plan.best.timeline
-        candidates = plan.report()
-        if interrupted[0] and not res.interrupted:   # report the Ctrl-C on the plan written
-            res = res.with_path(res.path, res.order, interrupted=True)
-    elif args.method == "best":   # Ctrl-C in the first search: its plan, holds afterwards
-        res = first
-        tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
-    else:
-        res = solve_fn(problem)
-        tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
-    if len(tl.path) != len(res.path) or not np.array_equal(tl.path, res.path):
-        res = res.with_path(tl.path, res.order)
-    params: dict[str, Any] = {"upload_aware": True, "channels": k,
-                              "data_bits_per_sensor": bool(
-                                  dep.data_bits is not None
-                                  and np.any(~np.isnan(np.asarray(dep.data_bits, float)))),
-                              "hover_power_w": scenario.uav.hover_power_w,
-                              "holds_exact": bool(tl.exact),
-                              "holds_lower_bound_s": float(tl.lower_bound_s)}
-    if candidates:
-        params["upload_candidates"] = candidates
-    mission = Mission.from_result(res, dep, scenario=scenario, speed_mps=args.speed,
-                                  data_bits=args.data_bits, ensure_a1=args.ensure_a1,
-                                  parameters=params, home_amsl_m=args.home_amsl,
-                                  firmware=args.firmware)
-    return mission.replace(schedule=tl)
-
-
 def _deadline(time_limit: float | None, max_iterations: int | None, n: int) -> float | None:
-    """The ``perf_counter`` time planning must end by (None: iterations only), with the
-    reserve of :func:`stop_from_args` kept back for writing."""
+    """The ``perf_counter`` time planning must end by (None: iterations only): the time limit
+    counts the whole process (reading, planning, writing), so 5% is kept back plus what
+    writing the outputs takes (about 2.5 s at 10,000 sensors)."""
     from . import T_PROCESS
 
     if time_limit is None and max_iterations is None:
@@ -326,20 +212,3 @@ def _deadline(time_limit: float | None, max_iterations: int | None, n: int) -> f
         return None
     reserve = min(0.2 * time_limit, 0.05 * time_limit + 0.3 + 2.5e-4 * n)
     return T_PROCESS + max(0.05 * time_limit, time_limit - reserve)
-
-
-def _share(deadline: float | None, calls_left: int, max_iterations: int | None,
-           overhead: float = 0.0) -> Any:
-    """The stopping criterion of one planner call: an equal share of the time left among the
-    calls still possible (less the overhead each call was seen to take beyond its budget),
-    and the iteration budget (each call, so it stays deterministic)."""
-    from ..planning.stop import MaxIterations, MaxRuntime, MultipleCriteria
-
-    crit: list[Any] = []
-    if deadline is not None:
-        n = max(1, calls_left)
-        left = max(0.0, deadline - time.perf_counter() - n * overhead)
-        crit.append(MaxRuntime(left / n))
-    if max_iterations is not None:
-        crit.append(MaxIterations(max_iterations))
-    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)

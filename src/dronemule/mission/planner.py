@@ -20,6 +20,7 @@ import numpy as np
 
 from ..energy.model import Scenario
 from ..errors import InputError
+from ..planning.result import Result
 from ..planning.stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
 from .deployment import Deployment
 from .mission import Mission, UploadModel
@@ -92,7 +93,8 @@ def _share(deadline: float | None, calls_left: int, max_iterations: int | None,
 def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
                  scenario: Scenario | None = None, time_limit: float | None = None,
                  max_iterations: int | None = None, deadline: float | None = None,
-                 progress: Callable[[float, float, int], None] | None = None) -> Mission:
+                 progress: Callable[[float, float, int], None] | None = None,
+                 over: Callable[[Result], bool] | None = None) -> Mission | Result:
     """Plan ``dep`` as ``dronemule plan`` does and return the (not yet written) Mission.
 
     Parameters
@@ -111,6 +113,10 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
         counts its whole process this way).
     progress : callable, optional
         ``progress(elapsed_s, best_length, iteration)`` during the ``best`` searches.
+    over : callable, optional
+        ``over(first_result)``: when it says the first ``best`` plan is far over the battery
+        budget, that :class:`~dronemule.planning.result.Result` is returned at once (the giant
+        tour of the sorties, :mod:`dronemule.planning.sorties`) instead of a Mission.
     """
     from ..mission.timeline import schedule, upload_times
     from ..planning.solve import solve
@@ -160,7 +166,10 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
         res = solve_fn(shrunk_problem(problem, tt, v, depth) if np.any(tt > 0) else problem)
         res = res.for_problem(problem)
         tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
-    elif o.method == "best" and not (first := solve_fn(problem)).interrupted:
+    elif o.method == "best" and not (first := solve_fn(problem)).interrupted and \
+            over is not None and over(first):
+        return first
+    elif o.method == "best" and not first.interrupted:
         more = MAX_SOLVES - 1
         if deadline is not None:   # fewer candidates when their overhead would eat the time
             left = deadline - time.perf_counter()
