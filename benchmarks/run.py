@@ -1,6 +1,6 @@
 """``make bench``: run every benchmark and assemble docs/benchmarks.md from docs/bench/*.md.
 
-    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,upload,sorties]
+    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,overlap,upload,sorties]
         [--time-limit 60]
 
 Each ``benchmarks/bench_NAME.py`` writes its own section ``docs/bench/NAME.md``; a benchmark
@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ("points", "methods", "cetsp", "scale", "upload", "sorties")
+ORDER = ("points", "methods", "cetsp", "scale", "overlap", "upload", "sorties")
 
 
 def main() -> int:

@@ -8,7 +8,7 @@ minus the depot), the wall clock of the whole process and whether the tour serve
 
 Usage::
 
-    python benchmarks/bench_scale_overlap.py [--sizes 1024 4096 16384] [--seed 1] [--limits 10 60]
+    python benchmarks/bench_overlap.py [--sizes 1024 4096 16384] [--seed 1] [--limits 10 60]
 """
 
 from __future__ import annotations
@@ -63,8 +63,16 @@ def main() -> int:
     ap.add_argument("--family", default="random")
     a = ap.parse_args()
     tmp = Path(tempfile.mkdtemp())
-    print("| n | method | limit s | length | vs pair-center % | turning points | wall s | feasible |")
-    print("|---:|---|---:|---:|---:|---:|---:|---|")
+    lines = ["## Route search on heavy overlap (issue 14): the pair-center generator", "",
+             f"`.venv/bin/python benchmarks/bench_overlap.py --sizes "
+             f"{' '.join(map(str, a.sizes))} --seed {a.seed} --family {a.family}` "
+             "(instances from `benchmarks/gen_instances.py`; pair-center's published length at "
+             "n = 16,384 is about 1.474e6; `best` reduces the instance to proxy disks when more "
+             "than 2,000 essential disks overlap heavily).", "",
+             "| n | method | limit s | length | vs pair-center % | turning points | wall s | feasible |",
+             "|---:|---|---:|---:|---:|---:|---:|---|"]
+    for line in lines:
+        print(line)
     for n in a.sizes:
         inst = tmp / f"{a.family}{n}.cetsp"
         subprocess.run([sys.executable, str(ROOT / "benchmarks" / "gen_instances.py"), a.family,
@@ -82,8 +90,13 @@ def main() -> int:
             length = float(np.sum(np.hypot(*np.diff(p, axis=0).T)))
             ref = PAIR_CENTER.get(n) if a.family == "random" else None
             gap = f"{100 * (length / ref - 1):+.2f}" if ref else ""
-            print(f"| {n} | {method} | {lim:g} | {length:.6g} | {gap} | {tour.shape[0] - 1} | "
-                  f"{wall:.1f} | {'yes' if _serves(tour, c, r) else 'NO'} |", flush=True)
+            lines.append(f"| {n} | {method} | {lim:g} | {length:.7g} | {gap} | "
+                         f"{tour.shape[0] - 1} | {wall:.1f} | "
+                         f"{'yes' if _serves(tour, c, r) else 'NO'} |")
+            print(lines[-1], flush=True)
+    out_md = ROOT / "docs" / "bench" / ("overlap.md" if a.family == "random" else f"overlap_{a.family}.md")
+    out_md.write_text("\n".join(lines) + "\n")
+    print(f"wrote {out_md}")
     return 0
 
 
