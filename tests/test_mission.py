@@ -97,6 +97,31 @@ def test_api_writes_the_cli_files(farm, tmp_path, capsys):
     assert h_cli == h_api
 
 
+@pytest.mark.timeout(600)
+def test_plan_mission_writes_the_cli_files_upload_aware(farm, tmp_path, capsys):
+    """The README's first snippet: plan_mission is what `dronemule plan` runs by default."""
+    from dronemule import PlanOptions, plan_mission
+
+    cli_out, api_out = tmp_path / "cli", tmp_path / "api"
+    code = main(["plan", str(farm), "--range", "600", "--altitude", "60", "--start",
+                 "-38.15,144.30", "--end", "-38.10,144.42", "--max-iterations", "30",
+                 "--seed", "1", "--data-bits", "4e6", "--export", "all", "-q",
+                 "--battery-j", "1e9", "--output", str(cli_out)])
+    _, err = capsys.readouterr()
+    assert code == 0, err
+    dep = load_deployment(farm, range_m=600, altitude=60, start=START, end=END)
+    mission = plan_mission(dep, PlanOptions(method="best", seed=1, data_bits=4e6),
+                           max_iterations=30)
+    mission.write(api_out, formats="all")
+    assert sum(mission.to_dict()["holds_s"]) >= 0 and mission.schedule is not None
+    for name in TEXT_EXPORTS + ("plan.png",):
+        assert (cli_out / name).read_bytes() == (api_out / name).read_bytes(), name
+    cli_doc = json.loads((cli_out / "plan.json").read_text())
+    api_doc = json.loads((api_out / "plan.json").read_text())
+    assert cli_doc["schedule"] == api_doc["schedule"] and cli_doc["holds_s"] == api_doc["holds_s"]
+    assert json.dumps(_timeless(cli_doc), indent=1) == json.dumps(_timeless(api_doc), indent=1)
+
+
 def test_from_result_judges_the_deployment_ranges(farm):
     dep = load_deployment(farm, range_m=600, altitude=60, start=START, end=END)
     mission0 = Mission.from_result(solve(dep.problem, "exact"), dep)
