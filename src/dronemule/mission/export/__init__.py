@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Callable, Iterable, NamedTuple
+from typing import Callable, Iterable, NamedTuple, Sequence
 
 from ...errors import InputError
 from . import csv_writer, geojson_writer, kml, qgc_plan, wpl
@@ -71,6 +71,29 @@ def parse_export_list(spec: str | Iterable[str]) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def write_rendered(data: Sequence[tuple[Path, bytes]]) -> list[Path]:
+    """Write every ``(target, blob)``: all to temporary files first, then each renamed over
+    its target; on any error the temporary files are removed (files already renamed into
+    place stay, complete). Returns the targets in order."""
+    temps: list[tuple[str, Path]] = []
+    try:
+        for target, blob in data:
+            temps.append((write_temp(target, blob), target))
+        done: list[Path] = []
+        for tmp, target in temps:
+            try:
+                os.replace(tmp, target)
+            except OSError as exc:
+                raise InputError(f"cannot write: {exc.strerror or exc}",
+                                 file=str(target)) from None
+            done.append(target)
+        return done
+    finally:
+        for tmp, _ in temps:
+            if os.path.exists(tmp):
+                remove_quietly(tmp)
+
+
 def export_all(mission: FlightPlan, outdir: str | os.PathLike[str],
                formats: str | Iterable[str] = "all", *, stem: str = "mission") -> list[Path]:
     """Write ``<outdir>/<stem><suffix>`` for each format; return the paths written.
@@ -91,20 +114,4 @@ def export_all(mission: FlightPlan, outdir: str | os.PathLike[str],
     if not out.is_dir():
         raise InputError("output path is not a directory", file=str(out))
     data = [(out / f"{stem}{FORMATS[n].suffix}", FORMATS[n].render(mission)) for n in names]
-    temps: list[tuple[str, Path]] = []
-    try:
-        for target, blob in data:
-            temps.append((write_temp(target, blob), target))
-        done: list[Path] = []
-        for tmp, target in temps:
-            try:
-                os.replace(tmp, target)
-            except OSError as exc:
-                raise InputError(f"cannot write: {exc.strerror or exc}",
-                                 file=str(target)) from None
-            done.append(target)
-        return done
-    finally:
-        for tmp, _ in temps:
-            if os.path.exists(tmp):
-                remove_quietly(tmp)
+    return write_rendered(data)

@@ -19,9 +19,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
-from ...errors import InputError
-from ...io.atomic import remove_quietly, write_temp
-from . import csv_writer, geojson_writer, kml, qgc_plan, wpl
+from . import csv_writer, geojson_writer, kml, qgc_plan, wpl, write_rendered
 from .flightplan import FlightPlan
 
 __all__ = [
@@ -120,20 +118,4 @@ def export_sorties(fps: Sorties, outdir: str | os.PathLike[str], names: Sequence
         else:
             suffix, render_all = _COMBINED[n]
             data.append((out / f"plan{suffix}", render_all(fps)))
-    temps: list[tuple[str, Path]] = []
-    try:
-        for target, blob in data:
-            temps.append((write_temp(target, blob), target))
-        done: list[Path] = []
-        for tmp, target in temps:
-            try:
-                os.replace(tmp, target)
-            except OSError as exc:
-                raise InputError(f"cannot write: {exc.strerror or exc}",
-                                 file=str(target)) from None
-            done.append(target)
-        return done
-    finally:
-        for tmp, _ in temps:
-            if os.path.exists(tmp):
-                remove_quietly(tmp)
+    return write_rendered(data)
