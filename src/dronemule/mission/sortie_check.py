@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .timeline_check import TimelineCheckError, check_plan_dict
+from .timeline_check import check_plan_dict, raise_problems
 
 __all__ = ["BASE_TOL_M", "ENERGY_REL", "check_sorties", "check_sorties_or_raise"]
 
@@ -92,9 +92,5 @@ def check_sorties(doc: Mapping[str, Any], centers: Any, radii: Any, upload_s: An
 
 
 def check_sorties_or_raise(*args: Any, **kw: Any) -> None:
-    """:func:`check_sorties`, raising :class:`TimelineCheckError` (exit 1) on a problem."""
-    probs = check_sorties(*args, **kw)
-    if probs:
-        more = f" (and {len(probs) - 1} more)" if len(probs) > 1 else ""
-        raise TimelineCheckError(f"internal error: the sorties fail their independent check: "
-                                 f"{probs[0]}{more}")
+    """:func:`check_sorties`, raising :class:`~dronemule.mission.timeline_check.TimelineCheckError` (exit 1) on a problem."""
+    raise_problems(check_sorties(*args, **kw), "the sorties")

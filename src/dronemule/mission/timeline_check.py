@@ -185,13 +185,17 @@ def check_timeline(path: ArrayLike, holds_s: ArrayLike, speed_mps: float, center
     return probs
 
 
-def check_or_raise(*args: Any, **kw: Any) -> None:
-    """:func:`check_timeline`, raising :class:`TimelineCheckError` on the first problem."""
-    probs = check_timeline(*args, **kw)
+def raise_problems(probs: list[str], what: str) -> None:
+    """Raise :class:`TimelineCheckError` naming the first of ``probs`` (if any) of ``what``."""
     if probs:
         more = f" (and {len(probs) - 1} more)" if len(probs) > 1 else ""
-        raise TimelineCheckError(f"internal error: the upload timeline fails its check: "
+        raise TimelineCheckError(f"internal error: {what} fail(s) its independent check: "
                                  f"{probs[0]}{more}")
+
+
+def check_or_raise(*args: Any, **kw: Any) -> None:
+    """:func:`check_timeline`, raising :class:`TimelineCheckError` on the first problem."""
+    raise_problems(check_timeline(*args, **kw), "the upload timeline")
 
 
 def check_plan_dict(doc: dict[str, Any], centers: ArrayLike, radii: ArrayLike,
