@@ -428,3 +428,29 @@ def test_a_sortie_failing_its_check_is_an_internal_error(tmp_path, capsys, monke
     code, _, err = run(["plan", f, "--start", "4000,4000", *BASE, "--output", out], capsys)
     assert code == 1 and "internal error" in err and "budget" in err
     assert not (out / "plan.json").exists()
+
+
+def test_ctrl_c_during_the_split_writes_the_plain_split(tmp_path, capsys, monkeypatch):
+    """Ctrl-C while the sorties are searched keeps a plan: the plain split of the tour so far,
+    still checked sortie by sortie (not a partial or over-budget plan)."""
+    import dronemule.planning.sorties as sorties_mod
+
+    real = sorties_mod.plan_sorties
+    calls = []
+
+    def interrupted_search(*a, **kw):
+        calls.append(kw.get("improve", True))
+        if kw.get("improve", True):
+            raise KeyboardInterrupt
+        return real(*a, **kw)
+
+    monkeypatch.setattr(sorties_mod, "plan_sorties", interrupted_search)
+    f, pts = deployment(tmp_path)
+    code, _, err = run(["plan", f, "--start", "4000,4000", "--scenario", scenario(tmp_path),
+                        *BASE, "--output", tmp_path / "o"], capsys)
+    assert code == 0, err
+    assert calls == [True, False]           # the search, then the plain split
+    assert "interrupted" in err
+    doc = json.loads((tmp_path / "o" / "plan.json").read_text())
+    check_sorties(doc, pts, [[4000, 4000]], BATTERY * (1 - RESERVE))
+    assert doc["stats"]["interrupted"] is True

@@ -206,13 +206,20 @@ def plan_split_mission(args: argparse.Namespace, dep: Any, scenario: Any, fleet:
     from ..planning.sorties import plan_sorties
 
     problem = dep.problem
-    sp = plan_sorties(problem, budget_j=fleet.budget_j, bases=fleet.bases, uav=fleet.uav,
-                      upload_s=fleet.upload_s, speed_mps=fleet.speed_mps,
-                      channels=fleet.channels, uavs=int(args.uavs), swap_s=float(args.swap_s),
-                      objective=args.objective, time_limit=time_limit,
-                      max_iterations=None if single.interrupted else args.max_iterations,
-                      seed=args.seed, single=single,
-                      hover_power_w=fleet.hover_power_w)
+    kw = dict(budget_j=fleet.budget_j, bases=fleet.bases, uav=fleet.uav,
+              upload_s=fleet.upload_s, speed_mps=fleet.speed_mps, channels=fleet.channels,
+              uavs=int(args.uavs), swap_s=float(args.swap_s), objective=args.objective,
+              seed=args.seed, hover_power_w=fleet.hover_power_w)
+    try:
+        sp = plan_sorties(problem, time_limit=time_limit, single=single,
+                          max_iterations=None if single.interrupted else args.max_iterations,
+                          **kw)
+    except KeyboardInterrupt:
+        # Ctrl-C during the split: the plain optimal split of the tour found so far (no
+        # search; fast), so the plan written is still one that fits the battery
+        single = single.with_path(single.path, single.order, interrupted=True)
+        sp = plan_sorties(problem, time_limit=None, max_iterations=0, single=single,
+                          improve=False, vrp=False, **kw)
     tl = joined_timeline(sp, fleet.upload_s, fleet.speed_mps, fleet.channels)
     res = joined_result(single.for_problem(problem), problem, tl.path)
     params: dict[str, Any] = {"upload_aware": not args.ideal_upload,
