@@ -454,3 +454,28 @@ def test_ctrl_c_during_the_split_writes_the_plain_split(tmp_path, capsys, monkey
     doc = json.loads((tmp_path / "o" / "plan.json").read_text())
     check_sorties(doc, pts, [[4000, 4000]], BATTERY * (1 - RESERVE))
     assert doc["stats"]["interrupted"] is True
+
+
+def test_sorties_reoptimised_on_a_dask_scheduler(tmp_path, capsys):
+    """--dask ADDRESS: the sorties' re-optimisation runs on that scheduler (a loopback one)."""
+    distributed = pytest.importorskip("distributed")
+    f, pts = deployment(tmp_path)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp://", host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        code, _, err = run(["plan", f, "--start", "4000,4000", "--scenario", scenario(tmp_path),
+                            *BASE, "--dask", cluster.scheduler_address,
+                            "--output", tmp_path / "o"], capsys)
+        assert code == 0, err
+        with distributed.Client(cluster.scheduler_address) as c:
+            names = c.run_on_scheduler(lambda dask_scheduler: list(dask_scheduler.task_prefixes))
+        assert any("reopt" in n for n in names), names    # the sorties' re-optimisation ran there
+    doc = json.loads((tmp_path / "o" / "plan.json").read_text())
+    check_sorties(doc, pts, [[4000, 4000]], BATTERY * (1 - RESERVE))
+
+
+def test_bad_dask_address_exit_2(tmp_path, capsys):
+    f, _ = deployment(tmp_path)
+    code, _, err = run(["plan", f, "--start", "4000,4000", *BASE, "--dask", "not an address",
+                        "--output", tmp_path / "o"], capsys)
+    assert code == 2 and err.startswith("error:") and "--dask" in err

@@ -59,6 +59,10 @@ def add_sortie_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--objective", choices=("energy", "time"), default="energy",
                    help="when the plan needs sorties: least sorties then total energy "
                         "(energy, default) or least makespan of the fleet (time)")
+    p.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="re-optimise the sorties on this Dask scheduler (tcp://host:8786; "
+                        "optional extra: pip install 'dronemule[dask]'); default local "
+                        "processes when there are many sorties")
 
 
 def check_sortie_args(args: argparse.Namespace) -> None:
@@ -73,6 +77,28 @@ def check_sortie_args(args: argparse.Namespace) -> None:
     if not (math.isfinite(args.swap_s) and args.swap_s >= 0):
         raise InputError(f"--swap-s must be a finite number >= 0, got {args.swap_s}",
                          field="swap-s")
+    if args.dask is not None:
+        from ..experiments.runner import require_distributed
+        from .reproduce import _ADDRESS
+
+        require_distributed()            # the optional extra first
+        if not _ADDRESS.match(args.dask.strip()):
+            raise InputError(f"--dask expects a scheduler address like tcp://host:8786, "
+                             f"got {args.dask!r}", field="dask")
+
+
+def _dask_client(address: str | None) -> Any:
+    """A ``distributed.Client`` on ``address`` (None: no Dask); unreachable -> exit 2."""
+    if address is None:
+        return None
+    from ..experiments.runner import require_distributed
+
+    distributed = require_distributed()
+    try:
+        return distributed.Client(address.strip(), timeout=10)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"cannot reach the Dask scheduler at {address}: {exc}",
+                         field="dask") from None
 
 
 def budget_of(args: argparse.Namespace, scenario: Any) -> tuple[float, float]:
@@ -210,16 +236,20 @@ def plan_split_mission(args: argparse.Namespace, dep: Any, scenario: Any, fleet:
               upload_s=fleet.upload_s, speed_mps=fleet.speed_mps, channels=fleet.channels,
               uavs=int(args.uavs), swap_s=float(args.swap_s), objective=args.objective,
               seed=args.seed, hover_power_w=fleet.hover_power_w)
+    client = _dask_client(args.dask)
     try:
         sp = plan_sorties(problem, time_limit=time_limit, single=single,
                           max_iterations=None if single.interrupted else args.max_iterations,
-                          **kw)
+                          client=client, **kw)
     except KeyboardInterrupt:
         # Ctrl-C during the split: the plain optimal split of the tour found so far (no
         # search; fast), so the plan written is still one that fits the battery
         single = single.with_path(single.path, single.order, interrupted=True)
         sp = plan_sorties(problem, time_limit=None, max_iterations=0, single=single,
                           improve=False, vrp=False, **kw)
+    finally:
+        if client is not None:
+            client.close()
     tl = joined_timeline(sp, fleet.upload_s, fleet.speed_mps, fleet.channels)
     res = joined_result(single.for_problem(problem), problem, tl.path)
     params: dict[str, Any] = {"upload_aware": not args.ideal_upload,

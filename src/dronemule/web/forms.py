@@ -36,8 +36,8 @@ __all__ = [
 
 #: web command -> (CLI sub-command, module of dronemule.cli that registers it)
 COMMANDS = {"plan": ("plan", "plan"), "range": ("optimize-range", "range")}
-#: options the server sets itself or that would name a file on the server
-_RESERVED = {"output", "quiet", "scenario", "help", "version"}
+#: options the server sets itself, or that would name a file or another host from a request
+_RESERVED = {"output", "quiet", "scenario", "help", "version", "dask"}
 #: input suffixes the loader knows; the stored copy gets one of these, never the request's
 SUFFIXES = (".csv", ".txt", ".geojson", ".json", ".cetsp")
 _TRUE, _FALSE = {"1", "true", "on", "yes"}, {"0", "false", "off", "no"}
