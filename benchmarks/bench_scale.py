@@ -79,8 +79,11 @@ def independent_misses(path: np.ndarray, centers: np.ndarray, radius: float) -> 
 
 
 def run_cli(csv: Path, method: str, extra: list[str], out: Path) -> dict:
+    # one flight whatever the battery (--battery-j 1e12): this measures planning at scale;
+    # the sorties of large deployments are benchmarks/bench_sorties.py
     cmd = [str(ROOT / ".venv" / "bin" / "dronemule"), "plan", str(csv), "--range", str(RANGE_M),
-           "--start", "0,0", "--method", method, *extra, "-q", "-o", str(out)]
+           "--start", "0,0", "--method", method, *extra, "--battery-j", "1e12", "-q",
+           "-o", str(out)]
     if not Path(cmd[0]).exists():
         cmd[:1] = [sys.executable, "-c", "import sys; from dronemule.cli import main; "
                    "sys.exit(main())"]
