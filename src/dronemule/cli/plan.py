@@ -173,10 +173,8 @@ def run(args: argparse.Namespace) -> int:
             f"{int(np.count_nonzero(tl.holds_s))} points), {problem.n} uploads on "
             f"{tl.channels} channel(s); energy {en['total']:,.0f} J (flight "
             f"{en['flight']:,.0f} J, hover {en['hover']:,.0f} J) = "
-            f"{100 * mission.battery_share:.1f}% of the battery\n")
-        if mission.battery_share > 1:
-            warn(f"the mission needs {100 * mission.battery_share:.1f}% of the battery "
-                 f"(uav.e_max_j = {scenario.uav.e_max_j:g} J)")
+            f"{100 * en['total'] / fleet.battery_j:.1f}% of the battery "
+            f"({fleet.battery_j:,.0f} J)\n")
     msg = (f"{res.method}: {mission.length_m:,.2f} m through {len(res.path) - 2} waypoints, "
            f"{problem.n} sensors served; wrote {written[0]}, {written[1]}")
     if split is not None:
