@@ -23,6 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from checks import flight_clock, position
+
 from dronemule.cli import main
 
 #: the scenario of these tests: linear model with an explicit c and c0, explicit hover power
@@ -62,25 +64,6 @@ def scenario(tmp_path) -> Path:
 
 
 # --------------------------------------------------------------------------- independent check
-def clock(path, holds, v):
-    arr, dep = [0.0], [float(holds[0])]
-    for i in range(1, len(path)):
-        arr.append(dep[-1] + math.dist(path[i - 1], path[i]) / v)
-        dep.append(arr[-1] + float(holds[i]))
-    return np.array(arr), np.array(dep)
-
-
-def where(t, path, arr, dep):
-    path = np.asarray(path, float)
-    for i in range(len(path)):
-        if t <= dep[i]:
-            if t >= arr[i]:
-                return path[i]
-            f = (t - dep[i - 1]) / (arr[i] - dep[i - 1])
-            return path[i - 1] + f * (path[i] - path[i - 1])
-    return path[-1]
-
-
 def check_sorties(doc, pts, bases, budget, ids=None):
     """Assert every property of the issue's "Done when" on plan.json's sorties."""
     ids = ids or [f"s{i}" for i in range(len(pts))]
@@ -100,7 +83,7 @@ def check_sorties(doc, pts, bases, budget, ids=None):
         assert energy <= budget * (1 + 1e-9)
         assert s["energy_j"]["total"] == pytest.approx(energy, rel=1e-9)
         assert s["length_m"] == pytest.approx(length, rel=1e-9)
-        arr, dep = clock(path, holds, v)
+        arr, dep = flight_clock(path, holds, v)
         assert s["duration_s"] == pytest.approx(dep[-1], rel=1e-9)
         wins = []
         for w in s["schedule"]:
@@ -109,7 +92,7 @@ def check_sorties(doc, pts, bases, budget, ids=None):
             c = pos[w["id"]]
             times = np.concatenate([np.linspace(a, b, 41), arr[(arr >= a) & (arr <= b)],
                                     dep[(dep >= a) & (dep <= b)]])
-            d = max(math.dist(where(t, path, arr, dep), c) for t in times)
+            d = max(math.dist(position(t, path, arr, dep), c) for t in times)
             assert d <= RANGE * (1 + 1e-8), (w["id"], d)
             wins.append((a, b))
         ev = sorted([(a, 1) for a, b in wins] + [(b, -1) for a, b in wins],

@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from checks import flight_clock, position
+
 from dronemule.cli import main
 
 #: rate of the reference note: W log2(1 + SNR), W = 125 kHz, SNR 6 dB
@@ -29,28 +31,6 @@ def run(argv, capsys):
 
 
 # --------------------------------------------------------------------------- independent check
-def flight_clock(path, holds, v):
-    """Arrival and departure time at each vertex: fly at ``v``, hover ``holds[i]`` at ``i``."""
-    path = np.asarray(path, float)
-    arr, dep = [0.0], [float(holds[0])]
-    for i in range(1, len(path)):
-        arr.append(dep[-1] + math.dist(path[i - 1], path[i]) / v)
-        dep.append(arr[-1] + float(holds[i]))
-    return np.array(arr), np.array(dep)
-
-
-def position(t, path, arr, dep):
-    """Where the UAV is at time ``t``."""
-    path = np.asarray(path, float)
-    for i in range(len(path)):
-        if t <= dep[i]:
-            if t >= arr[i]:
-                return path[i]
-            f = (t - dep[i - 1]) / (arr[i] - dep[i - 1])
-            return path[i - 1] + f * (path[i] - path[i - 1])
-    return path[-1]
-
-
 def independent_check(doc, bits, rho):
     """Every sensor's window: in range throughout (dense samples and every vertex time in it),
     long enough for its bits, inside the flight; at most ``channels`` windows at once."""
