@@ -91,6 +91,20 @@ class SplitInput:
                 self.budget, self.single_e, self.single_t, self.cap)
 
 
+@njit(cache=True, nogil=True)
+def _nearest(d: np.ndarray) -> np.ndarray:
+    """Row minima of ``d`` (N, B): each sensor's distance to its nearest base."""
+    n, nb = d.shape
+    out = np.empty(n)
+    for l in range(n):
+        m = np.inf
+        for b in range(nb):
+            if d[l, b] < m:
+                m = d[l, b]
+        out[l] = m
+    return out
+
+
 @njit(cache=True)
 def _sortie_cost(k, l, bs, be, s, h, ex, d, c, c0, ph, v, se, st):
     """Estimated energy and duration of the sortie ``k..l`` from base ``bs`` to ``be``."""
@@ -113,13 +127,7 @@ def _split_energy(s, h, ex, d, c, c0, ph, v, budget, se, st, cap):
     for b in range(nb):
         cnt[0, b] = 0
         en[0, b] = 0.0
-    dmin = np.empty(n)
-    for l in range(n):
-        m = np.inf
-        for b in range(nb):
-            if d[l, b] < m:
-                m = d[l, b]
-        dmin[l] = m
+    dmin = _nearest(d)
     for k in range(n):
         for bs in range(nb):
             if cnt[k, bs] >= big:
@@ -192,13 +200,7 @@ def _split_time(s, h, ex, d, c, c0, ph, v, budget, se, st, cap, tmax, swap):
     pk = np.full((n + 1, nb), -1, np.int64)
     pb = np.full((n + 1, nb), -1, np.int64)
     pnew = np.zeros((n + 1, nb), np.bool_)
-    dmin = np.empty(n)
-    for l in range(n):
-        m = np.inf
-        for b in range(nb):
-            if d[l, b] < m:
-                m = d[l, b]
-        dmin[l] = m
+    dmin = _nearest(d)
     for k in range(n):
         # best state at k over the bases, to open a new UAV at any base
         fu, fe, fb = big, np.inf, -1
