@@ -38,6 +38,7 @@ from ..ordering import improve_order, path_length_of_order
 from ..points_exact import solve_points
 from ..problem import Problem
 from ..stop import StoppingCriterion
+from . import crossover as xo
 from . import localsearch as ls
 from .construct import essential_disks, hilbert_order, knn_lists
 from .coverage import build_grid, uncovered_disks
@@ -75,6 +76,9 @@ class SearchParams:
     reduce_ratio: float = 0.7     # a proxy keeps >= this fraction of its smallest member radius
     reduce_share: float = 0.7     # share of the time left for the reduced starts ...
     reduce_starts: int = 24       # ... at most this many (proxy radius ratios differ)
+    xover_prob: float = 0.1       # share of pool iterations that recombine two members
+    xover_min: float = 0.1        # ... (:mod:`.crossover`): the donor's block is this ...
+    xover_max: float = 0.5        # ... to this fraction of its waypoints
 
 
 @dataclass(frozen=True)
@@ -199,6 +203,17 @@ class _Ctx:
         safe = p.safe_moves if safe is None else safe
         m, ok, L = ls.step(s.route, s.m, self.dk, self.cov, self.prm, self.flags, seed, mode,
                            strength, order_mode, bool(safe), bool(s.m > p.dlb_above))
+        s.m = int(m)
+        return bool(ok), float(L)
+
+    def recombine(self, s: _State, donor: _State, seed: int, order_mode: int,
+                  safe: bool) -> tuple[bool, float]:
+        """s becomes its child with donor (:func:`.crossover.recombine`), repaired and
+        improved; returns (feasible, length)."""
+        p = self.params
+        m, ok, L = xo.recombine(donor.P, donor.seq, donor.m, s.route, s.m, self.dk, self.cov,
+                                self.prm, seed, float(p.xover_min), float(p.xover_max),
+                                order_mode, bool(safe), bool(s.m > p.dlb_above))
         s.m = int(m)
         return bool(ok), float(L)
 
@@ -419,8 +434,15 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             mode = int(rng.randint(0, 4))
             order_mode = int(rng.randint(0, 2))
             safe = bool(rng.random_sample() >= params.free_ls_prob)
-            ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)), mode, strength, order_mode,
-                             safe and params.safe_moves)
+            if (params.xover_prob > 0 and len(pop) >= 2
+                    and rng.random_sample() < params.xover_prob):
+                # recombination: a block of another member's best inside this one
+                donor = pop[(pop.index(mb) + 1 + rng.randint(0, len(pop) - 1)) % len(pop)]
+                ok, L = ctx.recombine(cand, donor.best, int(rng.randint(0, 2**31 - 1)),
+                                      order_mode, safe and params.safe_moves)
+            else:
+                ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)), mode, strength,
+                                 order_mode, safe and params.safe_moves)
             if ok:
                 v = mb.iters % mb.lahc.size
                 if L < mb.cur_len - ctx.eps or L <= mb.lahc[v]:
