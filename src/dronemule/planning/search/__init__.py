@@ -3,7 +3,8 @@
 :mod:`.ils` drives it (start tour, pool of late-acceptance trajectories, final polish),
 :mod:`.localsearch` holds its numba operators on the turning sequence, :mod:`.construct`
 the preprocessing (essential disks, neighbour lists, Hilbert start order) and
-:mod:`.coverage` the grid that tells which disks a segment serves.
+:mod:`.coverage` the grid that tells which disks a segment serves, :mod:`.crossover` the
+recombination of two trajectories of the pool.
 
 Public API::
 

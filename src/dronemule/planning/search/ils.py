@@ -18,7 +18,10 @@ Outline
    recreates it by cheapest insertion at exact reflection points, then runs local search
    (2-opt and Or-opt on the current points, single-waypoint relocation at reflection points,
    Gauss-Seidel point re-optimisation, removal of redundant waypoints); moves keep every disk
-   served except in a share ``free_ls_prob`` of iterations (repaired afterwards). Each
+   served except in a share ``free_ls_prob`` of iterations (repaired afterwards). In a share
+   ``xover_prob`` of the iterations (pool of two or more) the ruin is replaced by a
+   recombination (:mod:`.crossover`): a block of another trajectory's best tour is
+   transplanted into this one, then repaired and improved alike. Each
    trajectory uses late-acceptance hill climbing; a stalled trailing trajectory is replaced
    by a fresh construction, a stalled leading one restarts from its best with large kicks.
 4. Finish: exact point re-solve of the best sequence, strict feasibility check of all disks.
@@ -76,7 +79,7 @@ class SearchParams:
     reduce_ratio: float = 0.7     # a proxy keeps >= this fraction of its smallest member radius
     reduce_share: float = 0.7     # share of the time left for the reduced starts ...
     reduce_starts: int = 24       # ... at most this many (proxy radius ratios differ)
-    xover_prob: float = 0.1       # share of pool iterations that recombine two members
+    xover_prob: float = 0.3       # share of pool iterations that recombine two members
     xover_min: float = 0.1        # ... (:mod:`.crossover`): the donor's block is this ...
     xover_max: float = 0.5        # ... to this fraction of its waypoints
 
