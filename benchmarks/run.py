@@ -1,6 +1,6 @@
 """``make bench``: run every benchmark and assemble docs/benchmarks.md from docs/bench/*.md.
 
-    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,overlap,upload,sorties]
+    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,overlap,families,upload,sorties]
         [--time-limit 60]
 
 Each ``benchmarks/bench_NAME.py`` writes its own section ``docs/bench/NAME.md``; a benchmark
@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ("points", "methods", "cetsp", "scale", "overlap", "upload", "sorties")
+ORDER = ("points", "methods", "cetsp", "scale", "overlap", "families", "upload", "sorties")
 
 
 def main() -> int:
@@ -34,7 +34,9 @@ def main() -> int:
         cmd = [sys.executable, str(script)]
         if name == "cetsp":
             cmd += ["--time-limit", str(args.time_limit)]
-        if name == "sorties":   # N = 200 only (about 9 min); the N = 1,000 rows take 15 min
+        if name in ("sorties", "families"):
+            # sorties: N = 200 only (about 9 min; the N = 1,000 rows take 15 min);
+            # families: two instances at 10 s (the full 10 s / 60 s table takes about 8 min)
             cmd += ["--quick"]
         print(f"== {name}: {' '.join(cmd)}", flush=True)
         t = time.perf_counter()
