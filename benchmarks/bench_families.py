@@ -13,7 +13,7 @@ Usage::
 
     python benchmarks/bench_families.py [--quick] [--limits 10 60] [--seeds 0]
         [--instances spiral:250:1 randrad:400:1 ...] [--no-exact] [--update-ref]
-        [--out docs/bench/families.md] [--keep /tmp/fam]
+        [--out docs/bench/families.md] [--keep /tmp/fam] [--json RUNS.json]
 """
 
 from __future__ import annotations
@@ -90,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"fold every feasible tour into the references ({REF.name})")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "bench" / "families.md")
     ap.add_argument("--keep", type=Path, default=None, help="generate the instances here")
+    ap.add_argument("--json", type=Path, default=None, help="also write every run's numbers here")
     a = ap.parse_args(argv)
     names = a.instances or (QUICK if a.quick else DEFAULT)
     limits = [10.0] if a.quick else a.limits
@@ -116,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     for line in lines:
         print(line, flush=True)
     all_ok = True
+    raw = []
     for name in names:
         fam, n, gseed = name.split(":")
         inst = idir / f"{fam}{n}_s{gseed}.cetsp"
@@ -129,6 +131,8 @@ def main(argv: list[str] | None = None) -> int:
         for lim in limits:
             for s in a.seeds:
                 res.append(("best", lim, s, run(inst, "best", lim, s, tmp)))
+        raw += [{"instance": key, "method": meth, "limit": lim, "seed": s, **r}
+                for meth, lim, s, r in res]
         feas = all(r["feasible"] for *_, r in res)
         all_ok &= feas
         if a.update_ref:
@@ -146,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
                   "yes" if feas else "NO"]
         lines.append("| " + " | ".join(map(str, cells)) + " |")
         print(lines[-1], flush=True)
+    if a.json is not None:
+        a.json.write_text(json.dumps(raw, indent=1) + "\n")
     if a.update_ref:
         REF.write_text(json.dumps(refs, indent=1, sort_keys=True) + "\n")
     a.out.parent.mkdir(parents=True, exist_ok=True)
