@@ -9,7 +9,10 @@ space-filling curve as the TSP backends of :mod:`..ordering`) seeds the first to
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from ..geometry import in_disks
@@ -32,22 +35,66 @@ def essential_disks(centers: np.ndarray, radii: np.ndarray, start: np.ndarray,
     idx = np.flatnonzero(keep)
     if idx.size <= 1:
         return idx.astype(np.int64)
-    c = centers[idx]
-    r = radii[idx]
-    tree = cKDTree(c)
-    dominated = np.zeros(idx.size, bool)
-    for a in range(idx.size):
-        cand = np.asarray(tree.query_ball_point(c[a], r[a] * (1 + 1e-12) + 1e-300), dtype=np.int64)
-        cand = cand[cand != a]
-        if cand.size == 0:
-            continue
-        dd = np.hypot(c[cand, 0] - c[a, 0], c[cand, 1] - c[a, 1])
-        inside = dd + r[cand] <= r[a]
-        identical = (dd == 0.0) & (r[cand] == r[a])
-        inside &= ~(identical & (cand > a))
-        if inside.any():
-            dominated[a] = True
+    c = np.ascontiguousarray(centers[idx], dtype=np.float64)
+    r = np.ascontiguousarray(radii[idx], dtype=np.float64)
+    dominated = _dominated(c, r)
     return idx[~dominated].astype(np.int64)
+
+
+def _dominated(c: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """For each disk, does it contain another disk (the first of identical disks is kept)?
+
+    A uniform grid of the centres (cells of the largest radius, at most ~4 n cells): a disk
+    only contains disks whose centres lie within its radius, so O(n x disks per cell)."""
+    n = r.size
+    x0 = float(c[:, 0].min())
+    y0 = float(c[:, 1].min())
+    wx = float(c[:, 0].max()) - x0
+    wy = float(c[:, 1].max()) - y0
+    cs = max(float(r.max()), math.sqrt(max(wx * wy, 1e-300) / (4.0 * n)),
+             max(wx, wy) / (4.0 * n), 1e-300)
+    nx = int(wx / cs) + 1
+    ny = int(wy / cs) + 1
+    cell = (np.minimum(((c[:, 0] - x0) / cs).astype(np.int64), nx - 1) * ny
+            + np.minimum(((c[:, 1] - y0) / cs).astype(np.int64), ny - 1))
+    items = np.argsort(cell, kind="stable").astype(np.int64)
+    start = np.searchsorted(cell[items], np.arange(nx * ny + 1)).astype(np.int64)
+    return _dominated_kernel(c, r, x0, y0, cs, nx, ny, start, items)
+
+
+@njit(cache=True)
+def _dominated_kernel(c, r, x0, y0, cs, nx, ny, start, items):
+    """The scan of :func:`_dominated`: disk a is dominated when some other disk b has
+    d(a, b) + r_b <= r_a (for identical disks, only by an earlier one)."""
+    n = r.shape[0]
+    out = np.zeros(n, np.bool_)
+    for a in range(n):
+        ra = r[a]
+        reach = ra * (1.0 + 1e-12) + 1e-300
+        i0 = max(0, int((c[a, 0] - reach - x0) / cs))
+        i1 = min(nx - 1, int((c[a, 0] + reach - x0) / cs))
+        j0 = max(0, int((c[a, 1] - reach - y0) / cs))
+        j1 = min(ny - 1, int((c[a, 1] + reach - y0) / cs))
+        found = False
+        for i in range(i0, i1 + 1):
+            if found:
+                break
+            for j in range(j0, j1 + 1):
+                if found:
+                    break
+                q = i * ny + j
+                for t in range(start[q], start[q + 1]):
+                    b = items[t]
+                    if b == a:
+                        continue
+                    dd = math.hypot(c[b, 0] - c[a, 0], c[b, 1] - c[a, 1])
+                    if dd + r[b] <= ra:
+                        if dd == 0.0 and r[b] == ra and b > a:
+                            continue
+                        found = True
+                        break
+        out[a] = found
+    return out
 
 
 def knn_lists(centers: np.ndarray, k: int) -> np.ndarray:
