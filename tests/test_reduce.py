@@ -105,7 +105,7 @@ def test_gate_needs_both_size_and_overlap():
 
 def _gated_params() -> SearchParams:
     """The reduction on from 400 essential disks (small instances keep the test fast)."""
-    return SearchParams(reduce_min_disks=400)
+    return SearchParams(reduce_min_disks=400, sweep=False)  # the reduction, not the sweep
 
 
 def test_gated_search_is_feasible_and_never_longer_than_exact(monkeypatch):

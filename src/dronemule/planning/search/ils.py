@@ -41,8 +41,10 @@ from ..stop import StoppingCriterion
 from . import localsearch as ls
 from .construct import essential_disks, hilbert_order, knn_lists
 from .coverage import build_grid, uncovered_disks
-from .reduce import Reduction, gate, reduce_disks, unfold
-from ..geometry import path_length, polyline_length, reflection_point
+from .reduce import Reduction, overlap_degree, reduce_disks, unfold
+from .sweep import best_sweep, turning_only
+from .windows import window_search
+from ..geometry import SEARCH_TOL, path_length, polyline_length, reflection_point
 
 
 @dataclass(frozen=True)
@@ -75,6 +77,10 @@ class SearchParams:
     reduce_ratio: float = 0.7     # a proxy keeps >= this fraction of its smallest member radius
     reduce_share: float = 0.7     # share of the time left for the reduced starts ...
     reduce_starts: int = 24       # ... at most this many (proxy radius ratios differ)
+    sweep: bool = True            # on dense instances start from a sweep instead (:mod:`.sweep`):
+    sweep_min_overlap: float = 4.0  # ... gated ones whose centres lie in >= this many other disks
+    window_width: int = 40        # ... then improve it stretch by stretch (:mod:`.windows`) of
+    window_iterations: int = 30   # ... this many waypoints, each searched for this many iterations
 
 
 @dataclass(frozen=True)
@@ -281,6 +287,24 @@ def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
             s.copy_from(t)
 
 
+def _points_polish(ctx: _Ctx, s: _State) -> None:
+    """The exact points of s's sequence (one SOCP-equivalent solve), kept only when shorter
+    and serving every disk: the light polish of a very long tour (no repair, no moves)."""
+    seq = s.seq[1: s.m + 1]
+    try:
+        pts, _ = solve_points(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=s.P[1: s.m + 1].copy())
+    except Exception:
+        return
+    pts = np.asarray(pts, float).reshape(-1, 2)
+    if pts.shape != (s.m, 2) or not np.all(np.isfinite(pts)):
+        return
+    t = _State(s.P.shape[0] - 2, ctx.K, ctx.start, ctx.end)
+    t.copy_from(s)
+    t.P[1: t.m + 1] = pts
+    if t.length() < s.length() - ctx.eps and ctx.feasible(t):
+        s.copy_from(t)
+
+
 def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray,
               order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pull waypoints into their disks, verify every disk, repair if needed."""
@@ -340,16 +364,24 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     best = _State(K, K, ctx.start, ctx.end)
     cand = _State(K, K, ctx.start, ctx.end)
     init_wp = None  # (waypoints, original order, length) of the caller's order
-    gated = bool(params.reduce and gate(ctx.ce, ctx.re, params.reduce_min_disks,
-                                        params.reduce_min_overlap))
-    reduced = False
+    # the gate of :func:`.reduce.gate`, with the overlap degree kept for the sweep's gate
+    big = bool(params.reduce and ctx.K > params.reduce_min_disks)
+    overlap = overlap_degree(ctx.ce, ctx.re) if big else 0.0
+    gated = big and overlap >= params.reduce_min_overlap
+    dense = gated and params.sweep and overlap >= params.sweep_min_overlap
+    reduced = swept = False
     fallback = None  # a reduced tour not loaded (it serves every disk all the same)
     try:
         # (when reduced, the caller's order is not re-solved here: ``solve`` keeps ``exact``
         # whenever it is shorter, and the set-up time goes to the reduced starts instead)
         if not gated and initial_order is not None and len(initial_order):
             init_wp = _initial_from_order(problem, ctx, initial_order)
-        if gated:
+        if dense:
+            reduced = swept = _sweep_start(ctx, best, stop, params)
+            it += 1
+            if reduced:
+                history.append((time.perf_counter() - t0, best.length()))
+        if gated and not reduced:
             n_it, interrupted, reduced, fallback = _reduced_starts(problem, ctx, best, stop,
                                                                    seed, params)
             it += n_it
@@ -397,7 +429,19 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             # the polish on the original disks pays after a reduction (members are larger
             # than their proxies): keep its full time
             reserve = min(t_left, 0.01 * t_left + _POLISH_S * K)
-        while K > 0 and not stop(best_len) and not (reserve and stop.remaining() < reserve):
+        if swept:
+            # a sweep of a dense instance: improve it stretch by stretch (one iteration of
+            # the outer search per stretch), not by whole-tour iterations (O(tour) each)
+            def more() -> bool:
+                return not stop(best_len) and not (reserve and stop.remaining() < reserve)
+
+            _, n_win = window_search(ctx, best, more, seed, dataclasses.replace(params, reduce=False),
+                                     params.window_width, params.window_iterations)
+            it += n_win
+            best_len = best.length()
+            history.append((time.perf_counter() - t0, best_len))
+        while (K > 0 and not swept and not stop(best_len)
+               and not (reserve and stop.remaining() < reserve)):
             if len(pop) < npop:
                 # another trajectory from a random-insertion construction (counts as an iteration)
                 it += 1
@@ -466,7 +510,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     except KeyboardInterrupt:
         interrupted = True
     try:
-        if K > 0 and best.m > 0:
+        if K > 0 and best.m > 0 and swept:
+            _points_polish(ctx, best)
+        elif K > 0 and best.m > 0:
             _exact_polish(ctx, best, params.final_sweeps)
     except KeyboardInterrupt:
         interrupted = True
@@ -563,6 +609,33 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
     except KeyboardInterrupt:
         interrupted = True
     return its, interrupted, math.isfinite(best_len), fallback
+
+
+def _sweep_start(ctx: _Ctx, s: _State, stop: StoppingCriterion, params: SearchParams) -> bool:
+    """Load into s the shortest sweep tour (:func:`.sweep.best_sweep`, within ``reduce_share``
+    of the time left, at least one sweep), its non-turning waypoints dropped; True when s then
+    serves every essential disk."""
+    left = stop.remaining()
+    deadline = time.perf_counter() + (params.reduce_share * left if math.isfinite(left) else math.inf)
+    sw = best_sweep(ctx.ce, ctx.re, ctx.start, ctx.end,
+                    out_of_time=lambda: time.perf_counter() >= deadline)
+    if sw is None:
+        return False
+    # a dropped waypoint moves the path by at most 1e-3 of the search's tolerance
+    keep = turning_only(ctx.start, sw.points, ctx.end, 1e-3 * SEARCH_TOL * float(ctx.re.min()))
+    for idx in (keep, np.arange(sw.order.size)):
+        m = int(idx.size)
+        s.m = m
+        s.P[0] = ctx.start
+        s.P[1: m + 1] = sw.points[idx]
+        s.P[m + 1] = ctx.end
+        s.seq[:] = -1
+        s.seq[1: m + 1] = sw.order[idx]
+        s.pos[:] = -1
+        ls.set_pos(s.seq, m, s.pos)
+        if ctx.feasible(s):
+            return True
+    return False
 
 
 def _load_unfolded(ctx: _Ctx, s: _State, red: Reduction, sub: SearchResult) -> bool:

@@ -1,0 +1,153 @@
+"""Sweep starts and window re-optimisation for dense instances (planning/search/sweep.py,
+windows.py), checked with plain numpy geometry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dronemule.planning.search.ils as ils
+from dronemule.planning.problem import Problem
+from dronemule.planning.search import SearchParams, search
+from dronemule.planning.search.sweep import (best_sweep, open_cycle, sweep_cycle, sweep_tour,
+                                             turning_only)
+from dronemule.planning.search.windows import window_search
+from dronemule.planning.solve import solve
+from dronemule.planning.stop import MaxIterations, MaxRuntime
+
+
+def _dense(n: int, seed: int) -> Problem:
+    """n disks in [0, 100]^2, radii U(8, 16): the square is covered ~30 times over."""
+    rng = np.random.RandomState(seed)
+    c = rng.uniform(0, 100, (n, 2))
+    r = rng.uniform(8, 16, n)
+    return Problem.from_points(c, r, start=(50.0, 50.0))
+
+
+def _dist_to_path(path: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Distance of each point c to the polyline (plain numpy)."""
+    d = np.full(c.shape[0], np.inf)
+    for a, b in zip(path[:-1], path[1:]):
+        ab = b - a
+        l2 = float(ab @ ab)
+        t = np.zeros(c.shape[0]) if l2 == 0 else np.clip(((c - a) @ ab) / l2, 0, 1)
+        d = np.minimum(d, np.hypot(*(c - (a + t[:, None] * ab)).T))
+    return d
+
+
+def _serves_all(path, c, r) -> bool:
+    return bool(np.all(_dist_to_path(np.asarray(path, float), c) <= r * (1 + 1e-9)))
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_sweep_cycle_is_a_permutation_in_strips(axis):
+    rng = np.random.RandomState(axis)
+    c = rng.uniform(0, 100, (500, 2))
+    o = sweep_cycle(c, 10.0, axis)
+    assert np.array_equal(np.sort(o), np.arange(500))
+    # consecutive disks are close: no leg longer than a strip's length plus two widths
+    legs = np.hypot(*np.diff(c[o], axis=0).T)
+    assert legs.max() <= 100 + 20
+    # the cycle closes near where it started (the return column ends at the first strip)
+    assert np.hypot(*(c[o[-1]] - c[o[0]])) <= 30
+
+
+def test_open_cycle_cuts_the_cheapest_edge():
+    rng = np.random.RandomState(3)
+    c = rng.uniform(0, 100, (60, 2))
+    o = sweep_cycle(c, 15.0)
+    s = e = np.array([50.0, 50.0])
+    best = min(
+        (np.hypot(*(s - c[np.roll(o, -(i + 1))][0])) + np.hypot(*(c[np.roll(o, -(i + 1))][-1] - e))
+         + np.hypot(*np.diff(c[np.roll(o, -(i + 1))], axis=0).T).sum())
+        for i in range(o.size))
+    p = open_cycle(o, c, s, e)
+    got = (np.hypot(*(s - c[p[0]])) + np.hypot(*(c[p[-1]] - e))
+           + np.hypot(*np.diff(c[p], axis=0).T).sum())
+    assert got == pytest.approx(best, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_sweep_tour_serves_every_disk_and_drops_only_straight_points(seed):
+    p = _dense(700, seed)
+    t = sweep_tour(p.centers, p.radii, p.start, p.end, 25.0, seed % 2)
+    path = np.vstack([p.start, t.points, p.end])
+    assert _serves_all(path, p.centers, p.radii)
+    assert t.length == pytest.approx(float(np.hypot(*np.diff(path, axis=0).T).sum()), rel=1e-12)
+    keep = turning_only(p.start, t.points, p.end, 1e-9)
+    short = np.vstack([p.start, t.points[keep], p.end])
+    assert keep.size < t.points.shape[0]
+    assert _serves_all(short, p.centers, p.radii)
+    # the dropped points lie on the shortened path
+    assert np.all(_dist_to_path(short, t.points) <= 1e-9 + 1e-12)
+
+
+def test_best_sweep_is_the_shortest_it_tried(monkeypatch):
+    import dronemule.planning.search.sweep as sw
+
+    tried = []
+    orig = sw.sweep_tour
+
+    def spy(*a, **k):
+        t = orig(*a, **k)
+        tried.append(t.length)
+        return t
+
+    monkeypatch.setattr(sw, "sweep_tour", spy)
+    p = _dense(500, 4)
+    b = best_sweep(p.centers, p.radii, p.start, p.end, evals=4)
+    assert len(tried) == 8  # 4 spacings in each orientation
+    assert b.length == min(tried)
+    path = np.vstack([p.start, b.points, p.end])
+    assert _serves_all(path, p.centers, p.radii)
+
+
+def _dense_params() -> SearchParams:
+    """Sweep from 100 essential disks (so small instances take the dense path)."""
+    return SearchParams(reduce_min_disks=100, window_iterations=10)
+
+
+def test_dense_search_takes_the_sweep_and_stays_feasible(monkeypatch):
+    calls = []
+    orig = ils.best_sweep
+
+    def spy(*a, **k):
+        out = orig(*a, **k)
+        calls.append(out.length)
+        return out
+
+    monkeypatch.setattr(ils, "best_sweep", spy)
+    p = _dense(900, 5)
+    r1 = search(p, MaxIterations(40), seed=3, params=_dense_params())
+    assert calls, "the sweep start did not run"
+    path = np.vstack([p.start, r1.waypoints, p.end])
+    assert _serves_all(path, p.centers, p.radii)
+    assert r1.length <= calls[0] + 1e-9 * calls[0]  # windows never lengthen the sweep
+    r2 = search(p, MaxIterations(40), seed=3, params=_dense_params())
+    assert np.array_equal(r1.waypoints, r2.waypoints)  # seed + iterations: same tour
+    exact = solve(p, "exact")
+    res = solve(p, "best", stop=MaxIterations(40), seed=3, params=_dense_params())
+    assert res.length <= exact.length * (1 + 1e-12)
+    assert _serves_all(np.asarray(res.path), p.centers, p.radii)
+
+
+def test_window_search_shortens_a_sweep_and_keeps_it_feasible():
+    p = _dense(900, 6)
+    prm = _dense_params()
+    ctx = ils._Ctx(p, prm)
+    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    L0 = s.length()
+    n = [0]
+
+    def more():
+        n[0] += 1
+        return n[0] <= 30
+
+    gained, windows = window_search(ctx, s, more, 0, prm, 20, 10)
+    assert windows > 0
+    assert s.length() == pytest.approx(L0 - gained, rel=1e-9)
+    assert s.length() < L0
+    path = s.P[: s.m + 2]
+    assert _serves_all(path, ctx.ce, ctx.re)
+    assert np.unique(s.seq[1: s.m + 1]).size == s.m
