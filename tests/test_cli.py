@@ -269,3 +269,18 @@ def test_ctrl_c_keeps_the_best_plan(tmp_path):
     doc = json.loads((out / "plan.json").read_text())
     assert doc["stats"]["interrupted"] is True
     check_plan(doc, lambda s: s["range_m"])
+
+
+def test_cetsp_refuses_a_time_limit_its_setup_cannot_hold(tmp_path, capsys):
+    # 60,000 disks cannot be set up (order + exact points) in 2 s: reported, not overrun
+    f = tmp_path / "big.cetsp"
+    rng = np.random.default_rng(5)
+    xy = rng.uniform(0, 1e5, (60_000, 2))
+    f.write_text("//Depot: 0, 0, 0\n" + "\n".join(f"{x:.2f} {y:.2f} 0 50 1" for x, y in xy) + "\n")
+    out = tmp_path / "t.json"
+    code, _, err = run(["cetsp", f, "--time-limit", 2, "--output", out, "-q"], capsys)
+    assert code == 2
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:") and "time" in lines[0]
+    assert "60,000" in lines[0]
+    assert not out.exists()

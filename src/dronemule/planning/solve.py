@@ -18,6 +18,7 @@ starts when ``solve`` starts, so the visiting order and the exact start count ag
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 import warnings
 from typing import TYPE_CHECKING, Any, Callable
@@ -45,6 +46,12 @@ METHODS = ("paper", "exact", "best")
 
 #: budget of ``best`` when no criterion is given: seconds for the whole call
 DEFAULT_SECONDS = 10.0
+
+#: set-up time of ``best`` per sensor on large instances (visiting order + exact points +
+#: the search's preprocessing; measured 1.5e-4 s at n = 1,048,576 on the 2-core machine)
+SETUP_S_PER_SENSOR = 1.6e-4
+#: ... checked against a time limit from this many sensors (smaller ones always fit)
+SETUP_CHECK_MIN = 50_000
 
 
 def served_at_ends(problem: Problem) -> np.ndarray:
@@ -185,6 +192,8 @@ def solve(problem: Problem, method: str = "best", *, stop: StoppingCriterion | N
     t0 = time.perf_counter()
     if stop is not None:
         stop.start()  # set-up (order, exact points) counts against a time limit
+        if method == "best":
+            _check_setup_fits(problem, stop.remaining())
     t_lim, n_it = budget_of(stop)
     record: dict[str, Any] = {"method": method, "candidates": int(candidates), "seed": int(seed),
                               "altitude_m": problem.altitude, "closed": problem.closed,
@@ -211,6 +220,18 @@ def solve(problem: Problem, method: str = "best", *, stop: StoppingCriterion | N
     if stop is None:
         stop = MaxRuntime(max(0.0, DEFAULT_SECONDS - (time.perf_counter() - t0)))
     return _solve_best(problem, exact, t0, seed, stop, params, warm, progress, record)
+
+
+def _check_setup_fits(problem: Problem, seconds: float) -> None:
+    """Refuse a time limit that the set-up alone would overrun (reported, not overrun)."""
+    n = problem.n
+    need = SETUP_S_PER_SENSOR * n
+    if n >= SETUP_CHECK_MIN and math.isfinite(seconds) and need > seconds:
+        raise InputError(
+            f"the set-up of the search for {n:,} sensors (visiting order and exact points) "
+            f"takes about {need:.0f} s, more than the {seconds:.0f} s left of the time limit; "
+            f"give at least {math.ceil(1.25 * need)} s, or use the exact method",
+            field="time_limit")
 
 
 def _solve_best(problem: Problem, exact: Result, t0: float, seed: int,

@@ -377,7 +377,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         if not gated and initial_order is not None and len(initial_order):
             init_wp = _initial_from_order(problem, ctx, initial_order)
         if dense:
-            reduced = swept = _sweep_start(ctx, best, stop, params)
+            reduced = swept = _sweep_start(ctx, best, stop, params, t0, progress)
             it += 1
             if reduced:
                 history.append((time.perf_counter() - t0, best.length()))
@@ -433,7 +433,14 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             # a sweep of a dense instance: improve it stretch by stretch (one iteration of
             # the outer search per stretch), not by whole-tour iterations (O(tour) each)
             def more() -> bool:
+                nonlocal last_prog
+                if progress is not None and time.perf_counter() - last_prog >= 1.0:
+                    last_prog = time.perf_counter()
+                    progress(last_prog - t0, best.length(), it + n_done[0])
+                n_done[0] += 1
                 return not stop(best_len) and not (reserve and stop.remaining() < reserve)
+
+            n_done = [0]
 
             _, n_win = window_search(ctx, best, more, seed, dataclasses.replace(params, reduce=False),
                                      params.window_width, params.window_iterations)
@@ -611,14 +618,20 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
     return its, interrupted, math.isfinite(best_len), fallback
 
 
-def _sweep_start(ctx: _Ctx, s: _State, stop: StoppingCriterion, params: SearchParams) -> bool:
+def _sweep_start(ctx: _Ctx, s: _State, stop: StoppingCriterion, params: SearchParams,
+                 t0: float | None = None,
+                 progress: Callable[[float, float, int], None] | None = None) -> bool:
     """Load into s the shortest sweep tour (:func:`.sweep.best_sweep`, within ``reduce_share``
     of the time left, at least one sweep), its non-turning waypoints dropped; True when s then
     serves every essential disk."""
     left = stop.remaining()
     deadline = time.perf_counter() + (params.reduce_share * left if math.isfinite(left) else math.inf)
+    def report(length: float) -> None:
+        if progress is not None:
+            progress(time.perf_counter() - (t0 or 0.0), length, 0)
+
     sw = best_sweep(ctx.ce, ctx.re, ctx.start, ctx.end,
-                    out_of_time=lambda: time.perf_counter() >= deadline)
+                    out_of_time=lambda: time.perf_counter() >= deadline, report=report)
     if sw is None:
         return False
     # a dropped waypoint moves the path by at most 1e-3 of the search's tolerance

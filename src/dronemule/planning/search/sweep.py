@@ -100,11 +100,12 @@ def sweep_tour(centers: np.ndarray, radii: np.ndarray, start: np.ndarray, end: n
 
 def best_sweep(centers: np.ndarray, radii: np.ndarray, start: np.ndarray, end: np.ndarray,
                out_of_time: Callable[[], bool] = lambda: False,
-               evals: int = WIDTH_EVALS) -> SweepTour | None:
+               evals: int = WIDTH_EVALS,
+               report: Callable[[float], None] | None = None) -> SweepTour | None:
     """The shortest sweep over both orientations, the spacing by golden-section search.
 
-    ``out_of_time()`` is asked before each evaluation (one exact point solve, ~7 s at 310k
-    disks); the best sweep so far is returned (None when there was no time for any).
+    ``out_of_time()`` is asked before each evaluation but the first (one exact point solve,
+    ~7 s at 310k disks); the best sweep so far is returned; ``report(best_length)`` after each.
     """
     r = np.asarray(radii, float).reshape(-1)
     if r.size < 3:
@@ -118,12 +119,14 @@ def best_sweep(centers: np.ndarray, radii: np.ndarray, start: np.ndarray, end: n
         def f(x: float) -> float:
             nonlocal best
             if x not in cache:
-                if out_of_time():
+                if best is not None and out_of_time():
                     raise TimeoutError
                 t = sweep_tour(centers, r, start, end, x * med, axis)
                 cache[x] = t.length
                 if best is None or t.length < best.length:
                     best = t
+                if report is not None:
+                    report(best.length)
             return cache[x]
 
         a, b = WIDTH_RANGE
