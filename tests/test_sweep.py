@@ -151,3 +151,20 @@ def test_window_search_shortens_a_sweep_and_keeps_it_feasible():
     path = s.P[: s.m + 2]
     assert _serves_all(path, ctx.ce, ctx.re)
     assert np.unique(s.seq[1: s.m + 1]).size == s.m
+
+
+def test_long_tours_take_windows_and_stay_feasible_and_reproducible():
+    # a sparse instance above window_above: windows instead of whole-tour iterations
+    rng = np.random.RandomState(8)
+    c = rng.uniform(0, 1000, (400, 2))
+    r = rng.uniform(5, 25, 400)
+    p = Problem.from_points(c, r, start=(0.0, 0.0))
+    prm = SearchParams(window_above=100, window_iterations=10)
+    r1 = search(p, MaxIterations(60), seed=1, params=prm)
+    assert _serves_all(np.vstack([p.start, r1.waypoints, p.end]), c, r)
+    r2 = search(p, MaxIterations(60), seed=1, params=prm)
+    assert np.array_equal(r1.waypoints, r2.waypoints)
+    exact = solve(p, "exact")
+    res = solve(p, "best", stop=MaxIterations(60), seed=1, params=prm)
+    assert res.length <= exact.length * (1 + 1e-12)
+    assert _serves_all(np.asarray(res.path), c, r)

@@ -81,6 +81,7 @@ class SearchParams:
     sweep_min_overlap: float = 4.0  # ... gated ones whose centres lie in >= this many other disks
     window_width: int = 40        # ... then improve it stretch by stretch (:mod:`.windows`) of
     window_iterations: int = 30   # ... this many waypoints, each searched for this many iterations
+    window_above: int = 20000     # windows instead of whole-tour iterations above this many disks
 
 
 @dataclass(frozen=True)
@@ -190,13 +191,14 @@ class _Ctx:
                              bool(safe), bool(dlb))
         return bool(ok)
 
-    def initial_improve(self, s: _State) -> None:
-        """Free local search (moves may drop disks, the repair puts them back), then strict."""
+    def initial_improve(self, s: _State, rounds: int = 8) -> None:
+        """Free local search (moves may drop disks, the repair puts them back), then strict
+        (at most ``rounds`` rounds each)."""
         t = _State(s.P.shape[0] - 2, self.K, self.start, self.end)
         t.copy_from(s)
-        if self.improve(t, 8, safe=False, dlb=False) and self.feasible(t):
+        if self.improve(t, rounds, safe=False, dlb=False) and self.feasible(t):
             s.copy_from(t)
-        self.improve(s, 8, dlb=False)
+        self.improve(s, rounds, dlb=False)
 
     def step(self, s: _State, seed: int, mode: int, strength: int, order_mode: int,
              safe: bool | None = None) -> tuple[bool, float]:
@@ -394,7 +396,11 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             best.m = 0
             ctx.load_order(best, order, params.sweeps * 4)
             ctx.repair(best)
-            ctx.initial_improve(best)
+            # (a round of the whole-tour local search costs O(tour): on very long tours only
+            # when the time left holds a few rounds; the windows improve it anyway)
+            rounds = 8 if K <= params.window_above else _rounds_left(stop, K)
+            if rounds:
+                ctx.initial_improve(best, rounds)
             if init_wp is not None:
                 wp, o, _ = init_wp
                 # the same order in essential indices, as a second start
@@ -408,7 +414,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
                 if oe.size:
                     ctx.load_order(alt, oe, params.sweeps * 4)
                     ctx.repair(alt)
-                    ctx.initial_improve(alt)
+                    rounds = 8 if K <= params.window_above else _rounds_left(stop, K)
+                    if rounds:
+                        ctx.initial_improve(alt, rounds)
                     if ctx.feasible(alt) and alt.length() < best.length():
                         best.copy_from(alt)
             if not ctx.feasible(best):
@@ -429,9 +437,11 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             # the polish on the original disks pays after a reduction (members are larger
             # than their proxies): keep its full time
             reserve = min(t_left, 0.01 * t_left + _POLISH_S * K)
-        if swept:
-            # a sweep of a dense instance: improve it stretch by stretch (one iteration of
-            # the outer search per stretch), not by whole-tour iterations (O(tour) each)
+        windowed = swept or K > params.window_above
+        if windowed:
+            # a sweep of a dense instance, or a very long tour: improve it stretch by stretch
+            # (one iteration of the outer search per stretch), not by whole-tour iterations
+            # (O(tour) each)
             def more() -> bool:
                 nonlocal last_prog
                 if progress is not None and time.perf_counter() - last_prog >= 1.0:
@@ -447,7 +457,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             it += n_win
             best_len = best.length()
             history.append((time.perf_counter() - t0, best_len))
-        while (K > 0 and not swept and not stop(best_len)
+        while (K > 0 and not windowed and not stop(best_len)
                and not (reserve and stop.remaining() < reserve)):
             if len(pop) < npop:
                 # another trajectory from a random-insertion construction (counts as an iteration)
@@ -517,7 +527,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     except KeyboardInterrupt:
         interrupted = True
     try:
-        if K > 0 and best.m > 0 and swept:
+        if K > 0 and best.m > 0 and (swept or K > params.window_above):
             _points_polish(ctx, best)
         elif K > 0 and best.m > 0:
             _exact_polish(ctx, best, params.final_sweeps)
@@ -540,6 +550,19 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         history.append((secs, length))
     return SearchResult(waypoints=wp, order=np.asarray(order, np.int64), length=float(length),
                         iterations=it, seconds=secs, history=history, interrupted=interrupted)
+
+
+#: seconds per essential disk of one round of the whole-tour local search (measured 2.8e-4 at
+#: 262k disks of the structured family on the 2-core machine)
+_IMPROVE_S = 3e-4
+
+def _rounds_left(stop: StoppingCriterion, K: int) -> int:
+    """Rounds of the whole-tour local search to spend on a very long start tour: none unless
+    the time left holds three rounds (free and strict), at most 8 (all of them without a clock)."""
+    left = stop.remaining()
+    if not math.isfinite(left):
+        return 8
+    return int(min(8, left / (6.0 * _IMPROVE_S * K)))
 
 
 #: seconds per essential disk kept for the final polish after a reduction (each start is
