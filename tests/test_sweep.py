@@ -168,3 +168,24 @@ def test_long_tours_take_windows_and_stay_feasible_and_reproducible():
     res = solve(p, "best", stop=MaxIterations(60), seed=1, params=prm)
     assert res.length <= exact.length * (1 + 1e-12)
     assert _serves_all(np.asarray(res.path), c, r)
+
+
+def test_ctrl_c_in_the_windows_keeps_the_best_tour(monkeypatch):
+    orig = ils.window_search
+
+    def interrupted(ctx, s, more, *a, **k):
+        n = [0]
+
+        def more2():
+            n[0] += 1
+            if n[0] > 5:
+                raise KeyboardInterrupt
+            return more()
+
+        return orig(ctx, s, more2, *a, **k)
+
+    monkeypatch.setattr(ils, "window_search", interrupted)
+    p = _dense(900, 7)
+    res = search(p, MaxIterations(200), seed=0, params=_dense_params())
+    assert res.interrupted
+    assert _serves_all(np.vstack([p.start, res.waypoints, p.end]), p.centers, p.radii)

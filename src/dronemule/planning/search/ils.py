@@ -307,6 +307,11 @@ def _points_polish(ctx: _Ctx, s: _State) -> None:
         s.copy_from(t)
 
 
+#: more missed disks than this at the final check: fly over every centre instead of
+#: inserting them (``solve`` then keeps the shorter ``exact``)
+_FINALISE_MAX_MISSES = 1000
+
+
 def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray,
               order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pull waypoints into their disks, verify every disk, repair if needed."""
@@ -326,6 +331,8 @@ def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray,
         miss = uncovered_disks(path, c, r, rel=1e-9)
         if miss.size == 0:
             return w, o
+        if miss.size > _FINALISE_MAX_MISSES:
+            break  # (an interrupted start: inserting them one by one would be quadratic)
         # insert each missed disk at its best segment (exact reflection point, slightly inside)
         for d in miss:
             path = np.vstack([problem.start[None], w, problem.end[None]])

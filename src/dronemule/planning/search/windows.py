@@ -99,20 +99,28 @@ def window_pass(ctx, s, out_of_time: Callable[[], bool], solve_window: Callable,
         new_len = float(np.sum(np.hypot(*np.diff(Q, axis=0).T)))
         if (new_len < old_len - ctx.eps and np.unique(new_seq).size == new_seq.size
                 and _all_served(Q, ctx.ce, ctx.re, own)):
-            k = new_seq.size
-            tailP = s.P[b: m + 2].copy()
-            tails = s.seq[b: m + 2].copy()
-            s.pos[s.seq[a + 1: b]] = -1
-            s.P[a + 1: a + 1 + k] = new_wp
-            s.seq[a + 1: a + 1 + k] = new_seq
-            s.P[a + 1 + k: a + 1 + k + tailP.shape[0]] = tailP
-            s.seq[a + 1 + k: a + 1 + k + tails.shape[0]] = tails
-            s.m = m - (b - a - 1) + k
-            s.pos[s.seq[a + 1: s.m + 1]] = np.arange(a + 1, s.m + 1)
+            _splice(s, a, b, new_wp, new_seq)
             gained += old_len - new_len
-            b = a + 1 + k
+            b = a + 1 + new_seq.size
         a = max(a + 1, (a + b) // 2)
     return gained
+
+
+def _splice(s, a: int, b: int, new_wp: np.ndarray, new_seq: np.ndarray) -> None:
+    """Replace the waypoints strictly between a and b of s by new_wp (disks new_seq).
+
+    (A Ctrl-C between two of these statements can leave s half spliced: the search's final
+    check of every disk repairs a tour in any state.)"""
+    m = s.m
+    k = new_seq.size
+    m2 = m - (b - a - 1) + k
+    P = np.concatenate([s.P[: a + 1], new_wp, s.P[b: m + 2]])
+    seq = np.concatenate([s.seq[: a + 1], new_seq, s.seq[b: m + 2]])
+    s.pos[s.seq[a + 1: b]] = -1
+    s.P[: m2 + 2] = P
+    s.seq[: m2 + 2] = seq
+    s.m = m2
+    s.pos[s.seq[a + 1: m2 + 1]] = np.arange(a + 1, m2 + 1)
 
 
 def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
@@ -130,6 +138,8 @@ def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
     def solve_window(sub: Problem):
         count[0] += 1
         r = search(sub, MaxIterations(iterations), seed=seed + count[0], params=params)
+        if r.interrupted:  # the inner search caught a Ctrl-C: it is the outer search's
+            raise KeyboardInterrupt
         return r.waypoints, r.order
 
     stopped = [False]
