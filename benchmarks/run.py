@@ -36,20 +36,25 @@ def main() -> int:
             cmd += ["--time-limit", str(args.time_limit)]
         if name == "sorties":   # N = 200 only (about 9 min); the N = 1,000 rows take 15 min
             cmd += ["--quick"]
-        print(f"== {name}: {' '.join(cmd)}", flush=True)
-        t = time.perf_counter()
-        rc = subprocess.call(cmd, cwd=ROOT)
-        print(f"== {name}: exit {rc} after {time.perf_counter() - t:.0f} s", flush=True)
-        if rc:
-            failed.append(name)
+        cmds = [cmd]
+        if name == "overlap":   # n = 1k .. 1M, random then structured (about 35 + 25 min)
+            cmds = [cmd + ["--family", "random"], cmd + ["--family", "structured"]]
+        for c in cmds:
+            print(f"== {name}: {' '.join(c)}", flush=True)
+            t = time.perf_counter()
+            rc = subprocess.call(c, cwd=ROOT)
+            print(f"== {name}: exit {rc} after {time.perf_counter() - t:.0f} s", flush=True)
+            if rc:
+                failed.append(name)
     parts = ["# Benchmarks", "",
              "Made by `make bench` (`.venv/bin/python benchmarks/run.py`) on the project's 2-core "
              "machine; each section names the command that made it. Timings on a shared machine "
              "are noisy: compare within a table.", ""]
     for name in ORDER:
-        f = ROOT / "docs" / "bench" / f"{name}.md"
-        if f.exists():
-            parts += [f.read_text().strip(), ""]
+        for f in [ROOT / "docs" / "bench" / f"{name}.md",
+                  *sorted((ROOT / "docs" / "bench").glob(f"{name}_*.md"))]:
+            if f.exists():
+                parts += [f.read_text().strip(), ""]
     (ROOT / "docs" / "benchmarks.md").write_text("\n".join(parts))
     print(f"wrote {ROOT / 'docs' / 'benchmarks.md'}")
     return 1 if failed else 0
