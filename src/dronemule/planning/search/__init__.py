@@ -3,7 +3,9 @@
 :mod:`.ils` drives it (start tour, pool of late-acceptance trajectories, final polish),
 :mod:`.localsearch` holds its numba operators on the turning sequence, :mod:`.construct`
 the preprocessing (essential disks, neighbour lists, Hilbert start order) and
-:mod:`.coverage` the grid that tells which disks a segment serves.
+:mod:`.coverage` the grid that tells which disks a segment serves. For heavy overlap and long
+tours: :mod:`.reduce` (proxy disks), :mod:`.sweep` (boustrophedon starts on dense instances)
+and :mod:`.windows` (the search on one stretch of a long tour at a time).
 
 Public API::
 

@@ -8,6 +8,8 @@ Outline
    to proxy disks (:mod:`.reduce`, several proxy radius ratios within ``reduce_share`` of the
    time); each reduced start tour serves every original disk, is unfolded onto the original
    disks and polished there, and the shortest is the start of step 3 (step 2 is skipped).
+   Dense ones (centres in >= ``sweep_min_overlap`` other disks) start from a sweep instead
+   (:mod:`.sweep`).
 2. Start: a TSP tour of the disk centres (Hilbert curve, then the 2-opt + Or-opt of the TSP
    backend, :func:`..ordering.improve_order`), points moved to the
    exact reflection points (Gauss-Seidel), non-turning waypoints dropped, missed disks
@@ -21,6 +23,8 @@ Outline
    served except in a share ``free_ls_prob`` of iterations (repaired afterwards). Each
    trajectory uses late-acceptance hill climbing; a stalled trailing trajectory is replaced
    by a fresh construction, a stalled leading one restarts from its best with large kicks.
+   Above ``window_above`` essential disks, and after a sweep, step 3 is replaced by window
+   re-optimisation (:mod:`.windows`): an iteration there is O(tour), a window O(window).
 4. Finish: exact point re-solve of the best sequence, strict feasibility check of all disks.
 """
 
