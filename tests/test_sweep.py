@@ -189,3 +189,15 @@ def test_ctrl_c_in_the_windows_keeps_the_best_tour(monkeypatch):
     res = search(p, MaxIterations(200), seed=0, params=_dense_params())
     assert res.interrupted
     assert _serves_all(np.vstack([p.start, res.waypoints, p.end]), p.centers, p.radii)
+
+
+def test_dense_open_path_from_corner_to_corner():
+    rng = np.random.RandomState(9)
+    c = rng.uniform(0, 100, (800, 2))
+    r = rng.uniform(8, 16, 800)
+    p = Problem.from_points(c, r, start=(-20.0, -20.0), end=(130.0, 120.0))
+    res = solve(p, "best", stop=MaxIterations(30), seed=0, params=_dense_params())
+    path = np.asarray(res.path)
+    assert path[0].tolist() == [-20.0, -20.0] and path[-1].tolist() == [130.0, 120.0]
+    assert _serves_all(path, c, r)
+    assert res.length <= solve(p, "exact").length * (1 + 1e-12)
