@@ -4,7 +4,9 @@
 :mod:`.localsearch` holds its numba operators on the turning sequence, :mod:`.construct`
 the preprocessing (essential disks, neighbour lists, Hilbert start order) and
 :mod:`.coverage` the grid that tells which disks a segment serves, :mod:`.crossover` the
-recombination of two trajectories of the pool.
+recombination of two trajectories of the pool. For heavy overlap and long
+tours: :mod:`.reduce` (proxy disks), :mod:`.sweep` (boustrophedon starts on dense instances)
+and :mod:`.windows` (the search on one stretch of a long tour at a time).
 
 Public API::
 

@@ -8,6 +8,8 @@ Outline
    to proxy disks (:mod:`.reduce`, several proxy radius ratios within ``reduce_share`` of the
    time); each reduced start tour serves every original disk, is unfolded onto the original
    disks and polished there, and the shortest is the start of step 3 (step 2 is skipped).
+   Dense ones (centres in >= ``sweep_min_overlap`` other disks) start from a sweep instead
+   (:mod:`.sweep`).
 2. Start: a TSP tour of the disk centres (Hilbert curve, then the 2-opt + Or-opt of the TSP
    backend, :func:`..ordering.improve_order`), points moved to the
    exact reflection points (Gauss-Seidel), non-turning waypoints dropped, missed disks
@@ -24,6 +26,8 @@ Outline
    transplanted into this one, then repaired and improved alike. Each
    trajectory uses late-acceptance hill climbing; a stalled trailing trajectory is replaced
    by a fresh construction, a stalled leading one restarts from its best with large kicks.
+   Above ``window_above`` essential disks, and after a sweep, step 3 is replaced by window
+   re-optimisation (:mod:`.windows`): an iteration there is O(tour), a window O(window).
 4. Finish: exact point re-solve of the best sequence, strict feasibility check of all disks.
 """
 
@@ -45,8 +49,10 @@ from . import crossover as xo
 from . import localsearch as ls
 from .construct import essential_disks, hilbert_order, knn_lists
 from .coverage import build_grid, uncovered_disks
-from .reduce import Reduction, gate, reduce_disks, unfold
-from ..geometry import path_length, polyline_length, reflection_point
+from .reduce import Reduction, overlap_degree, reduce_disks, unfold
+from .sweep import best_sweep, turning_only
+from .windows import window_search
+from ..geometry import SEARCH_TOL, path_length, polyline_length, reflection_point
 
 
 @dataclass(frozen=True)
@@ -82,6 +88,11 @@ class SearchParams:
     xover_prob: float = 0.3       # share of pool iterations that recombine two members
     xover_min: float = 0.1        # ... (:mod:`.crossover`): the donor's block is this ...
     xover_max: float = 0.5        # ... to this fraction of its waypoints
+    sweep: bool = True            # on dense instances start from a sweep instead (:mod:`.sweep`):
+    sweep_min_overlap: float = 4.0  # ... gated ones whose centres lie in >= this many other disks
+    window_width: int = 40        # ... then improve it stretch by stretch (:mod:`.windows`) of
+    window_iterations: int = 30   # ... this many waypoints, each searched for this many iterations
+    window_above: int = 20000     # windows instead of whole-tour iterations above this many disks
 
 
 @dataclass(frozen=True)
@@ -191,13 +202,14 @@ class _Ctx:
                              bool(safe), bool(dlb))
         return bool(ok)
 
-    def initial_improve(self, s: _State) -> None:
-        """Free local search (moves may drop disks, the repair puts them back), then strict."""
+    def initial_improve(self, s: _State, rounds: int = 8) -> None:
+        """Free local search (moves may drop disks, the repair puts them back), then strict
+        (at most ``rounds`` rounds each)."""
         t = _State(s.P.shape[0] - 2, self.K, self.start, self.end)
         t.copy_from(s)
-        if self.improve(t, 8, safe=False, dlb=False) and self.feasible(t):
+        if self.improve(t, rounds, safe=False, dlb=False) and self.feasible(t):
             s.copy_from(t)
-        self.improve(s, 8, dlb=False)
+        self.improve(s, rounds, dlb=False)
 
     def step(self, s: _State, seed: int, mode: int, strength: int, order_mode: int,
              safe: bool | None = None) -> tuple[bool, float]:
@@ -299,6 +311,29 @@ def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
             s.copy_from(t)
 
 
+def _points_polish(ctx: _Ctx, s: _State) -> None:
+    """The exact points of s's sequence (one SOCP-equivalent solve), kept only when shorter
+    and serving every disk: the light polish of a very long tour (no repair, no moves)."""
+    seq = s.seq[1: s.m + 1]
+    try:
+        pts, _ = solve_points(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=s.P[1: s.m + 1].copy())
+    except Exception:
+        return
+    pts = np.asarray(pts, float).reshape(-1, 2)
+    if pts.shape != (s.m, 2) or not np.all(np.isfinite(pts)):
+        return
+    t = _State(s.P.shape[0] - 2, ctx.K, ctx.start, ctx.end)
+    t.copy_from(s)
+    t.P[1: t.m + 1] = pts
+    if t.length() < s.length() - ctx.eps and ctx.feasible(t):
+        s.copy_from(t)
+
+
+#: more missed disks than this at the final check: fly over every centre instead of
+#: inserting them (``solve`` then keeps the shorter ``exact``)
+_FINALISE_MAX_MISSES = 1000
+
+
 def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray,
               order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pull waypoints into their disks, verify every disk, repair if needed."""
@@ -318,6 +353,8 @@ def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray,
         miss = uncovered_disks(path, c, r, rel=1e-9)
         if miss.size == 0:
             return w, o
+        if miss.size > _FINALISE_MAX_MISSES:
+            break  # (an interrupted start: inserting them one by one would be quadratic)
         # insert each missed disk at its best segment (exact reflection point, slightly inside)
         for d in miss:
             path = np.vstack([problem.start[None], w, problem.end[None]])
@@ -358,16 +395,24 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     best = _State(K, K, ctx.start, ctx.end)
     cand = _State(K, K, ctx.start, ctx.end)
     init_wp = None  # (waypoints, original order, length) of the caller's order
-    gated = bool(params.reduce and gate(ctx.ce, ctx.re, params.reduce_min_disks,
-                                        params.reduce_min_overlap))
-    reduced = False
+    # the gate of :func:`.reduce.gate`, with the overlap degree kept for the sweep's gate
+    big = bool(params.reduce and ctx.K > params.reduce_min_disks)
+    overlap = overlap_degree(ctx.ce, ctx.re) if big else 0.0
+    gated = big and overlap >= params.reduce_min_overlap
+    dense = gated and params.sweep and overlap >= params.sweep_min_overlap
+    reduced = swept = False
     fallback = None  # a reduced tour not loaded (it serves every disk all the same)
     try:
         # (when reduced, the caller's order is not re-solved here: ``solve`` keeps ``exact``
         # whenever it is shorter, and the set-up time goes to the reduced starts instead)
         if not gated and initial_order is not None and len(initial_order):
             init_wp = _initial_from_order(problem, ctx, initial_order)
-        if gated:
+        if dense:
+            reduced = swept = _sweep_start(ctx, best, stop, params, t0, progress)
+            it += 1
+            if reduced:
+                history.append((time.perf_counter() - t0, best.length()))
+        if gated and not reduced:
             n_it, interrupted, reduced, fallback = _reduced_starts(problem, ctx, best, stop,
                                                                    seed, params)
             it += n_it
@@ -380,7 +425,11 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             best.m = 0
             ctx.load_order(best, order, params.sweeps * 4)
             ctx.repair(best)
-            ctx.initial_improve(best)
+            # (a round of the whole-tour local search costs O(tour): on very long tours only
+            # when the time left holds a few rounds; the windows improve it anyway)
+            rounds = 8 if K <= params.window_above else _rounds_left(stop, K)
+            if rounds:
+                ctx.initial_improve(best, rounds)
             if init_wp is not None:
                 wp, o, _ = init_wp
                 # the same order in essential indices, as a second start
@@ -394,7 +443,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
                 if oe.size:
                     ctx.load_order(alt, oe, params.sweeps * 4)
                     ctx.repair(alt)
-                    ctx.initial_improve(alt)
+                    rounds = 8 if K <= params.window_above else _rounds_left(stop, K)
+                    if rounds:
+                        ctx.initial_improve(alt, rounds)
                     if ctx.feasible(alt) and alt.length() < best.length():
                         best.copy_from(alt)
             if not ctx.feasible(best):
@@ -415,7 +466,28 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             # the polish on the original disks pays after a reduction (members are larger
             # than their proxies): keep its full time
             reserve = min(t_left, 0.01 * t_left + _POLISH_S * K)
-        while K > 0 and not stop(best_len) and not (reserve and stop.remaining() < reserve):
+        windowed = swept or K > params.window_above
+        if windowed:
+            # a sweep of a dense instance, or a very long tour: improve it stretch by stretch
+            # (one iteration of the outer search per stretch), not by whole-tour iterations
+            # (O(tour) each)
+            def more() -> bool:
+                nonlocal last_prog
+                if progress is not None and time.perf_counter() - last_prog >= 1.0:
+                    last_prog = time.perf_counter()
+                    progress(last_prog - t0, best.length(), it + n_done[0])
+                n_done[0] += 1
+                return not stop(best_len) and not (reserve and stop.remaining() < reserve)
+
+            n_done = [0]
+
+            _, n_win = window_search(ctx, best, more, seed, dataclasses.replace(params, reduce=False),
+                                     params.window_width, params.window_iterations)
+            it += n_win
+            best_len = best.length()
+            history.append((time.perf_counter() - t0, best_len))
+        while (K > 0 and not windowed and not stop(best_len)
+               and not (reserve and stop.remaining() < reserve)):
             if len(pop) < npop:
                 # another trajectory from a random-insertion construction (counts as an iteration)
                 it += 1
@@ -491,7 +563,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     except KeyboardInterrupt:
         interrupted = True
     try:
-        if K > 0 and best.m > 0:
+        if K > 0 and best.m > 0 and (swept or K > params.window_above):
+            _points_polish(ctx, best)
+        elif K > 0 and best.m > 0:
             _exact_polish(ctx, best, params.final_sweeps)
     except KeyboardInterrupt:
         interrupted = True
@@ -512,6 +586,19 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         history.append((secs, length))
     return SearchResult(waypoints=wp, order=np.asarray(order, np.int64), length=float(length),
                         iterations=it, seconds=secs, history=history, interrupted=interrupted)
+
+
+#: seconds per essential disk of one round of the whole-tour local search (measured 2.8e-4 at
+#: 262k disks of the structured family on the 2-core machine)
+_IMPROVE_S = 3e-4
+
+def _rounds_left(stop: StoppingCriterion, K: int) -> int:
+    """Rounds of the whole-tour local search to spend on a very long start tour: none unless
+    the time left holds three rounds (free and strict), at most 8 (all of them without a clock)."""
+    left = stop.remaining()
+    if not math.isfinite(left):
+        return 8
+    return int(min(8, left / (6.0 * _IMPROVE_S * K)))
 
 
 #: seconds per essential disk kept for the final polish after a reduction (each start is
@@ -588,6 +675,39 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
     except KeyboardInterrupt:
         interrupted = True
     return its, interrupted, math.isfinite(best_len), fallback
+
+
+def _sweep_start(ctx: _Ctx, s: _State, stop: StoppingCriterion, params: SearchParams,
+                 t0: float | None = None,
+                 progress: Callable[[float, float, int], None] | None = None) -> bool:
+    """Load into s the shortest sweep tour (:func:`.sweep.best_sweep`, within ``reduce_share``
+    of the time left, at least one sweep), its non-turning waypoints dropped; True when s then
+    serves every essential disk."""
+    left = stop.remaining()
+    deadline = time.perf_counter() + (params.reduce_share * left if math.isfinite(left) else math.inf)
+    def report(length: float) -> None:
+        if progress is not None:
+            progress(time.perf_counter() - (t0 or 0.0), length, 0)
+
+    sw = best_sweep(ctx.ce, ctx.re, ctx.start, ctx.end,
+                    out_of_time=lambda: time.perf_counter() >= deadline, report=report)
+    if sw is None:
+        return False
+    # a dropped waypoint moves the path by at most 1e-3 of the search's tolerance
+    keep = turning_only(ctx.start, sw.points, ctx.end, 1e-3 * SEARCH_TOL * float(ctx.re.min()))
+    for idx in (keep, np.arange(sw.order.size)):
+        m = int(idx.size)
+        s.m = m
+        s.P[0] = ctx.start
+        s.P[1: m + 1] = sw.points[idx]
+        s.P[m + 1] = ctx.end
+        s.seq[:] = -1
+        s.seq[1: m + 1] = sw.order[idx]
+        s.pos[:] = -1
+        ls.set_pos(s.seq, m, s.pos)
+        if ctx.feasible(s):
+            return True
+    return False
 
 
 def _load_unfolded(ctx: _Ctx, s: _State, red: Reduction, sub: SearchResult) -> bool:
