@@ -48,8 +48,12 @@ METHODS = ("paper", "exact", "best")
 DEFAULT_SECONDS = 10.0
 
 #: set-up time of ``best`` per sensor on large instances (visiting order + exact points +
-#: the search's preprocessing; measured 1.5e-4 s at n = 1,048,576 on the 2-core machine)
-SETUP_S_PER_SENSOR = 1.6e-4
+#: the search's preprocessing): a base plus a share per overlapping neighbour (up to 100),
+#: 20% above the measurements on the 2-core machine (pair-center generator, whole process of
+#: ``exact``: 5.8e-5 s at 64k structured, 9.2e-5 at 64k random with centres in ~12 other
+#: disks, 1.5e-4 at 256k (~46) and 1M (~185))
+SETUP_S_PER_SENSOR = 7.3e-5
+SETUP_S_PER_NEIGHBOUR = 1.6e-6
 #: ... checked against a time limit from this many sensors (smaller ones always fit)
 SETUP_CHECK_MIN = 50_000
 
@@ -225,8 +229,13 @@ def solve(problem: Problem, method: str = "best", *, stop: StoppingCriterion | N
 def _check_setup_fits(problem: Problem, seconds: float) -> None:
     """Refuse a time limit that the set-up alone would overrun (reported, not overrun)."""
     n = problem.n
-    need = SETUP_S_PER_SENSOR * n
-    if n >= SETUP_CHECK_MIN and math.isfinite(seconds) and need > seconds:
+    if n < SETUP_CHECK_MIN or not math.isfinite(seconds):
+        return
+    from .search.reduce import overlap_degree
+
+    ov = min(100.0, overlap_degree(problem.centers, problem.radii))
+    need = 1.2 * (SETUP_S_PER_SENSOR + SETUP_S_PER_NEIGHBOUR * ov) * n
+    if need > seconds:
         raise InputError(
             f"the set-up of the search for {n:,} sensors (visiting order and exact points) "
             f"takes about {need:.0f} s, more than the {seconds:.0f} s left of the time limit; "
