@@ -401,6 +401,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     gated = big and overlap >= params.reduce_min_overlap
     dense = gated and params.sweep and overlap >= params.sweep_min_overlap
     reduced = swept = False
+    polish = True
     fallback = None  # a reduced tour not loaded (it serves every disk all the same)
     try:
         # (when reduced, the caller's order is not re-solved here: ``solve`` keeps ``exact``
@@ -467,6 +468,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             # than their proxies): keep its full time
             reserve = min(t_left, 0.01 * t_left + _POLISH_S * K)
         windowed = swept or K > params.window_above
+        if windowed and math.isfinite(t_left):
+            # the light polish and the final checks of a long tour scale with all the disks
+            reserve = min(t_left, 0.01 * t_left + _TAIL_S * ctx.all_r.size)
         if windowed:
             # a sweep of a dense instance, or a very long tour: improve it stretch by stretch
             # (one iteration of the outer search per stretch), not by whole-tour iterations
@@ -481,8 +485,10 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
 
             n_done = [0]
 
-            _, n_win = window_search(ctx, best, more, seed, dataclasses.replace(params, reduce=False),
-                                     params.window_width, params.window_iterations)
+            gained, n_win = window_search(ctx, best, more, seed,
+                                          dataclasses.replace(params, reduce=False),
+                                          params.window_width, params.window_iterations)
+            polish = gained > 0.0 or not swept  # (a sweep's points are exact already)
             it += n_win
             best_len = best.length()
             history.append((time.perf_counter() - t0, best_len))
@@ -564,7 +570,8 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         interrupted = True
     try:
         if K > 0 and best.m > 0 and (swept or K > params.window_above):
-            _points_polish(ctx, best)
+            if polish:
+                _points_polish(ctx, best)
         elif K > 0 and best.m > 0:
             _exact_polish(ctx, best, params.final_sweeps)
     except KeyboardInterrupt:
@@ -600,6 +607,10 @@ def _rounds_left(stop: StoppingCriterion, K: int) -> int:
         return 8
     return int(min(8, left / (6.0 * _IMPROVE_S * K)))
 
+
+#: seconds per disk (all of them) kept for the light polish and the final checks of a long
+#: tour (measured 1.2e-5 at 65k disks of the structured family)
+_TAIL_S = 1.5e-5
 
 #: seconds per essential disk kept for the final polish after a reduction (each start is
 #: polished already, so the last one is short: 0.2-0.3 s at 15k disks on the 2-core machine)
@@ -684,13 +695,16 @@ def _sweep_start(ctx: _Ctx, s: _State, stop: StoppingCriterion, params: SearchPa
     of the time left, at least one sweep), its non-turning waypoints dropped; True when s then
     serves every essential disk."""
     left = stop.remaining()
+    if math.isfinite(left):  # (the tail of a long tour's search is kept out of the share)
+        left = max(0.0, left - _TAIL_S * ctx.all_r.size)
     deadline = time.perf_counter() + (params.reduce_share * left if math.isfinite(left) else math.inf)
     def report(length: float) -> None:
         if progress is not None:
             progress(time.perf_counter() - (t0 or 0.0), length, 0)
 
     sw = best_sweep(ctx.ce, ctx.re, ctx.start, ctx.end,
-                    out_of_time=lambda: time.perf_counter() >= deadline, report=report)
+                    out_of_time=lambda last: time.perf_counter() + last >= deadline,
+                    report=report)
     if sw is None:
         return False
     # a dropped waypoint moves the path by at most 1e-3 of the search's tolerance

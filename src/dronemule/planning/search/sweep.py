@@ -15,6 +15,7 @@ the families measured), for strips in x and in y.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Callable
 
@@ -99,19 +100,21 @@ def sweep_tour(centers: np.ndarray, radii: np.ndarray, start: np.ndarray, end: n
 
 
 def best_sweep(centers: np.ndarray, radii: np.ndarray, start: np.ndarray, end: np.ndarray,
-               out_of_time: Callable[[], bool] = lambda: False,
+               out_of_time: Callable[[float], bool] = lambda seconds: False,
                evals: int = WIDTH_EVALS,
                report: Callable[[float], None] | None = None) -> SweepTour | None:
     """The shortest sweep over both orientations, the spacing by golden-section search.
 
-    ``out_of_time()`` is asked before each evaluation but the first (one exact point solve,
-    ~7 s at 310k disks); the best sweep so far is returned; ``report(best_length)`` after each.
+    ``out_of_time(seconds)`` is asked before each evaluation but the first, with the duration
+    of the last one (an exact point solve, ~7 s at 310k disks); the best sweep so far is
+    returned; ``report(best_length)`` after each.
     """
     r = np.asarray(radii, float).reshape(-1)
     if r.size < 3:
         return None
     med = float(np.median(r))
     best: SweepTour | None = None
+    last = [0.0]  # duration of the last evaluation
     g = (math.sqrt(5.0) - 1.0) / 2.0
     for axis in (0, 1):
         cache: dict[float, float] = {}
@@ -119,9 +122,11 @@ def best_sweep(centers: np.ndarray, radii: np.ndarray, start: np.ndarray, end: n
         def f(x: float) -> float:
             nonlocal best
             if x not in cache:
-                if best is not None and out_of_time():
+                if best is not None and out_of_time(last[0]):
                     raise TimeoutError
+                t0 = time.perf_counter()
                 t = sweep_tour(centers, r, start, end, x * med, axis)
+                last[0] = time.perf_counter() - t0
                 cache[x] = t.length
                 if best is None or t.length < best.length:
                     best = t
