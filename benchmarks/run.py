@@ -34,9 +34,7 @@ def main() -> int:
         cmd = [sys.executable, str(script)]
         if name == "cetsp":
             cmd += ["--time-limit", str(args.time_limit)]
-        if name in ("sorties", "families"):
-            # sorties: N = 200 only (about 9 min; the N = 1,000 rows take 15 min);
-            # families: two instances at 10 s (the full 10 s / 60 s table takes about 8 min)
+        if name == "sorties":   # N = 200 only (about 9 min); the N = 1,000 rows take 15 min
             cmd += ["--quick"]
         cmds = [cmd]
         if name == "overlap":   # n = 1k .. 1M, random then structured (about 35 + 25 min)
