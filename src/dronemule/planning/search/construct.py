@@ -41,24 +41,32 @@ def essential_disks(centers: np.ndarray, radii: np.ndarray, start: np.ndarray,
     return idx[~dominated].astype(np.int64)
 
 
-def _dominated(c: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """For each disk, does it contain another disk (the first of identical disks is kept)?
-
-    A uniform grid of the centres (cells of the largest radius, at most ~4 n cells): a disk
-    only contains disks whose centres lie within its radius, so O(n x disks per cell)."""
-    n = r.size
+def centre_grid(c: np.ndarray, min_cell: float
+                ) -> tuple[float, float, float, int, int, np.ndarray, np.ndarray]:
+    """A uniform grid of the points c: cells of at least ``min_cell`` (at most about 4n of
+    them); returns (x0, y0, cell size, nx, ny, start, items), the points of cell
+    ``i * ny + j`` being ``items[start[q]:start[q + 1]]``."""
+    n = c.shape[0]
     x0 = float(c[:, 0].min())
     y0 = float(c[:, 1].min())
     wx = float(c[:, 0].max()) - x0
     wy = float(c[:, 1].max()) - y0
-    cs = max(float(r.max()), math.sqrt(max(wx * wy, 1e-300) / (4.0 * n)),
-             max(wx, wy) / (4.0 * n), 1e-300)
+    cs = max(min_cell, math.sqrt(wx * wy / (4.0 * n)), max(wx, wy) / (4.0 * n), 1e-300)
     nx = int(wx / cs) + 1
     ny = int(wy / cs) + 1
     cell = (np.minimum(((c[:, 0] - x0) / cs).astype(np.int64), nx - 1) * ny
             + np.minimum(((c[:, 1] - y0) / cs).astype(np.int64), ny - 1))
     items = np.argsort(cell, kind="stable").astype(np.int64)
     start = np.searchsorted(cell[items], np.arange(nx * ny + 1)).astype(np.int64)
+    return x0, y0, cs, nx, ny, start, items
+
+
+def _dominated(c: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """For each disk, does it contain another disk (the first of identical disks is kept)?
+
+    A uniform grid of the centres (cells of the largest radius, at most ~4 n cells): a disk
+    only contains disks whose centres lie within its radius, so O(n x disks per cell)."""
+    x0, y0, cs, nx, ny, start, items = centre_grid(c, float(r.max()))
     return _dominated_kernel(c, r, x0, y0, cs, nx, ny, start, items)
 
 

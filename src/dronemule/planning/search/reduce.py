@@ -26,6 +26,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from ..geometry import in_disks
+from .construct import centre_grid
 
 #: relative shrink of every proxy radius: a path within the search's tolerance of a proxy
 #: is then strictly inside each member (the tolerance is 1e-10 relative, this 1e-8)
@@ -213,19 +214,8 @@ def reduce_disks(centers: np.ndarray, radii: np.ndarray, min_ratio: float = 0.5)
     n = r.size
     if n == 0:
         return Reduction(np.zeros((0, 2)), np.zeros(0), np.zeros(1, np.int64), np.zeros(0, np.int64))
-    rmax = float(r.max())
-    x0 = float(c[:, 0].min())
-    y0 = float(c[:, 1].min())
-    wx = float(c[:, 0].max()) - x0
-    wy = float(c[:, 1].max()) - y0
-    # cells of at least 2 r_max (neighbours in adjacent cells), at most about 4n of them
-    cs = max(2.0 * rmax, math.sqrt(wx * wy / (4.0 * n)), max(wx, wy) / (4.0 * n), 1e-300)
-    nx = int(wx / cs) + 1
-    ny = int(wy / cs) + 1
-    cell = (np.minimum(((c[:, 0] - x0) / cs).astype(np.int64), nx - 1) * ny
-            + np.minimum(((c[:, 1] - y0) / cs).astype(np.int64), ny - 1))
-    items = np.argsort(cell, kind="stable").astype(np.int64)
-    start = np.searchsorted(cell[items], np.arange(nx * ny + 1)).astype(np.int64)
+    # cells of at least 2 r_max (neighbours in adjacent cells)
+    x0, y0, cs, nx, ny, start, items = centre_grid(c, 2.0 * float(r.max()))
     pc, pr, alive, nxt = _merge(c, r, float(min_ratio), x0, y0, cs, nx, ny, start, items)
     roots = np.flatnonzero(alive)
     indptr = np.zeros(roots.size + 1, np.int64)
