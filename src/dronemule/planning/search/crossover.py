@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..geometry import path_length
 from . import localsearch as ls
 from .coverage import collect_segment
-from ..geometry import path_length
 
 
 @njit(cache=True)

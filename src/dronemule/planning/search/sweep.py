@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from numba import njit
@@ -59,7 +59,7 @@ def sweep_cycle(centers: np.ndarray, width: float, axis: int = 0) -> np.ndarray:
     u0, u1 = float(u.min()), float(u.max())
     v0, v1 = float(v.min()), float(v.max())
     span = max(v1 - v0, 1e-300)
-    S = max(2, 2 * int(round(span / max(width, 1e-300) / 2.0)))
+    S = max(2, 2 * round(span / max(width, 1e-300) / 2.0))
     h = span / S
     col = u < u0 + min(h, 0.5 * (u1 - u0))
     strip = np.minimum(((v - v0) / h).astype(np.int64), S - 1)
@@ -119,7 +119,7 @@ def best_sweep(centers: np.ndarray, radii: np.ndarray, start: np.ndarray, end: n
     for axis in (0, 1):
         cache: dict[float, float] = {}
 
-        def f(x: float) -> float:
+        def f(x: float, cache: dict[float, float] = cache, axis: int = axis) -> float:
             nonlocal best
             if x not in cache:
                 if best is not None and out_of_time(last[0]):
