@@ -34,6 +34,9 @@ def warm_up() -> float:
     from .planning.search import SearchParams
     solve(Problem.from_points(big, 40.0, (0.0, 0.0), None), "best", stop=MaxIterations(5),
           params=SearchParams(reduce_min_disks=0, reduce_min_overlap=0.0))
+    # the sweep start and the windows of dense instances (gated off at this size unless forced)
+    solve(Problem.from_points(big, 120.0, (0.0, 0.0), None), "best", stop=MaxIterations(5),
+          params=SearchParams(reduce_min_disks=0, reduce_min_overlap=0.0, window_iterations=5))
     # the upload kernels: time in range (A1) and the collection schedule with holds
     from .energy.upload import a1_check
     from .mission.timeline import schedule
