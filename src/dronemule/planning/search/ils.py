@@ -64,7 +64,7 @@ class SearchParams:
     max_ruin: int = 12            # largest number of waypoints removed by one perturbation
     ruin_fraction: float = 0.25   # ... and at most this fraction of the waypoints
     lahc_length: int = 100        # late-acceptance history length
-    population: int = 6           # trajectories run side by side (stalled trailing ones restart)
+    population: int = 4           # trajectories run side by side (stalled trailing ones restart)
     population_max_disks: int = 3000  # ... only one above this many essential disks
     restart_after: int = 2000     # iterations without a new best before a kicked restart
     kick_steps: int = 3           # ... made of this many large ruin-and-recreate steps
