@@ -112,6 +112,8 @@ def main() -> int:
     ap.add_argument("--limits", type=float, nargs="+", default=[10.0, 60.0])
     ap.add_argument("--long", type=float, default=600.0,
                     help="one more best run with this limit from n = 1M (0: none)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="markdown file (default docs/bench/overlap[_FAMILY].md)")
     a = ap.parse_args()
     sizes = a.sizes or SIZES[a.family]
     refs = PAIR_CENTER[a.family]
@@ -177,7 +179,8 @@ def main() -> int:
                          f"{_slope([ns[i] for i in sel], [ms[i] for i in sel])} |")
     for line in lines[first_growth:]:
         print(line)
-    out_md = ROOT / "docs" / "bench" / ("overlap.md" if a.family == "random" else f"overlap_{a.family}.md")
+    out_md = a.out or ROOT / "docs" / "bench" / ("overlap.md" if a.family == "random"
+                                                 else f"overlap_{a.family}.md")
     out_md.write_text("\n".join(lines) + "\n")
     print(f"wrote {out_md}")
     return 0
