@@ -29,24 +29,14 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_overlap import _read as read_instance  # noqa: E402  (the one numpy-only reader)
+
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT / "benchmarks" / "families_ref.json"
 DEFAULT = ["spiral:250:1", "spiral:400:1", "spiral:600:1",
            "randrad:400:1", "randrad:700:1", "randrad:1000:1"]
 QUICK = ["spiral:250:1", "randrad:400:1"]
-
-
-def read_instance(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Depot, centres and radii of a Mennell .cetsp file (numpy only, no package code)."""
-    rows = []
-    depot = None
-    for line in path.read_text().splitlines():
-        if line.startswith("//Depot:"):
-            depot = np.array([float(v) for v in line.split(":")[1].split(",")[:2]])
-        elif line.strip() and not line.startswith("//"):
-            rows.append([float(v) for v in line.split()[:4]])
-    a = np.asarray(rows, float)
-    return depot, a[:, :2], a[:, 3]
 
 
 def misses(tour: np.ndarray, c: np.ndarray, r: np.ndarray, rel: float = 1e-9) -> int:
