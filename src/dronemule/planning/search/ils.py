@@ -290,18 +290,13 @@ def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
     t.copy_from(s)
     ls.reopt(t.route, t.m, ctx.dk, 1, t.m, 1e-13 * ctx.scale, sweeps, False)
     cands.append(t)
-    try:
-        seq = t.seq[1: t.m + 1]
-        pts, _ = solve_points(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=t.P[1: t.m + 1].copy())
-        pts = np.asarray(pts, float).reshape(-1, 2)
-        if pts.shape == (t.m, 2) and np.all(np.isfinite(pts)):
-            u = _State(cap, ctx.K, ctx.start, ctx.end)
-            u.copy_from(t)
-            u.P[1: u.m + 1] = pts
-            if u.length() < t.length():
-                cands.append(u)
-    except Exception:
-        pass
+    pts = _solved_points(ctx, t)
+    if pts is not None:
+        u = _State(cap, ctx.K, ctx.start, ctx.end)
+        u.copy_from(t)
+        u.P[1: u.m + 1] = pts
+        if u.length() < t.length():
+            cands.append(u)
     for t in cands:
         if not ctx.feasible(t):
             if not ctx.repair(t):
@@ -311,16 +306,24 @@ def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
             s.copy_from(t)
 
 
-def _points_polish(ctx: _Ctx, s: _State) -> None:
-    """The exact points of s's sequence (one SOCP-equivalent solve), kept only when shorter
-    and serving every disk: the light polish of a very long tour (no repair, no moves)."""
+def _solved_points(ctx: _Ctx, s: _State) -> np.ndarray | None:
+    """The exact points of s's sequence from its current points (None if the solve fails)."""
     seq = s.seq[1: s.m + 1]
     try:
         pts, _ = solve_points(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=s.P[1: s.m + 1].copy())
     except Exception:
-        return
+        return None
     pts = np.asarray(pts, float).reshape(-1, 2)
     if pts.shape != (s.m, 2) or not np.all(np.isfinite(pts)):
+        return None
+    return pts
+
+
+def _points_polish(ctx: _Ctx, s: _State) -> None:
+    """The exact points of s's sequence (one SOCP-equivalent solve), kept only when shorter
+    and serving every disk: the light polish of a very long tour (no repair, no moves)."""
+    pts = _solved_points(ctx, s)
+    if pts is None:
         return
     t = _State(s.P.shape[0] - 2, ctx.K, ctx.start, ctx.end)
     t.copy_from(s)
@@ -401,6 +404,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     gated = big and overlap >= params.reduce_min_overlap
     dense = gated and params.sweep and overlap >= params.sweep_min_overlap
     reduced = swept = False
+    long_tour = K > params.window_above  # windows instead of whole-tour iterations
     polish = True
     fallback = None  # a reduced tour not loaded (it serves every disk all the same)
     try:
@@ -428,7 +432,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             ctx.repair(best)
             # (a round of the whole-tour local search costs O(tour): on very long tours only
             # when the time left holds a few rounds; the windows improve it anyway)
-            rounds = 8 if K <= params.window_above else _rounds_left(stop, K)
+            rounds = _rounds_left(stop, K, params)
             if rounds:
                 ctx.initial_improve(best, rounds)
             if init_wp is not None:
@@ -444,7 +448,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
                 if oe.size:
                     ctx.load_order(alt, oe, params.sweeps * 4)
                     ctx.repair(alt)
-                    rounds = 8 if K <= params.window_above else _rounds_left(stop, K)
+                    rounds = _rounds_left(stop, K, params)
                     if rounds:
                         ctx.initial_improve(alt, rounds)
                     if ctx.feasible(alt) and alt.length() < best.length():
@@ -467,7 +471,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
             # the polish on the original disks pays after a reduction (members are larger
             # than their proxies): keep its full time
             reserve = min(t_left, 0.01 * t_left + _POLISH_S * K)
-        windowed = swept or K > params.window_above
+        windowed = swept or long_tour
         if windowed and math.isfinite(t_left):
             # the light polish and the final checks of a long tour scale with all the disks
             reserve = min(t_left, 0.01 * t_left + _TAIL_S * ctx.all_r.size)
@@ -569,7 +573,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
     except KeyboardInterrupt:
         interrupted = True
     try:
-        if K > 0 and best.m > 0 and (swept or K > params.window_above):
+        if K > 0 and best.m > 0 and (swept or long_tour):
             if polish:
                 _points_polish(ctx, best)
         elif K > 0 and best.m > 0:
@@ -599,11 +603,12 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
 #: 262k disks of the structured family on the 2-core machine)
 _IMPROVE_S = 3e-4
 
-def _rounds_left(stop: StoppingCriterion, K: int) -> int:
-    """Rounds of the whole-tour local search to spend on a very long start tour: none unless
-    the time left holds three rounds (free and strict), at most 8 (all of them without a clock)."""
+def _rounds_left(stop: StoppingCriterion, K: int, params: SearchParams) -> int:
+    """Rounds of the whole-tour local search to spend on the start tour: 8, but on a very long
+    one (above ``window_above`` disks) none unless the time left holds three rounds (free and
+    strict), at most 8 (all of them without a clock)."""
     left = stop.remaining()
-    if not math.isfinite(left):
+    if K <= params.window_above or not math.isfinite(left):
         return 8
     return int(min(8, left / (6.0 * _IMPROVE_S * K)))
 
