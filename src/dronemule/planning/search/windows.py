@@ -18,9 +18,9 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from ..geometry import seg_covers
 from ..problem import Problem
 from .coverage import collect_segment
+from .localsearch import _served_by as segments_serve
 
 
 @njit(cache=True)
@@ -38,12 +38,7 @@ def _all_served(Q, ce, re, disks):
     """Does the polyline Q serve every disk of ``disks`` (the search's strict predicate)?"""
     for t in range(disks.shape[0]):
         d = disks[t]
-        ok = False
-        for j in range(Q.shape[0] - 1):
-            if seg_covers(Q[j, 0], Q[j, 1], Q[j + 1, 0], Q[j + 1, 1], ce[d, 0], ce[d, 1], re[d]):
-                ok = True
-                break
-        if not ok:
+        if not segments_serve(Q, 0, Q.shape[0] - 2, -1, -1, ce[d, 0], ce[d, 1], re[d]):
             return False
     return True
 
