@@ -21,7 +21,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from dronemule.io.cetsp import read_cetsp  # noqa: E402
+from dronemule.io.cetsp_reader import read_cetsp  # noqa: E402
 
 DEFAULT_DIR = ROOT.parent / "shared" / "cetsp"
 if not DEFAULT_DIR.is_dir():

@@ -21,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_cetsp import DEFAULT_DIR, best_known, independent_misses  # noqa: E402
 
-from dronemule.io.cetsp import read_cetsp  # noqa: E402
-from dronemule.planning.solve import solve  # noqa: E402
+from dronemule.io.cetsp_reader import read_cetsp  # noqa: E402
+from dronemule.planning.flight.solve import solve  # noqa: E402
 
 CONFIGS = (("paper", 16), ("paper", 64), ("exact", 0))
 
@@ -37,7 +37,7 @@ def main() -> int:
         return 0
     bk = best_known(args.dir)
     # compile the numba kernels first so that no timing below includes JIT compilation
-    from dronemule.planning.problem import Problem
+    from dronemule.planning.core.problem import Problem
 
     warm = Problem.from_points([[0, 5], [3, 0], [6, 5], [9, 0]], [1, 0, 2, 0.5], (0, 0), None)
     for method, k in CONFIGS:

@@ -28,7 +28,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "src"))
 
-from dronemule.planning.points_exact import path_length, solve_points  # noqa: E402
+from dronemule.planning.flight.points_exact import path_length, solve_points  # noqa: E402
 
 COMMAND = ".venv/bin/python benchmarks/bench_points.py"
 OUT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "bench", "points.md")

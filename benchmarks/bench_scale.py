@@ -118,16 +118,16 @@ def profile(csv: str, method: str) -> dict:
     import resource
 
     from dronemule.energy.upload import a1_check
-    from dronemule.planning.clusters import Cluster, cluster_in_order, expand
+    from dronemule.planning.flight.clusters import Cluster, cluster_in_order, expand
     from dronemule.io.atomic import atomic_write_json
     from dronemule.mission.deployment import load_deployment
-    from dronemule.planning.ordering import tsp_order
-    from dronemule.plotting.plan import plot_plan
-    from dronemule.planning.points_dp import cluster_candidates, layered_dp
-    from dronemule.planning.points_exact import solve_points
-    from dronemule.planning.served import prune_waypoints, simplify_path
-    from dronemule.planning.result import Result
-    from dronemule.planning.solve import served_at_ends
+    from dronemule.planning.flight.ordering import tsp_order
+    from dronemule.plotting.plan_figure import plot_plan
+    from dronemule.planning.flight.points_dp import cluster_candidates, layered_dp
+    from dronemule.planning.flight.points_exact import solve_points
+    from dronemule.planning.core.served import prune_waypoints, simplify_path
+    from dronemule.planning.core.result import Result
+    from dronemule.planning.flight.solve import served_at_ends
 
     ph: dict[str, float] = {}
 

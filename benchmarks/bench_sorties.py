@@ -15,7 +15,7 @@ so T = 1.381 s of upload, one channel; V = 60 km/h):
   own (the boundary sensor moves on, or the route splits);
 * (c) ``dronemule``: ``plan_sorties`` (split, local moves, re-optimisation, rounds);
 
-each with the fleet assignment of :mod:`dronemule.planning.fleet`; with 4 UAVs (a) and (c)
+each with the fleet assignment of :mod:`dronemule.planning.sorties.fleet`; with 4 UAVs (a) and (c)
 use ``objective="time"``. The references are ``E_single`` (energy of the single best tour,
 holds included) and ``ceil(E_single / budget)`` sorties. Every plan is checked with the
 independent checker of tests/test_sorties.py. Battery: the Mavic's E_max (213,444 J,
@@ -38,9 +38,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from dronemule import MaxRuntime, Problem, solve  # noqa: E402
+from dronemule import MaxIterations, MaxRuntime, Problem, solve  # noqa: E402
 from dronemule.energy.model import UavParams, propulsion_power, transmit_time  # noqa: E402
-from dronemule.planning import fleet, sorties as S  # noqa: E402
+from dronemule.planning.sorties import fleet, sortie_search as S  # noqa: E402
 
 SEED = 0
 
@@ -128,7 +128,7 @@ def row(label, size, n, r, nb, uav, seconds, check, quick):
                   objective=obj, single=giant, hover_power_w=ph)
         res = {}
         t = time.perf_counter()
-        res["split"] = (S.plan_sorties(problem, improve=False, time_limit=seconds, **kw),
+        res["split"] = (S.plan_sorties(problem, improve=False, stop=MaxRuntime(seconds), **kw),
                         time.perf_counter() - t + t_giant)
         t = time.perf_counter()
         try:
@@ -140,7 +140,7 @@ def row(label, size, n, r, nb, uav, seconds, check, quick):
         except MemoryError:
             res["pyvrp"] = (None, 0.0)
         t = time.perf_counter()
-        res["dronemule"] = (S.plan_sorties(problem, time_limit=seconds, **kw),
+        res["dronemule"] = (S.plan_sorties(problem, stop=MaxRuntime(seconds), **kw),
                             time.perf_counter() - t + t_giant)
         e_single = res["dronemule"][0].stats["e_single_j"]
         for name, (pl, sec) in res.items():
@@ -198,7 +198,7 @@ def main() -> int:
     big = UavParams(e_max_j=4 * 213_444.0, d_max_m=120_000.0)
     # compile the kernels first
     p0, b0 = deployment(3000.0, 12, 200.0, 1)
-    S.plan_sorties(p0, budget_j=40_000.0, bases=b0, upload_s=1.0, max_iterations=5)
+    S.plan_sorties(p0, uav=UavParams(), budget_j=40_000.0, bases=b0, upload_s=1.0, stop=MaxIterations(5))
     rows = []
     t0 = time.perf_counter()
     plan = []

@@ -12,7 +12,7 @@ receiver channel (and three for the clustered ones). For each row:
 * (a) ``ideal``: the A1-ideal ``best`` path, with the minimal holds computed afterwards;
 * (b) ``shrink``: every region shrunk by V T / 2 (the old ``--ensure-a1``), then holds;
 * (c) the upload-aware plan: the least-energy candidate of
-  :func:`dronemule.planning.upload_aware.plan_upload_aware` ((a), (b) and mixed shrinking);
+  :func:`dronemule.planning.uploads.upload_aware.plan_upload_aware` ((a), (b) and mixed shrinking);
 
 with the lower bound ``max(L_ideal / V, sum T_n / K)`` on the duration (``L_ideal`` is the
 ideal path found by ``best``, itself an upper bound on the shortest covering path, so the first
@@ -33,11 +33,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from dronemule.mission.timeline import upload_times
-from dronemule.planning.problem import Problem
-from dronemule.planning.solve import solve
-from dronemule.planning.stop import MaxIterations
-from dronemule.planning.upload_aware import plan_upload_aware
+from dronemule.energy.upload import upload_times
+from dronemule.planning.core.problem import Problem
+from dronemule.planning.flight.solve import solve
+from dronemule.planning.core.stop import MaxIterations
+from dronemule.planning.uploads.upload_aware import plan_upload_aware
 
 SIDE = 20_000.0
 START, END = (0.0, 10_000.0), (20_000.0, 10_000.0)

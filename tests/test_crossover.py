@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dronemule.planning.problem import Problem
+from dronemule.planning.core.problem import Problem
 from dronemule.planning.search import SearchParams, search
 from dronemule.planning.search import crossover as xo
 from dronemule.planning.search import ils
 from dronemule.planning.search import localsearch as ls
-from dronemule.planning.stop import MaxIterations
+from dronemule.planning.core.stop import MaxIterations
 
 
 def _dist_to_path(path: np.ndarray, c: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from dronemule.cli import main
 from dronemule.errors import InputError
-from dronemule.io.cetsp import read_cetsp
+from dronemule.io.cetsp_reader import read_cetsp
 from dronemule.mission.deployment import load_deployment
 from dronemule.io.geojson_reader import read_geojson, read_latlon_csv
 from dronemule.io.sensors_csv import csv_kind, read_metric_csv

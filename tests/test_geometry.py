@@ -1,6 +1,6 @@
 """The disk-geometry core against independent references.
 
-Each kernel of :mod:`dronemule.planning.geometry` is checked against something that does not
+Each kernel of :mod:`dronemule.planning.core.geometry` is checked against something that does not
 share its code: dense scans and sampling in plain numpy, closed forms, and shapely for the
 coverage predicate, on random and degenerate cases (zero-length segments, tangents, tiny and
 huge radii, coordinates far from the origin).
@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 from shapely.geometry import LineString, Point
 
-from dronemule.planning import geometry as g
+from dronemule.planning.core import geometry as g
 
 # whole numbers give exact ties (collinear, tangent, equal points); others are kept away from
 # subnormal magnitudes, where shapely itself breaks down
@@ -324,7 +324,7 @@ def test_cover_slack_is_the_one_tolerance():
 def test_first_service_is_the_core_predicate(off):
     """served.first_service: a sensor is served iff some segment serves it (core predicate,
     and shapely away from the boundary); served_at is the first such point of that segment."""
-    from dronemule.planning.served import first_service
+    from dronemule.planning.core.served import first_service
 
     rng = np.random.default_rng(11)
     path = rng.uniform(-20, 20, (9, 2)) + off
@@ -349,8 +349,8 @@ def test_first_service_is_the_core_predicate(off):
 def test_clusters_and_boundaries_agree_on_common_points():
     """clusters' compiled emptiness test and boundaries.common_point share the core's crossings
     and predicate, so they agree; a found common point is in every disk (shapely)."""
-    from dronemule.planning.boundaries import common_point
-    from dronemule.planning.clusters import _has_common_point
+    from dronemule.planning.flight.boundaries import common_point
+    from dronemule.planning.flight.clusters import _has_common_point
 
     rng = np.random.default_rng(13)
     for trial in range(300):
@@ -371,7 +371,7 @@ def test_clusters_and_boundaries_agree_on_common_points():
 
 
 def test_point_segment_distances_against_dense_sampling():
-    from dronemule.planning.geometry import point_segment_distances
+    from dronemule.planning.core.geometry import point_segment_distances
 
     rng = np.random.default_rng(11)
     a = rng.uniform(-50, 50, (40, 2))

@@ -110,8 +110,8 @@ def test_plan_mission_writes_the_cli_files_upload_aware(farm, tmp_path, capsys):
     _, err = capsys.readouterr()
     assert code == 0, err
     dep = load_deployment(farm, range_m=600, altitude=60, start=START, end=END)
-    mission = plan_mission(dep, PlanOptions(method="best", seed=1, data_bits=4e6),
-                           max_iterations=30)
+    mission = plan_mission(dep, PlanOptions(method="best", seed=1, data_bits=4e6,
+                                            battery_j=1e9), stop=MaxIterations(30))
     mission.write(api_out, formats="all")
     assert sum(mission.to_dict()["holds_s"]) >= 0 and mission.schedule is not None
     for name in TEXT_EXPORTS + ("plan.png",):

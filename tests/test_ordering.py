@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dronemule.planning.ordering import hilbert_keys
+from dronemule.planning.flight.ordering import hilbert_keys
 from dronemule.planning.search.construct import hilbert_order
 
 
@@ -45,7 +45,7 @@ def _length(path: np.ndarray) -> float:
 def test_improve_order_is_a_two_opt_and_or_opt_optimum(seed):
     """The one TSP 2-opt/Or-opt (also the search's start tour): from a poor order it ends
     where brute force finds no improving reversal nor move of 1-3 points."""
-    from dronemule.planning.ordering import improve_order
+    from dronemule.planning.flight.ordering import improve_order
 
     n = 12
     rng = np.random.default_rng(seed)

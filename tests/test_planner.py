@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from checks import polyline_length, reaches_all
 
-from dronemule.planning.clusters import cluster_in_order
-from dronemule.planning.boundaries import boundary_candidates, common_point, intersection_boundary
-from dronemule.planning.points_dp import layered_dp
-from dronemule.planning.problem import Problem
-from dronemule.planning.solve import solve, visiting_order
-from dronemule.planning.stop import MaxIterations
+from dronemule.planning.flight.clusters import cluster_in_order
+from dronemule.planning.flight.boundaries import boundary_candidates, common_point, intersection_boundary
+from dronemule.planning.flight.points_dp import layered_dp
+from dronemule.planning.core.problem import Problem
+from dronemule.planning.flight.solve import solve, visiting_order
+from dronemule.planning.core.stop import MaxIterations
 
 
 def random_problem(seed: int, n: int = 10, closed: bool = False, r: float | None = None):
@@ -203,7 +203,7 @@ def test_small_radii_reached_to_1e9_relative(seed):
 
 
 def test_prune_never_turns_a_waypoint_into_a_near_miss():
-    from dronemule.planning.served import prune_waypoints
+    from dronemule.planning.core.served import prune_waypoints
 
     r = 0.3
     # sensor 5e-10 m beyond the straight segment a -> b; the waypoint u sits on the sensor

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dronemule.errors import InputError
-from dronemule.planning.points_exact import path_length, reflection_point, reflection_points, solve_points
+from dronemule.planning.flight.points_exact import path_length, reflection_point, reflection_points, solve_points
 
 cp = pytest.importorskip("cvxpy")
 
@@ -440,7 +440,7 @@ def test_reflection_points_vectorised():
 
 @pytest.mark.parametrize("kind", ["plain", "overlap", "collinear"])
 def test_barrier_fallback_matches_clarabel(kind):
-    from dronemule.planning.points_exact.pieces import _barrier_piece
+    from dronemule.planning.flight.points_exact.pieces import _barrier_piece
 
     rng = np.random.default_rng(17 + KINDS.index(kind))
     a, b, c, r = random_instance(rng, 80, kind == "overlap", kind)

@@ -17,10 +17,10 @@ from checks import polyline_length, reaches_all
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dronemule.planning.ordering import path_length_of_order, tsp_order
-from dronemule.planning.problem import Problem
-from dronemule.planning.solve import solve
-from dronemule.planning.stop import MaxIterations
+from dronemule.planning.flight.ordering import path_length_of_order, tsp_order
+from dronemule.planning.core.problem import Problem
+from dronemule.planning.flight.solve import solve
+from dronemule.planning.core.stop import MaxIterations
 
 KINDS = ("uniform", "overlap", "one_point", "identical", "collinear", "ends_inside",
          "range0", "tiny", "huge", "mixed")
@@ -166,9 +166,9 @@ import sys
 import numpy as np
 sys.path.insert(0, {tests!r})
 from checks import reaches_all
-from dronemule.planning.problem import Problem
-from dronemule.planning.solve import solve
-from dronemule.planning.stop import MaxIterations
+from dronemule.planning.core.problem import Problem
+from dronemule.planning.flight.solve import solve
+from dronemule.planning.core.stop import MaxIterations
 c = np.array([[489.835, 281.032], [222.261, 192.436], [781.759, 967.291], [137.225, 379.803],
               [38.900, 391.817], [479.652, 299.718], [464.475, 186.590], [948.044, 294.650]])
 r = np.array([2.2e-07, 6.4e-08, 0.0, 2.4e-07, 9.7e-07, 5.6e-07, 3.3e-07, 1.7e-07])

@@ -17,7 +17,7 @@ from scipy.optimize import minimize_scalar
 from dronemule import energy as en
 from dronemule.energy.model import CostParams, RadioParams, Scenario, UavParams
 from dronemule.errors import InfeasibleError, InputError
-from dronemule.plotting.range import plot_range
+from dronemule.plotting.range_figure import plot_range
 from dronemule.energy.rangeopt import CURVE_COLUMNS, RangeResult, optimize_range, write_range_curve_csv
 
 

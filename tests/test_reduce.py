@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import dronemule.planning.search.ils as ils
-from dronemule.planning.problem import Problem
+from dronemule.planning.core.problem import Problem
 from dronemule.planning.search import SearchParams, search
 from dronemule.planning.search.reduce import gate, overlap_degree, reduce_disks
-from dronemule.planning.served import first_service
-from dronemule.planning.solve import solve
-from dronemule.planning.stop import MaxIterations
+from dronemule.planning.core.served import first_service
+from dronemule.planning.flight.solve import solve
+from dronemule.planning.core.stop import MaxIterations
 
 
 def _overlapping(n: int, seed: int) -> Problem:

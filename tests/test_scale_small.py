@@ -13,9 +13,9 @@ import pytest
 from checks import polyline_length, reaches_all
 
 from dronemule.cli import main
-from dronemule.planning.ordering import ORTOOLS_MAX_N, path_length_of_order, tsp_order
-from dronemule.planning.problem import Problem
-from dronemule.planning.solve import solve
+from dronemule.planning.flight.ordering import ORTOOLS_MAX_N, path_length_of_order, tsp_order
+from dronemule.planning.core.problem import Problem
+from dronemule.planning.flight.solve import solve
 
 
 def deployment(n: int, seed: int = 0) -> Problem:

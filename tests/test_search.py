@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dronemule.planning.problem import Problem
+from dronemule.planning.core.problem import Problem
 from dronemule.planning.search import SearchParams, SearchResult, search
-from dronemule.planning.stop import MaxIterations, MaxRuntime
+from dronemule.planning.core.stop import MaxIterations, MaxRuntime
 
 
 def _seg_dist(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -205,7 +205,7 @@ def test_search_itself_beats_exact(n, seed):
     """The search's own result (called directly: ``solve`` would fall back to ``exact``) is
     shorter than ``exact`` (OR-Tools order through every centre, exact points) where disks
     overlap heavily, so that a path through fewer turning points wins."""
-    from dronemule.planning.solve import solve
+    from dronemule.planning.flight.solve import solve
 
     p = _random_problem(n, seed, closed=seed % 2 == 1, rmin=1.5, rmax=4.0)
     exact = solve(p, "exact")

@@ -18,12 +18,14 @@ import pytest
 
 from checks import reaches_all
 from dronemule import InfeasibleError, MaxIterations, Problem, solve
-from dronemule.planning import fleet, split
-from dronemule.planning.sorties import check_reachable, plan_sorties
+from dronemule.energy.model import UavParams
+from dronemule.planning.sorties import fleet, split
+from dronemule.planning.sorties.sortie_search import check_reachable, plan_sorties
 
 C_J_PER_M = 213_444.0 / 30_000.0      # linear UAV model, defaults of the reference note
 P_HOVER = 168.5                       # reference hover power (W), passed explicitly
 V = 60.0 / 3.6
+UAV = UavParams()                     # the model the planners price with
 
 
 def _position(path, holds, t, speed=V):
@@ -108,7 +110,7 @@ def _deployment(n, size, seed, r=200.0, start=None):
 def test_fits_in_one_flight_is_the_single_plan():
     p = _deployment(12, 3000.0, 1)
     single = solve(p, "best", stop=MaxIterations(60), seed=3)
-    plan = plan_sorties(p, budget_j=213_444.0, max_iterations=60, seed=3,
+    plan = plan_sorties(p, uav=UAV, budget_j=213_444.0, stop=MaxIterations(60), seed=3,
                         hover_power_w=P_HOVER)
     assert plan.single and plan.n_sorties == 1
     assert np.array_equal(plan.sorties[0].path, single.path)
@@ -120,9 +122,9 @@ def test_three_or_more_sorties_with_uploads():
     p = _deployment(45, 14_000.0, 2)
     budget = 0.8 * 213_444.0
     up = np.full(p.n, 1.381)
-    plan = plan_sorties(p, budget_j=budget, upload_s=up, max_iterations=80, seed=0,
+    plan = plan_sorties(p, uav=UAV, budget_j=budget, upload_s=up, stop=MaxIterations(80), seed=0,
                         hover_power_w=P_HOVER, max_rounds=2)
-    base = plan_sorties(p, budget_j=budget, upload_s=up, max_iterations=80, seed=0,
+    base = plan_sorties(p, uav=UAV, budget_j=budget, upload_s=up, stop=MaxIterations(80), seed=0,
                         hover_power_w=P_HOVER, improve=False)
     assert plan.n_sorties >= 3 and not plan.single
     for pl in (plan, base):
@@ -140,8 +142,8 @@ def test_two_bases_and_two_channels():
     bases = np.array([[0.0, 1500.0], [22_000.0, 1500.0]])
     up = rng.uniform(0.5, 6.0, p.n)
     budget = 0.8 * 213_444.0
-    plan = plan_sorties(p, budget_j=budget, bases=bases, upload_s=up, channels=2,
-                        max_iterations=60, seed=1, hover_power_w=P_HOVER, max_rounds=2)
+    plan = plan_sorties(p, uav=UAV, budget_j=budget, bases=bases, upload_s=up, channels=2,
+                        stop=MaxIterations(60), seed=1, hover_power_w=P_HOVER, max_rounds=2)
     check_plan(plan.to_dict(p.ids), p, budget, up, 2, bases)
     used = {s.base_start for s in plan.sorties} | {s.base_end for s in plan.sorties}
     assert used == {0, 1}, "sensors near each end are served from that end"
@@ -152,25 +154,25 @@ def test_unreachable_sensor_names_it():
     c = np.vstack([rng.uniform(0, 2000, (6, 2)), [[40_000.0, 0.0]]])
     p = Problem.from_points(c, 200.0, start=(0, 0), ids=[f"s{i}" for i in range(7)])
     with pytest.raises(InfeasibleError) as e:
-        plan_sorties(p, budget_j=170_000.0, max_iterations=10,
+        plan_sorties(p, uav=UAV, budget_j=170_000.0, stop=MaxIterations(10),
                      solve_fn=lambda *a, **k: pytest.fail("searched before the check"))
     msg = str(e.value)
     assert "s6" in msg and "170000" in msg and "\n" not in msg
     need = C_J_PER_M * 2 * (40_000.0 - 200.0)
     assert f"{need:.0f}" in msg
     with pytest.raises(InfeasibleError, match="s6"):
-        check_reachable(p, 170_000.0)
-    check_reachable(p, 1.01 * need)     # just enough for the far sensor: no error
+        check_reachable(p, 170_000.0, uav=UAV)
+    check_reachable(p, 1.01 * need, uav=UAV)     # just enough for the far sensor: no error
 
 
 def test_fleet_makespan_not_worse_than_one_uav():
     p = _deployment(40, 12_000.0, 7)
     budget = 0.5 * 213_444.0
-    one = plan_sorties(p, budget_j=budget, max_iterations=40, seed=0, objective="time",
+    one = plan_sorties(p, uav=UAV, budget_j=budget, stop=MaxIterations(40), seed=0, objective="time",
                        swap_s=120.0, max_rounds=1, hover_power_w=P_HOVER)
     d1 = check_plan(one.to_dict(p.ids), p, budget, np.zeros(p.n), 1, one.bases)
     for m in (2, 4):
-        fl = plan_sorties(p, budget_j=budget, max_iterations=40, seed=0, uavs=m,
+        fl = plan_sorties(p, uav=UAV, budget_j=budget, stop=MaxIterations(40), seed=0, uavs=m,
                           objective="time", swap_s=120.0, max_rounds=1,
                           hover_power_w=P_HOVER)
         d = check_plan(fl.to_dict(p.ids), p, budget, np.zeros(p.n), 1, fl.bases)
@@ -181,7 +183,7 @@ def test_fleet_makespan_not_worse_than_one_uav():
 
 def test_deterministic_with_seed_and_iterations():
     p = _deployment(30, 12_000.0, 11)
-    kw = dict(budget_j=0.6 * 213_444.0, upload_s=1.0, max_iterations=40, seed=4, uavs=2,
+    kw = dict(uav=UAV, budget_j=0.6 * 213_444.0, upload_s=1.0, stop=MaxIterations(40), seed=4, uavs=2,
               max_rounds=2, hover_power_w=P_HOVER)
     a = plan_sorties(p, **kw).to_dict(p.ids)
     b = plan_sorties(p, **kw).to_dict(p.ids)

@@ -395,17 +395,17 @@ def test_web_offers_the_options_and_serves_sortie_files(tmp_path):
 def test_a_sortie_failing_its_check_is_an_internal_error(tmp_path, capsys, monkeypatch):
     """The independent check runs before writing: a sortie over the budget it is checked
     against (here half the real one) is exit 1 with nothing written."""
-    import dronemule.cli.sorties as fleet_cli
+    import dronemule.mission.sortie_mission as sortie_mission
 
-    real = fleet_cli.plan_split_mission
+    real = sortie_mission.plan_split_mission
 
     def halved(*a, **kw):
-        m, sp = real(*a, **kw)
+        m = real(*a, **kw)
         chk = dict(m.sortie_check)
         chk["budget_j"] = 0.5 * chk["budget_j"]
-        return m.replace(sortie_check=chk), sp
+        return m.replace(sortie_check=chk)
 
-    monkeypatch.setattr(fleet_cli, "plan_split_mission", halved)
+    monkeypatch.setattr(sortie_mission, "plan_split_mission", halved)
     f, _ = deployment(tmp_path, n=10, seed=8)
     out = tmp_path / "o"
     code, _, err = run(["plan", f, "--start", "4000,4000", *BASE, "--output", out], capsys)
@@ -416,7 +416,7 @@ def test_a_sortie_failing_its_check_is_an_internal_error(tmp_path, capsys, monke
 def test_ctrl_c_during_the_split_writes_the_plain_split(tmp_path, capsys, monkeypatch):
     """Ctrl-C while the sorties are searched keeps a plan: the plain split of the tour so far,
     still checked sortie by sortie (not a partial or over-budget plan)."""
-    import dronemule.planning.sorties as sorties_mod
+    import dronemule.planning.sorties.sortie_search as sorties_mod
 
     real = sorties_mod.plan_sorties
     calls = []
@@ -462,3 +462,29 @@ def test_bad_dask_address_exit_2(tmp_path, capsys):
     code, _, err = run(["plan", f, "--start", "4000,4000", *BASE, "--dask", "not an address",
                         "--output", tmp_path / "o"], capsys)
     assert code == 2 and err.startswith("error:") and "--dask" in err
+
+
+def test_python_plan_mission_gives_the_command_line_sorties(tmp_path, capsys):
+    """One planning entry: ``plan_mission`` from Python with the options of the command line
+    (bases, two UAVs, a seed, an iteration budget) gives the same sorties as ``dronemule
+    plan``, and they pass the independent check."""
+    from dronemule import MaxIterations, PlanOptions, load_deployment, plan_mission
+    from dronemule.energy.model import load_scenario
+
+    f, _ = deployment(tmp_path, n=14, seed=3)
+    sc = scenario(tmp_path)
+    out = tmp_path / "cli"
+    code, _, err = run(["plan", f, "--start", "4000,4000", "--range", RANGE, "--bases",
+                        "4000,4000;2000,6000", "--uavs", 2, "--seed", 1, "--max-iterations", 40,
+                        "--scenario", sc, "--battery-j", BATTERY, "-q", "--output", out],
+                       capsys)
+    assert code == 0, err
+    cli = json.loads((out / "plan.json").read_text())
+    dep = load_deployment(f, range_m=RANGE, start=(4000, 4000))
+    mission = plan_mission(dep, PlanOptions(seed=1, bases=[(4000, 4000), (2000, 6000)], uavs=2,
+                                            battery_j=BATTERY),
+                           scenario=load_scenario(sc), stop=MaxIterations(40))
+    doc = mission.to_dict()
+    assert len(cli["sorties"]) >= 2 and doc["sorties"] == cli["sorties"]
+    assert doc["makespan_s"] == cli["makespan_s"]
+    check_sorties(doc, dep.problem.centers, [(4000, 4000), (2000, 6000)], BATTERY * (1 - RESERVE))

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 import dronemule.planning.search.ils as ils
-from dronemule.planning.problem import Problem
+from dronemule.planning.core.problem import Problem
 from dronemule.planning.search import SearchParams, search
 from dronemule.planning.search.sweep import (best_sweep, open_cycle, sweep_cycle, sweep_tour,
                                              turning_only)
 from dronemule.planning.search.windows import window_search
-from dronemule.planning.solve import solve
-from dronemule.planning.stop import MaxIterations, MaxRuntime
+from dronemule.planning.flight.solve import solve
+from dronemule.planning.core.stop import MaxIterations, MaxRuntime
 
 
 def _dense(n: int, seed: int) -> Problem:

@@ -12,14 +12,14 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from dronemule.errors import InfeasibleError, InputError
-from dronemule.mission.timeline import (
+from dronemule.energy.upload import upload_times
+from dronemule.planning.core.costs import mission_energy
+from dronemule.planning.uploads.timeline import (
     Timeline,
     in_range_intervals,
-    mission_energy,
     schedule,
-    upload_times,
 )
-from dronemule.mission.timeline_check import (
+from dronemule.planning.uploads.timeline_check import (
     TimelineCheckError,
     check_or_raise,
     check_plan_dict,
@@ -371,7 +371,7 @@ def test_upload_time_and_energy_numbers():
     assert 4e5 / upload_times([4e5])[0] == pytest.approx(289_557, abs=1)
     from dronemule.energy import UavParams, propulsion_power, uav_energy
 
-    e = mission_energy(30_000.0, 10.0)
+    e = mission_energy(30_000.0, 10.0, UavParams())
     assert e["hover"] == pytest.approx(1684.8, abs=0.1)   # 10 s at P(0) = 168.48 W
     assert e["hover"] == pytest.approx(10 * float(propulsion_power(0.0)))
     assert e["flight"] == pytest.approx(float(uav_energy(30_000.0)))
@@ -379,7 +379,7 @@ def test_upload_time_and_energy_numbers():
     rot = UavParams(model="rotary")
     e2 = mission_energy(1000.0, 0.0, rot, hover_power_w=100.0)
     assert e2["flight"] == pytest.approx(float(propulsion_power(rot.speed_mps)) * 1000 / rot.speed_mps)
-    assert mission_energy(0.0, 2.0, hover_power_w=100.0)["hover"] == 200.0
+    assert mission_energy(0.0, 2.0, UavParams(), hover_power_w=100.0)["hover"] == 200.0
 
 
 # ----------------------------------------------------------------------------- the checker
@@ -452,7 +452,7 @@ def test_checker_rejects_removed_hold():
 
 def test_heuristic_against_exact_on_small_groups(monkeypatch):
     """The list-scheduling + local-search path, forced on groups small enough to enumerate."""
-    from dronemule.mission import timeline as tmod
+    from dronemule.planning.uploads import timeline as tmod
 
     rng = np.random.default_rng(11)
     same = 0

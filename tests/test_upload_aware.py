@@ -7,18 +7,21 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from dronemule.energy.model import UavParams
 from dronemule.errors import InputError
-from dronemule.mission.timeline import mission_energy, upload_times
-from dronemule.mission.timeline_check import check_timeline
-from dronemule.planning.problem import Problem
-from dronemule.planning.solve import solve
-from dronemule.planning.upload_aware import (
+from dronemule.energy.upload import upload_times
+from dronemule.planning.core.costs import mission_energy
+from dronemule.planning.uploads.timeline_check import check_timeline
+from dronemule.planning.core.problem import Problem
+from dronemule.planning.flight.solve import solve
+from dronemule.planning.uploads.upload_aware import (
     plan_upload_aware,
     shrink_depths,
     shrunk_problem,
 )
 
 V = 1000 / 60
+UAV = UavParams()
 
 
 def exact(p):
@@ -46,7 +49,7 @@ def independent_ok(problem, cand, T):
 def test_never_worse_than_ideal_or_shrink(seed, bits, K, cluster):
     pr = deployment(seed, n=8, cluster=cluster)
     T = upload_times(np.full(pr.n, bits))
-    plan = plan_upload_aware(pr, exact, T, V, channels=K)
+    plan = plan_upload_aware(pr, exact, T, V, channels=K, uav=UAV)
     names = [c.name for c in plan.candidates]
     assert names[:2] == ["ideal", "shrink"]
     # chord depths differ from the full shrink unless every region is smaller than V T / 2
@@ -55,7 +58,7 @@ def test_never_worse_than_ideal_or_shrink(seed, bits, K, cluster):
     for cand in plan.candidates:
         assert independent_ok(pr, cand, T)
         # energies recomputed from the timeline with the UAV model
-        e = mission_energy(cand.timeline.length_m, cand.timeline.hold_total_s)
+        e = mission_energy(cand.timeline.length_m, cand.timeline.hold_total_s, UAV)
         assert cand.energy_j == pytest.approx(e)
     best = plan.best.energy_j["total"]
     assert best <= plan.by_name("ideal").energy_j["total"] + 1e-9
@@ -68,7 +71,7 @@ def test_never_worse_than_ideal_or_shrink(seed, bits, K, cluster):
 def test_tiny_data_no_holds_and_ideal_length():
     pr = deployment(4, n=12, cluster=8)
     T = upload_times(np.full(pr.n, 1.0))          # one bit: 3.5 us
-    plan = plan_upload_aware(pr, exact, T, V, channels=1)
+    plan = plan_upload_aware(pr, exact, T, V, channels=1, uav=UAV)
     ideal = plan.by_name("ideal")
     assert plan.best.timeline.hold_total_s == 0.0
     # the region shrink is V T / 2 = 29 um per sensor: the length moves by at most V T each
@@ -80,7 +83,7 @@ def test_shrink_pays_where_sensors_are_alone():
     # isolated sensors, a crossing chord is cheaper than hovering (118.6 W vs 168.5 W)
     pr = deployment(2, n=10, rng_m=400.0)
     T = upload_times(np.full(pr.n, 4e6))
-    plan = plan_upload_aware(pr, exact, T, V)
+    plan = plan_upload_aware(pr, exact, T, V, uav=UAV)
     ideal = plan.by_name("ideal")
     assert ideal.timeline.hold_total_s > 0
     assert plan.best.energy_j["total"] < ideal.energy_j["total"]
@@ -101,7 +104,7 @@ def test_shrunk_problem_radii_and_what_solve_fn_sees():
         seen.append(np.array(p.radii))
         return solve(p, "exact")
 
-    plan = plan_upload_aware(pr, spy, T, V, rounds=0)
+    plan = plan_upload_aware(pr, spy, T, V, rounds=0, uav=UAV)
     assert seen[0] == pytest.approx(pr.radii)                            # (a) ideal
     assert seen[1] == pytest.approx(np.where(T > 0, np.maximum(pr.radii - V * T / 2, 0),
                                              pr.radii), abs=1e-9)         # (b) shrink
@@ -125,20 +128,20 @@ def test_ideal_result_reused_and_bad_input():
         return exact(p)
 
     res = exact(pr)
-    plan = plan_upload_aware(pr, counting, T, V, ideal=res, rounds=0)
+    plan = plan_upload_aware(pr, counting, T, V, ideal=res, rounds=0, uav=UAV)
     assert plan.by_name("ideal").result is res
     assert len(calls) == len(plan.candidates) - 1
     with pytest.raises(InputError):
-        plan_upload_aware(pr, exact, T, 0.0)
+        plan_upload_aware(pr, exact, T, 0.0, uav=UAV)
     with pytest.raises(InputError):
-        plan_upload_aware(pr, exact, T, V, channels=0)
+        plan_upload_aware(pr, exact, T, V, channels=0, uav=UAV)
     with pytest.raises(InputError):
-        plan_upload_aware(pr, exact, -T, V)
+        plan_upload_aware(pr, exact, -T, V, uav=UAV)
 
 
 def test_no_upload_time_is_the_ideal_plan():
     pr = deployment(8, n=6)
-    plan = plan_upload_aware(pr, exact, 0.0, V, channels=2)
+    plan = plan_upload_aware(pr, exact, 0.0, V, channels=2, uav=UAV)
     assert [c.name for c in plan.candidates] == ["ideal"]
     assert plan.by_name("shrink") is plan.by_name("ideal") is plan.best
     assert plan.best.timeline.hold_total_s == 0

@@ -155,8 +155,8 @@ def test_ideal_upload_is_the_paper_plan(tmp_path, capsys):
     """--ideal-upload: the A1 plan (same path as the planner's, no schedule, the A1 report)."""
     from dronemule.mission.deployment import load_deployment
     from dronemule.mission.mission import Mission
-    from dronemule.planning.solve import solve
-    from dronemule.planning.stop import MaxIterations
+    from dronemule.planning.flight.solve import solve
+    from dronemule.planning.core.stop import MaxIterations
 
     f = clustered_csv(tmp_path / "d.csv")
     out = tmp_path / "o"
@@ -331,7 +331,7 @@ def test_scenario_sets_speed_bits_and_hover_power(tmp_path, capsys):
 
 def test_a_failing_check_is_an_internal_error(tmp_path, capsys, monkeypatch):
     """A schedule that fails its re-simulation is never written: exit 1, one error line."""
-    from dronemule.mission import timeline_check
+    from dronemule.planning.uploads import timeline_check
 
     monkeypatch.setattr(timeline_check, "check_timeline",
                         lambda *a, **k: ["sensor 'c0': planted failure"])
@@ -347,8 +347,9 @@ def test_cli_default_is_the_api_timeline(tmp_path, capsys):
     the hold vertices through Result.with_path, Mission.replace(schedule=...)."""
     from dronemule.mission.deployment import load_deployment
     from dronemule.mission.mission import Mission
-    from dronemule.mission.timeline import schedule, upload_times
-    from dronemule.planning.solve import solve
+    from dronemule.energy.upload import upload_times
+    from dronemule.planning.uploads.timeline import schedule
+    from dronemule.planning.flight.solve import solve
 
     f = clustered_csv(tmp_path / "d.csv")
     out = tmp_path / "o"

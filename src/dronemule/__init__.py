@@ -4,10 +4,11 @@ The flight must come within each sensor's range (the close-enough TSP with disk
 neighbourhoods). From a sensors file to the files a ground-control station loads, exactly as
 ``dronemule plan`` plans them (upload-aware: a collection schedule with holds)::
 
-    from dronemule import load_deployment, plan_mission, PlanOptions
+    from dronemule import load_deployment, plan_mission, PlanOptions, MaxRuntime
     dep = load_deployment("farm.geojson", range_m=600, altitude=60,
                           start=(-38.15, 144.30), end=(-38.10, 144.42))
-    mission = plan_mission(dep, PlanOptions(method="best", seed=1, channels=1), time_limit=5)
+    mission = plan_mission(dep, PlanOptions(method="best", seed=1, channels=1),
+                           stop=MaxRuntime(5))
     mission.write("out/", formats="all")
 
 or step by step, with the paper's instant uploads (``--ideal-upload``)::
@@ -25,14 +26,14 @@ end=(20_000, 10_000)), "best", stop=MaxIterations(200))``.
 """
 
 from .errors import DronemuleError, InfeasibleError, InputError
-from .io.cetsp import read_cetsp
+from .io.cetsp_reader import read_cetsp
 from .mission.deployment import Deployment, load_deployment
 from .mission.mission import Mission, UploadModel
 from .mission.planner import PlanOptions, plan_mission
-from .planning.problem import Problem
-from .planning.result import Result, SolveStats
-from .planning.solve import METHODS, solve, visiting_order
-from .planning.stop import MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
+from .planning.core.problem import Problem
+from .planning.core.result import Result, SolveStats
+from .planning.flight.solve import METHODS, solve, visiting_order
+from .planning.core.stop import MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
 
 __version__ = "0.1.0"
 

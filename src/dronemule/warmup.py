@@ -13,9 +13,9 @@ import numpy as np
 
 def warm_up() -> float:
     """Solve a few tiny problems with every method and backend; returns the seconds taken."""
-    from .planning.problem import Problem
-    from .planning.solve import solve
-    from .planning.stop import MaxIterations
+    from .planning.core.problem import Problem
+    from .planning.flight.solve import solve
+    from .planning.core.stop import MaxIterations
 
     t = time.perf_counter()
     rng = np.random.default_rng(0)
@@ -39,7 +39,7 @@ def warm_up() -> float:
           params=SearchParams(reduce_min_disks=0, reduce_min_overlap=0.0, window_iterations=5))
     # the upload kernels: time in range (A1) and the collection schedule with holds
     from .energy.upload import a1_check
-    from .mission.timeline import schedule
+    from .planning.uploads.timeline import schedule
 
     res = solve(pr, "exact")
     a1_check(res.path, pr.centers, pr.radii, 16.7, 1.4)

@@ -31,9 +31,9 @@ def run(args: argparse.Namespace) -> int:
     """Run ``cetsp``; returns the exit code."""
     from ..errors import InfeasibleError
     from ..io.atomic import atomic_write_json
-    from ..io.cetsp import read_cetsp
-    from ..planning.solve import solve
-    from ..planning.stop import MaxRuntime
+    from ..io.cetsp_reader import read_cetsp
+    from ..planning.flight.solve import solve
+    from ..planning.core.stop import MaxRuntime
     from . import T_PROCESS
     from .common import positive
 

@@ -73,6 +73,23 @@ def warn(msg: str) -> None:
     sys.stderr.write(f"warning: {msg}\n")
 
 
+def check_output_dir(path: str | Path) -> Path:
+    """Check, before any work, that the output folder can be made (nothing is created: the
+    writers create it with the first file, so a failed run leaves no empty folder)."""
+    import os
+
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a folder", file=str(out), field="output")
+    probe = out
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if probe.exists() and (not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK)):
+        raise InputError("cannot create the output folder there (not a writable folder: "
+                         f"{probe})", file=str(out), field="output")
+    return out
+
+
 def prepare_output_dir(path: str | Path) -> Path:
     """Create the output folder (or fail with a clear error before any work is done)."""
     out = Path(path)

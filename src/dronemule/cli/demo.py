@@ -16,7 +16,7 @@ import numpy as np
 def demo_problem(seed: int = 7, n: int = 8, range_m: float = 2000.0) -> Any:
     """The paper's case: 20 km x 20 km, ``n`` sensors placed with a fixed seed, range 2 km,
     start (0, 10) km and end (20, 10) km."""
-    from ..planning.problem import Problem
+    from ..planning.core.problem import Problem
 
     rng = np.random.default_rng(seed)
     centers = rng.uniform(0.0, 20000.0, size=(n, 2))
@@ -38,8 +38,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the demo; returns the exit code."""
     from ..mission.deployment import Deployment
     from ..mission.mission import Mission
-    from ..planning.solve import solve
-    from ..planning.stop import MaxRuntime
+    from ..planning.flight.solve import solve
+    from ..planning.core.stop import MaxRuntime
     from .common import positive, prepare_output_dir
 
     positive("time-limit", args.time_limit)

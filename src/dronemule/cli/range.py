@@ -91,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     from ..energy.rangeopt import optimize_range, range_planner, write_range_curve_csv
     from ..io.atomic import atomic_write, atomic_write_json
     from ..mission.mission import Mission
-    from ..plotting.range import plot_range
+    from ..plotting.range_figure import plot_range
     from .common import load_from_args, positive, prepare_output_dir, warn
 
     positive("iterations", args.iterations)

@@ -4,7 +4,6 @@ intervals over random deployments (CSV + PNG + JSON sidecar per figure)."""
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import time
 from typing import Any
@@ -48,9 +47,6 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-_ADDRESS = re.compile(r"^[a-z][a-z0-9+.-]*://[^\s/]+$", re.I)
-
-
 def _config(args: argparse.Namespace) -> dict[str, Any]:
     from ..energy.model import CostParams, RadioParams, Scenario
 
@@ -78,11 +74,9 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
     if args.dask is not None:
-        from ..experiments.runner import require_distributed
-        require_distributed()            # the optional extra first: no trial runs without it
-    if args.dask is not None and not _ADDRESS.match(args.dask.strip()):
-        raise InputError(f"--dask expects a scheduler address like tcp://host:8786, "
-                         f"got {args.dask!r}")
+        from ..experiments.runner import check_dask_address
+
+        check_dask_address(args.dask)    # the optional extra first: no trial runs without it
     cfg = _config(args)
     from ..experiments import reproduce
 

@@ -59,7 +59,7 @@ from .model import CostParams, RadioParams, Scenario, UavParams, r_s_max, sensor
 from ..errors import InfeasibleError, InputError
 
 if TYPE_CHECKING:
-    from ..planning.problem import Problem
+    from ..planning.core.problem import Problem
     from ..planning.search import SearchParams
 
 __all__ = ["Planner", "CurveRow", "RangeResult", "optimize_range", "range_planner",
@@ -84,10 +84,10 @@ def range_planner(problem: Problem, method: str = "best", *, max_iterations: int
         The deployment; its own ranges are ignored. Ranges below the flight altitude are
         raised to it (a slant range cannot be shorter).
     method : str
-        ``best`` (default), ``exact`` or ``paper`` (see :func:`dronemule.planning.solve.solve`).
+        ``best`` (default), ``exact`` or ``paper`` (see :func:`dronemule.planning.flight.solve.solve`).
     max_iterations : int or None
         Route-search iterations per range for ``best`` (a new
-        :class:`~dronemule.planning.stop.MaxIterations` each call, so the sweep is
+        :class:`~dronemule.planning.core.stop.MaxIterations` each call, so the sweep is
         deterministic); None gives ``solve``'s default time budget.
     seed, candidates, params, tsp_backend
         Passed to ``solve``.
@@ -97,8 +97,8 @@ def range_planner(problem: Problem, method: str = "best", *, max_iterations: int
     callable
         ``planner(r_m, warm) -> (length_m, Result)``, warm-started with ``warm``.
     """
-    from ..planning.solve import solve
-    from ..planning.stop import MaxIterations
+    from ..planning.flight.solve import solve
+    from ..planning.core.stop import MaxIterations
 
     def planner(r: float, warm: Any) -> tuple[float, Any]:
         pr = problem.with_ranges(np.full(problem.n, max(float(r), problem.altitude)))

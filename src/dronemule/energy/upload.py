@@ -6,7 +6,7 @@ A1 says the upload time ``T_c`` is negligible, so the UAV may merely touch each 
 disk and compares it with ``V T_c``.
 
 The in-range length is exact (the core's segment-disk intersection,
-:func:`dronemule.planning.geometry.segment_disk_interval`, summed over all segments, so
+:func:`dronemule.planning.core.geometry.segment_disk_interval`, summed over all segments, so
 separate passes through the same disk add up). A k-d tree on sub-segment midpoints
 restricts the exact test to nearby segments, so large inputs cost about
 ``O((N + P) log P)`` instead of ``O(N P)``.
@@ -22,9 +22,10 @@ from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..planning.geometry import segment_disk_intervals
+from ..planning.core.geometry import segment_disk_intervals
+from .model import RadioParams, spectral_eff
 
-__all__ = ["a1_check", "segment_disk_length"]
+__all__ = ["a1_check", "segment_disk_length", "upload_times"]
 
 _BLOCK = 4096
 
@@ -149,3 +150,20 @@ def a1_check(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, speed_mps: f
     tol = 1e-9 * max(1.0, needed)
     return [{"in_range_m": float(x), "needed_m": needed, "ok": bool(x + tol >= needed)}
             for x in inside]
+
+
+def upload_times(bits: ArrayLike, radio: RadioParams | None = None) -> np.ndarray:
+    """``T_n = B_n / (W log2(1 + SNR_target))`` per sensor (s), from the scenario's radio.
+
+    Parameters
+    ----------
+    bits : array_like (N,)
+        Bits per sensor (finite, >= 0).
+    radio : RadioParams, optional
+        Link parameters (defaults of the reference note: 289,557 bit/s).
+    """
+    rp = RadioParams() if radio is None else radio
+    b = np.asarray(bits, dtype=float)
+    if not np.all(np.isfinite(b)) or np.any(b < 0):
+        raise InputError("data bits must be finite and >= 0", field="data_bits")
+    return b / (rp.bandwidth_hz * float(spectral_eff(rp.snr_target)))

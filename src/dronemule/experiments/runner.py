@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import re
 import json
 import multiprocessing as mp
 import os
@@ -38,6 +39,28 @@ def require_distributed() -> Any:
         raise InputError(f"running trials on Dask (--dask) needs the optional Dask support, "
                          f"which is not installed: {DASK_INSTALL}") from None
     return distributed
+
+
+#: a Dask scheduler address such as ``tcp://host:8786``
+DASK_ADDRESS = re.compile(r"^[a-z][a-z0-9+.-]*://[^\s/]+$", re.I)
+
+
+def check_dask_address(address: str) -> None:
+    """InputError unless ``address`` looks like a scheduler address (or the extra is missing)."""
+    require_distributed()            # the optional extra first
+    if not DASK_ADDRESS.match(address.strip()):
+        raise InputError(f"--dask expects a scheduler address like tcp://host:8786, "
+                         f"got {address!r}", field="dask")
+
+
+def dask_client(address: str) -> Any:
+    """A ``distributed.Client`` on ``address``; an unreachable scheduler is an InputError."""
+    distributed = require_distributed()
+    try:
+        return distributed.Client(address.strip(), timeout=10)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"cannot reach the Dask scheduler at {address}: {exc}",
+                         field="dask") from None
 
 
 class TrialCache:

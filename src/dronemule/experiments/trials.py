@@ -21,7 +21,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ..energy.model import RadioParams, Scenario, r_s_max
-from ..planning.problem import Problem
+from ..planning.core.problem import Problem
 from ..energy.rangeopt import optimize_range
 
 __all__ = ["TRIAL_FORMAT", "derive_seed", "deployment", "trial_params", "trial_key",

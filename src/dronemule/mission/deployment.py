@@ -1,4 +1,4 @@
-"""Load a deployment from any supported file into a :class:`~dronemule.planning.problem.Problem`.
+"""Load a deployment from any supported file into a :class:`~dronemule.planning.core.problem.Problem`.
 
 Formats: metric CSV (``id,x,y[,range_m]``), geographic CSV (``id,lat,lon``), GeoJSON
 FeatureCollection of Points, and Mennell ``.cetsp`` (its depot is start and end). With
@@ -16,9 +16,9 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..planning.problem import Problem
-from ..io.cetsp import MAX_METRES as CETSP_MAX_METRES
-from ..io.cetsp import read_cetsp
+from ..planning.core.problem import Problem
+from ..io.cetsp_reader import MAX_METRES as CETSP_MAX_METRES
+from ..io.cetsp_reader import read_cetsp
 from ..io.sensors_csv import csv_kind, read_metric_csv
 
 

@@ -1,6 +1,6 @@
 """The mission: a plan tied to its deployment, checked, annotated and ready to write.
 
-:meth:`Mission.from_result` takes a :class:`~dronemule.planning.result.Result` and the
+:meth:`Mission.from_result` takes a :class:`~dronemule.planning.core.result.Result` and the
 :class:`~dronemule.mission.deployment.Deployment` it was planned for, re-judges the path
 against the deployment's own ranges (a plan made on shrunk ranges, ``--ensure-a1``, is checked
 on the true ones), checks geographic plans geodesically on the WGS84 ellipsoid (an
@@ -28,8 +28,8 @@ import numpy as np
 
 from ..energy.model import Scenario, transmit_time
 from ..errors import InfeasibleError, InputError
-from ..planning.problem import Problem
-from ..planning.result import Result
+from ..planning.core.problem import Problem
+from ..planning.core.result import Result
 from .deployment import Deployment
 
 if TYPE_CHECKING:
@@ -179,7 +179,7 @@ class Mission:
         Autopilot named in the ``.plan`` export (``ardupilot``, ``px4`` or ``generic``).
     schedule : optional
         Extension point (issue 11): an upload timeline (e.g.
-        :class:`dronemule.mission.timeline.Timeline`) with ``holds_s`` (one per vertex of
+        :class:`dronemule.planning.uploads.timeline.Timeline`) with ``holds_s`` (one per vertex of
         ``result.path``: a timeline that inserts hold vertices comes with
         ``result.with_path(timeline.path, ...)``) and ``to_dict(ids)`` giving the ``plan.json``
         fields (``speed_mps``, ``channels``, ``holds_s``, ``schedule``, ``duration_s``);
@@ -196,6 +196,9 @@ class Mission:
     sortie_check : dict
         ``budget_j``, ``c_j_per_m``, ``c0_j`` and ``hover_power_w`` of the independent check
         of the sorties (:func:`dronemule.mission.sortie_check.check_sorties`) before writing.
+    sortie_plan : SortiePlan, optional
+        The planner's :class:`~dronemule.planning.sorties.sortie_search.SortiePlan` of a split
+        mission (makespan, sorties by UAV), None for a single flight.
     """
 
     result: Result
@@ -211,6 +214,7 @@ class Mission:
     sorties: tuple[Any, ...] = ()
     sortie_totals: Mapping[str, Any] = field(default_factory=dict)
     sortie_check: Mapping[str, float] = field(default_factory=dict)
+    sortie_plan: Any = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -317,7 +321,7 @@ class Mission:
     def energy_j(self) -> dict[str, float]:
         """Flight, hover and total energy (J): the UAV model for the length at the cruise speed
         ``upload.speed_mps``, its hover power (``uav.p_hover_w``, default ``P(0)``) for holds."""
-        from .timeline import mission_energy
+        from ..planning.core.costs import mission_energy
 
         if self.sorties:   # the sum of the sorties (c0 counts once per sortie)
             e = [s.to_dict()["energy_j"] for s in self.sorties]
@@ -345,7 +349,7 @@ class Mission:
         """
         if self.schedule is None:
             return
-        from .timeline_check import TimelineCheckError, check_plan_dict
+        from ..planning.uploads.timeline_check import TimelineCheckError, check_plan_dict
 
         d = self.to_dict() if doc is None else doc
         pr = self.problem
@@ -457,7 +461,7 @@ class Mission:
             verified first (:meth:`verify`).
         """
         from ..io.atomic import atomic_write_json
-        from ..plotting.plan import plot_plan
+        from ..plotting.plan_figure import plot_plan
         from .export import export_all, parse_export_list
 
         names = parse_export_list(formats) if formats else []
@@ -485,7 +489,7 @@ class Mission:
                                     for s in doc["sorties"]],
                            bases=np.asarray(doc.get("bases") or [], float).reshape(-1, 2))
             if names:
-                from .export.sorties import export_sorties
+                from .export.sortie_files import export_sorties
 
                 exports = export_sorties([(u, k, self.flight_plan(sd)) for u, k, sd in subs],
                                          out, names)

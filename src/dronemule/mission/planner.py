@@ -1,47 +1,90 @@
 """``plan_mission``: from a deployment to a checked :class:`~dronemule.mission.mission.Mission`,
-exactly as ``dronemule plan`` plans it (the command line is argparse around this function).
+for every plan: one flight with its collection schedule, or the sorties (and the fleet) when
+one battery is not enough. The command line and the web app are thin layers over it.
 
 Upload-aware by default (``shared/reference/mission-timeline.md``): the mission comes with a
 collection schedule (one upload window per sensor, at most ``channels`` at a time) and the
 holds that make it feasible. ``best`` plans for the least mission energy (flight + hover) with
-:func:`~dronemule.planning.upload_aware.plan_upload_aware`, which runs several searches: the
-time budget is shared among them. ``exact`` and ``paper`` keep their paths and get the holds
-computed afterwards. ``ideal_upload`` is the paper's assumption A1 (instant uploads).
+:func:`~dronemule.planning.uploads.upload_aware.plan_upload_aware`, which runs several
+searches: the one stopping criterion ``stop`` is shared among them (its clock for all of them,
+its iteration budget for each). ``exact`` and ``paper`` keep their paths and get the holds
+afterwards. ``ideal_upload`` is the paper's assumption A1 (instant uploads).
+
+Every plan's energy is compared with the budget ``battery (1 - reserve)``: a plan that fits is
+one flight; one that does not is split into sorties from the bases
+(:func:`~dronemule.planning.sorties.sortie_search.plan_sorties`) with the time left, after a
+reachability test that raises :class:`~dronemule.errors.InfeasibleError` (the command line's
+exit 3) before any search.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ..energy.model import Scenario
+from ..energy.model import Scenario, UavParams
 from ..errors import InputError
-from ..planning.result import Result
-from ..planning.stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
+from ..planning.core.costs import flight_energy
+from ..planning.core.result import Result
+from ..planning.core.stop import Budget, MaxIterations, StoppingCriterion, criterion_of
 from .deployment import Deployment
-from .mission import Mission, UploadModel
+from .mission import FIRMWARE, Mission, UploadModel
 
-__all__ = ["PlanOptions", "plan_mission", "MAX_SOLVES"]
+__all__ = ["PlanOptions", "plan_mission", "Fleet", "fleet_of", "check_reachable",
+           "MAX_SOLVES", "METHODS", "OBJECTIVES", "TSP_BACKENDS"]
 
-#: most planner calls of the upload-aware ``best`` search (the ideal plan included); the time
-#: limit is shared among them
+#: most planner calls of the upload-aware ``best`` search (the ideal plan included)
 MAX_SOLVES = 8
+METHODS = ("best", "exact", "paper")
+OBJECTIVES = ("energy", "time")
+TSP_BACKENDS = ("auto", "ortools", "greedy")
+#: seconds of the split after a Ctrl-C in the single plan's search
+INTERRUPTED_SPLIT_S = 1.0
+#: a first (A1-ideal) plan whose flight alone needs this share of the sortie budget goes to
+#: the split at once (the time of the other upload-aware candidates goes to the sorties)
+OVER_MARGIN = 1.05
+
+
+def _finite(name: str, value: float | None, *, low: float = 0.0, strict: bool = True,
+            below: float | None = None) -> None:
+    if value is None:
+        return
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and \
+        math.isfinite(value) and (value > low if strict else value >= low) and \
+        (below is None or value < below)
+    if not ok:
+        rng = f"in [{low:g}, {below:g})" if below is not None else \
+            f"{'>' if strict else '>='} {low:g}"
+        raise InputError(f"--{name} must be a finite number {rng}, got {value}", field=name)
+
+
+def _whole(name: str, value: int, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise InputError(f"--{name} must be an integer >= {low}, got {value}", field=name)
 
 
 @dataclass(frozen=True)
 class PlanOptions:
-    """How to plan a mission (the options of ``dronemule plan``, dashes as underscores).
+    """How to plan a mission: the options of ``dronemule plan``, dashes as underscores.
+
+    The deployment's options (``--range``, ``--altitude``, ``--start``, ``--end``,
+    ``--closed``, ``--crs``) are :func:`~dronemule.mission.deployment.load_deployment`'s
+    arguments, the budget (``--time-limit``, ``--max-iterations``) is ``plan_mission``'s
+    ``stop``, ``--scenario`` its ``scenario``, and ``--output`` / ``--export`` are
+    :meth:`Mission.write <dronemule.mission.mission.Mission.write>`'s. Every value is checked
+    here (InputError naming the option), before any search.
 
     Attributes
     ----------
     method : {'best', 'exact', 'paper'}
         Planner; ``best`` is the route search.
     seed, candidates, tsp_backend
-        As :func:`~dronemule.planning.solve.solve`.
+        As :func:`~dronemule.planning.flight.solve.solve`.
     channels : int
         Receiver channels ``K`` of the schedule.
     speed_mps, data_bits : float, optional
@@ -53,6 +96,21 @@ class PlanOptions:
         Plan on regions shrunk by ``V T_n / 2`` (the 'shrink' candidate), then the holds.
     home_amsl_m, firmware
         For the exports.
+    battery_j : float, optional
+        Battery of one sortie before the reserve (default the UAV model's ``e_max_j``).
+    reserve : float
+        Share of the battery kept in reserve, in [0, 1).
+    bases : sequence of (a, b), optional
+        Where sorties take off, land and swap batteries, in the input's coordinates (LAT,LON
+        for geographic input, else X,Y metres); default the start, and the end of an open path.
+    uavs : int
+        UAVs flying the sorties.
+    swap_s : float
+        Battery swap time between two sorties of a UAV.
+    objective : {'energy', 'time'}
+        When the plan needs sorties: least sorties then energy, or least makespan.
+    dask : str, optional
+        Re-optimise the sorties on this Dask scheduler (``tcp://host:8786``).
     """
 
     method: str = "best"
@@ -66,35 +124,114 @@ class PlanOptions:
     ensure_a1: bool = False
     home_amsl_m: float = 0.0
     firmware: str = "ardupilot"
+    battery_j: float | None = None
+    reserve: float = 0.2
+    bases: Sequence[tuple[float, float]] | None = None
+    uavs: int = 1
+    swap_s: float = 300.0
+    objective: str = "energy"
+    dask: str | None = None
 
     def __post_init__(self) -> None:
-        if int(self.channels) != self.channels or self.channels < 1:
-            raise InputError(f"channels must be an integer >= 1, got {self.channels}",
-                             field="channels")
+        for name, value, choices in (("method", self.method, METHODS),
+                                     ("tsp-backend", self.tsp_backend, TSP_BACKENDS),
+                                     ("firmware", self.firmware, tuple(FIRMWARE)),
+                                     ("objective", self.objective, OBJECTIVES)):
+            if value not in choices:
+                raise InputError(f"--{name} must be one of {', '.join(choices)}, got "
+                                 f"{value!r}", field=name)
+        _whole("seed", self.seed, -2 ** 63)
+        _whole("candidates", self.candidates, 1)
+        _whole("channels", self.channels, 1)
+        _whole("uavs", self.uavs, 1)
+        _finite("speed", self.speed_mps)
+        _finite("data-bits", self.data_bits, strict=False)
+        _finite("home-amsl", self.home_amsl_m, low=-math.inf)
+        _finite("battery-j", self.battery_j)
+        _finite("reserve", self.reserve, strict=False, below=1.0)
+        _finite("swap-s", self.swap_s, strict=False)
+        if self.bases is not None:
+            pts = tuple((float(a), float(b)) for a, b in self.bases)
+            if not pts or not all(math.isfinite(a) and math.isfinite(b) for a, b in pts):
+                raise InputError("--bases: give at least one base, with finite coordinates",
+                                 field="bases")
+            object.__setattr__(self, "bases", pts)
+        if self.dask is not None:
+            from ..experiments.runner import check_dask_address
+
+            check_dask_address(self.dask)
+
+    def replace(self, **changes: Any) -> "PlanOptions":
+        """A copy with some options changed (checked again)."""
+        return dataclasses.replace(self, **changes)
 
 
-def _share(deadline: float | None, calls_left: int, max_iterations: int | None,
-           overhead: float = 0.0) -> StoppingCriterion:
-    """The stopping criterion of one planner call: an equal share of the time left among the
-    calls still possible (less the overhead each call was seen to take beyond its budget),
-    and the iteration budget (each call, so it stays deterministic)."""
-    crit: list[StoppingCriterion] = []
-    if deadline is not None:
-        n = max(1, calls_left)
-        left = max(0.0, deadline - time.perf_counter() - n * overhead)
-        crit.append(MaxRuntime(left / n))
-    if max_iterations is not None:
-        crit.append(MaxIterations(max_iterations))
-    if not crit:
-        raise InputError("a time limit or an iteration budget is needed", field="time_limit")
-    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
+@dataclass(frozen=True)
+class Fleet:
+    """What the split needs: battery and budget, bases, UAV model at the cruise speed, upload
+    times of the schedule, channels."""
+
+    battery_j: float
+    budget_j: float
+    bases: np.ndarray | None
+    uav: UavParams
+    upload_s: np.ndarray
+    speed_mps: float
+    channels: int
+    hover_power_w: float
+
+    def flight_energy(self, length_m: float) -> float:
+        """``c D - c0`` of a flight of ``length_m`` (J)."""
+        return flight_energy(self.uav, length_m)
+
+
+def _bases_xy(options: PlanOptions, dep: Deployment) -> np.ndarray | None:
+    """The bases in the planning plane (``LAT,LON`` pairs of geographic input projected)."""
+    if options.bases is None:
+        return None
+    arr = np.asarray(options.bases, float).reshape(-1, 2)
+    if dep.geographic:
+        bad = np.flatnonzero((np.abs(arr[:, 0]) > 90) | (np.abs(arr[:, 1]) > 180))
+        if bad.size:
+            raise InputError(f"--bases: ({arr[bad[0], 0]:g}, {arr[bad[0], 1]:g}) is not a "
+                             f"LAT,LON pair", field="bases")
+        x, y = dep.projection.to_xy(arr[:, 0], arr[:, 1])  # type: ignore[union-attr]
+        arr = np.column_stack([np.atleast_1d(x), np.atleast_1d(y)]).astype(float)
+    return arr
+
+
+def fleet_of(dep: Deployment, options: PlanOptions = PlanOptions(),
+             scenario: Scenario | None = None) -> Fleet:
+    """The :class:`Fleet` of the options (bases projected, upload times of the schedule: zero
+    with ``ideal_upload``)."""
+    from ..energy.upload import upload_times
+
+    sc = Scenario() if scenario is None else scenario
+    upload = UploadModel.from_scenario(sc, speed_mps=options.speed_mps,
+                                       data_bits=options.data_bits)
+    battery = float(sc.uav.e_max_j if options.battery_j is None else options.battery_j)
+    v = upload.speed_mps
+    uav = sc.uav if sc.uav.speed_mps == v else dataclasses.replace(sc.uav, speed_kmh=3.6 * v)
+    tt = upload_times(dep.bits(upload.data_bits), sc.radio)
+    if options.ideal_upload and not options.ensure_a1:
+        tt = np.zeros(dep.problem.n)     # A1: instant uploads (ensure_a1: the chords)
+    return Fleet(battery, battery * (1.0 - float(options.reserve)), _bases_xy(options, dep),
+                 uav, np.asarray(tt, float), float(v), int(options.channels),
+                 float(sc.uav.hover_power_w))
+
+
+def check_reachable(dep: Deployment, fleet: Fleet) -> None:
+    """InfeasibleError naming the first sensor no sortie can collect (its round trip from the
+    nearest base with its upload exceeds the budget)."""
+    from ..planning.sorties.sortie_search import check_reachable as _check
+
+    _check(dep.problem, fleet.budget_j, fleet.bases, uav=fleet.uav, upload_s=fleet.upload_s,
+           hover_power_w=fleet.hover_power_w)
 
 
 def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
-                 scenario: Scenario | None = None, time_limit: float | None = None,
-                 max_iterations: int | None = None, deadline: float | None = None,
-                 progress: Callable[[float, float, int], None] | None = None,
-                 over: Callable[[Result], bool] | None = None) -> Mission | Result:
+                 scenario: Scenario | None = None, stop: StoppingCriterion | None = None,
+                 progress: Callable[[float, float, int], None] | None = None) -> Mission:
     """Plan ``dep`` as ``dronemule plan`` does and return the (not yet written) Mission.
 
     Parameters
@@ -102,31 +239,57 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
     dep : Deployment
         From :func:`~dronemule.mission.deployment.load_deployment`.
     options : PlanOptions
-        Method, seed, channels, upload model, export settings.
+        Method, seed, upload model, battery and fleet, export settings.
     scenario : Scenario, optional
         Radio and UAV parameters (default :class:`~dronemule.energy.model.Scenario`).
-    time_limit, max_iterations : optional
-        Budget of the searches: seconds from this call for all of them together (default
-        10 s when neither is given), and iterations per search (deterministic with a seed).
-    deadline : float, optional
-        ``time.perf_counter()`` time to finish by, instead of ``time_limit`` (the command line
-        counts its whole process this way).
+    stop : StoppingCriterion, optional
+        The budget of every search of the call (default
+        :func:`~dronemule.planning.core.stop.default_stop`, 10 s): a clock (``MaxRuntime``,
+        ``Deadline``) counts for all of them together, ``MaxIterations`` for each (the plan is
+        then deterministic for a seed).
     progress : callable, optional
         ``progress(elapsed_s, best_length, iteration)`` during the ``best`` searches.
-    over : callable, optional
-        ``over(first_result)``: when it says the first ``best`` plan is far over the battery
-        budget, that :class:`~dronemule.planning.result.Result` is returned at once (the giant
-        tour of the sorties, :mod:`dronemule.planning.sorties`) instead of a Mission.
-    """
-    from ..mission.timeline import schedule, upload_times
-    from ..planning.solve import solve
-    from ..planning.upload_aware import plan_upload_aware, shrunk_problem
 
-    o = options
+    Raises
+    ------
+    InfeasibleError
+        A sensor that no sortie within the battery budget can collect (before any search).
+    InputError
+        A bad option or deployment.
+    """
     sc = Scenario() if scenario is None else scenario
+    budget = Budget.of(stop)
+    fleet = fleet_of(dep, options, sc)
+    check_reachable(dep, fleet)
+    single = _plan_flight(dep, options, sc, budget, progress,
+                          over=lambda r: fleet.flight_energy(r.length)
+                          > OVER_MARGIN * fleet.budget_j)
+    if isinstance(single, Mission) and single.energy_j()["total"] <= fleet.budget_j:
+        return single
+    giant = single.result if isinstance(single, Mission) else single
+    left: float | None = None
+    if budget.deadline is not None:
+        left = max(0.05 * float(budget.seconds or 0.0), budget.seconds_left())
+    if giant.interrupted:   # Ctrl-C: split the plan found so far, without a search
+        left = min(left if left is not None else INTERRUPTED_SPLIT_S, INTERRUPTED_SPLIT_S)
+    from .sortie_mission import plan_split_mission
+
+    return plan_split_mission(dep, options, sc, fleet, giant,
+                              criterion_of(left, None if giant.interrupted
+                                           else budget.iterations))
+
+
+def _plan_flight(dep: Deployment, o: PlanOptions, sc: Scenario, budget: Budget,
+                 progress: Callable[[float, float, int], None] | None,
+                 over: Callable[[Result], bool]) -> Mission | Result:
+    """One flight with its schedule; the first ``best`` result at once when ``over`` says it
+    is far over the battery (the giant tour of the sorties)."""
+    from ..energy.upload import upload_times
+    from ..planning.flight.solve import solve
+    from ..planning.uploads.timeline import schedule
+    from ..planning.uploads.upload_aware import plan_upload_aware, shrunk_problem
+
     upload = UploadModel.from_scenario(sc, speed_mps=o.speed_mps, data_bits=o.data_bits)
-    if deadline is None and (time_limit is not None or max_iterations is None):
-        deadline = time.perf_counter() + (10.0 if time_limit is None else float(time_limit))
     problem = dep.problem
 
     def run(pr: Any, stop: StoppingCriterion) -> Any:
@@ -136,9 +299,8 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
     common = dict(scenario=sc, speed_mps=o.speed_mps, data_bits=o.data_bits,
                   ensure_a1=o.ensure_a1, home_amsl_m=o.home_amsl_m, firmware=o.firmware)
     if o.ideal_upload:
-        res = run(upload.a1_problem(problem) if o.ensure_a1 else problem,
-                  _share(deadline, 1, max_iterations))
-        return Mission.from_result(res, dep, **common)
+        res = run(upload.a1_problem(problem) if o.ensure_a1 else problem, budget.share(1))
+        return Mission.from_result(res, dep, **common)  # type: ignore[arg-type]
 
     bits = dep.bits(upload.data_bits)
     tt = upload_times(bits, sc.radio)
@@ -149,14 +311,14 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
 
     def solve_fn(pr: Any) -> Any:
         # after a Ctrl-C, the candidates still to come get no search (construction only)
-        stop = MaxIterations(0) if interrupted[0] else _share(
-            deadline, calls - made[0], max_iterations, overhead[0])
+        stop = MaxIterations(0) if interrupted[0] else budget.share(calls - made[0],
+                                                                    overhead[0])
         made[0] += 1
         t0 = time.perf_counter()
-        budget = stop.remaining()
+        left = stop.remaining()
         r = run(pr, stop)
-        if budget != float("inf"):   # what a call takes beyond its budget (set-up, checks)
-            overhead[0] = max(overhead[0], time.perf_counter() - t0 - budget + 0.05)
+        if left != float("inf"):   # what a call takes beyond its budget (set-up, checks)
+            overhead[0] = max(overhead[0], time.perf_counter() - t0 - left + 0.05)
         interrupted[0] |= bool(r.interrupted)
         return r
 
@@ -166,13 +328,12 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
         res = solve_fn(shrunk_problem(problem, tt, v, depth) if np.any(tt > 0) else problem)
         res = res.for_problem(problem)
         tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
-    elif o.method == "best" and not (first := solve_fn(problem)).interrupted and \
-            over is not None and over(first):
+    elif o.method == "best" and not (first := solve_fn(problem)).interrupted and over(first):
         return first
     elif o.method == "best" and not first.interrupted:
         more = MAX_SOLVES - 1
-        if deadline is not None:   # fewer candidates when their overhead would eat the time
-            left = deadline - time.perf_counter()
+        if budget.deadline is not None:   # fewer candidates when their overhead eats the time
+            left = budget.seconds_left()
             while more > 2 and left / more < 2.0 * overhead[0]:
                 more -= 1
             calls = 1 + more
@@ -200,5 +361,5 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
                               "holds_lower_bound_s": float(tl.lower_bound_s)}
     if candidates:
         params["upload_candidates"] = candidates
-    mission = Mission.from_result(res, dep, parameters=params, **common)
+    mission = Mission.from_result(res, dep, parameters=params, **common)  # type: ignore[arg-type]
     return mission.replace(schedule=tl)

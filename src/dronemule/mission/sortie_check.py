@@ -3,7 +3,7 @@
 Every sortie must start and end at one of the plan's bases, stay within the battery budget by
 its own energy recomputed from its path and holds (``c D - c0 + P_hover sum(holds)``, the
 reference note ``shared/reference/mission-timeline.md``), and carry a valid upload schedule
-for its sensors (re-simulated by :func:`dronemule.mission.timeline_check.check_plan_dict`);
+for its sensors (re-simulated by :func:`dronemule.planning.uploads.timeline_check.check_plan_dict`);
 every sensor is collected by exactly one sortie. A failure is a bug (exit 1, nothing written).
 """
 
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .timeline_check import check_plan_dict, raise_problems
+from ..planning.uploads.timeline_check import check_plan_dict, raise_problems
 
 __all__ = ["BASE_TOL_M", "ENERGY_REL", "check_sorties", "check_sorties_or_raise"]
 
@@ -92,5 +92,5 @@ def check_sorties(doc: Mapping[str, Any], centers: Any, radii: Any, upload_s: An
 
 
 def check_sorties_or_raise(*args: Any, **kw: Any) -> None:
-    """:func:`check_sorties`, raising :class:`~dronemule.mission.timeline_check.TimelineCheckError` (exit 1) on a problem."""
+    """:func:`check_sorties`, raising :class:`~dronemule.planning.uploads.timeline_check.TimelineCheckError` (exit 1) on a problem."""
     raise_problems(check_sorties(*args, **kw), "the sorties")

@@ -1,5 +1,5 @@
 """A mission split into sorties (issue 12): the :class:`~dronemule.mission.mission.Mission` of a
-:class:`~dronemule.planning.sorties.SortiePlan`.
+:class:`~dronemule.planning.sorties.sortie_search.SortiePlan`.
 
 ``plan.json`` of a split mission keeps every top-level field a single plan has, so existing
 readers go on working, and adds ``sorties`` (authoritative: one entry per flight) and the
@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from ..planning.problem import Problem
-from ..planning.result import Result
+from ..planning.core.problem import Problem
+from ..planning.core.result import Result
 
 __all__ = ["GeoSortie", "joined_result", "joined_timeline", "sortie_totals", "sorties_energy"]
 
@@ -48,9 +48,9 @@ class GeoSortie:
 
 
 def joined_timeline(plan: Any, upload_s: np.ndarray, speed_mps: float, channels: int) -> Any:
-    """The :class:`~dronemule.mission.timeline.Timeline` of the sorties joined in order (the
+    """The :class:`~dronemule.planning.uploads.timeline.Timeline` of the sorties joined in order (the
     top-level ``path``/``holds_s``/``schedule`` of ``plan.json``)."""
-    from .timeline import Timeline
+    from ..planning.uploads.timeline import Timeline
 
     n = len(upload_s)
     paths, holds, wins = [], [], np.zeros((n, 2))
@@ -78,7 +78,7 @@ def joined_timeline(plan: Any, upload_s: np.ndarray, speed_mps: float, channels:
 
 def joined_result(res: Result, problem: Problem, path: np.ndarray) -> Result:
     """``res`` with the joined path (service recomputed from it; the order of first service)."""
-    from ..planning.served import first_service
+    from ..planning.core.served import first_service
 
     seg, _ = first_service(np.asarray(path, float), problem.centers, problem.radii)
     order = np.lexsort((np.arange(problem.n), seg)) if problem.n else np.zeros(0, np.int64)
@@ -107,7 +107,7 @@ def sortie_docs(doc: dict[str, Any], problem: Problem
     """``(uav, index, plan document)`` of every sortie, for the exporters: the sortie's path,
     holds and schedule, its own sensors (served on its path), start and end at its bases (a
     sortie back at its base is a closed tour: RTL)."""
-    from ..planning.served import first_service
+    from ..planning.core.served import first_service
 
     by_id = {str(s["id"]): s for s in doc["sensors"]}
     where = {str(i): k for k, i in enumerate(problem.ids)}
@@ -129,3 +129,52 @@ def sortie_docs(doc: dict[str, Any], problem: Problem
               "parameters": doc.get("parameters", {})}
         out.append((int(s["uav"]), int(s["index"]), sd))
     return out
+
+
+def plan_split_mission(dep: Any, options: Any, scenario: Any, fleet: Any, single: Result,
+                       stop: Any) -> Any:
+    """The :class:`~dronemule.mission.mission.Mission` of the sorties (``single``: the single
+    plan, the giant tour of the split; ``stop``: the split's budget)."""
+    from ..experiments.runner import dask_client
+    from ..planning.core.stop import MaxIterations
+    from ..planning.sorties.sortie_search import plan_sorties
+    from .mission import Mission
+
+    problem = dep.problem
+    kw = dict(budget_j=fleet.budget_j, bases=fleet.bases, uav=fleet.uav,
+              upload_s=fleet.upload_s, speed_mps=fleet.speed_mps, channels=fleet.channels,
+              uavs=int(options.uavs), swap_s=float(options.swap_s),
+              objective=options.objective, seed=options.seed,
+              hover_power_w=fleet.hover_power_w)
+    client = None if options.dask is None else dask_client(options.dask)
+    try:
+        sp = plan_sorties(problem, stop=stop, single=single, client=client, **kw)
+    except KeyboardInterrupt:
+        # Ctrl-C during the split: the plain optimal split of the tour found so far (no
+        # search; fast), so the plan written is still one that fits the battery
+        single = single.with_path(single.path, single.order, interrupted=True)
+        sp = plan_sorties(problem, stop=MaxIterations(0), single=single, improve=False,
+                          vrp=False, **kw)
+    finally:
+        if client is not None:
+            client.close()
+    tl = joined_timeline(sp, fleet.upload_s, fleet.speed_mps, fleet.channels)
+    res = joined_result(single.for_problem(problem), problem, tl.path)
+    params: dict[str, Any] = {"upload_aware": not options.ideal_upload,
+                              "channels": fleet.channels,
+                              "hover_power_w": fleet.hover_power_w, "sorties": True}
+    mission = Mission.from_result(res, dep, scenario=scenario, speed_mps=options.speed_mps,
+                                  data_bits=options.data_bits, ensure_a1=options.ensure_a1,
+                                  parameters=params, home_amsl_m=options.home_amsl_m,
+                                  firmware=options.firmware)
+    totals = sortie_totals(sp, list(problem.ids), float(options.reserve), fleet.battery_j)
+    st = sp.stats
+    totals["sortie_search"] = {k: (float(st[k]) if isinstance(st[k], float) else st[k])
+                               for k in ("seconds", "rounds", "start") if k in st}
+    c, c0 = fleet.uav.coefficients()
+    proj = dep.projection if dep.geographic else None
+    return mission.replace(
+        schedule=tl, sorties=tuple(GeoSortie(b, proj) for b in sp.bind(list(problem.ids))),
+        sortie_plan=sp, sortie_totals=totals,
+        sortie_check={"budget_j": fleet.budget_j, "c_j_per_m": c, "c0_j": c0,
+                      "hover_power_w": fleet.hover_power_w})

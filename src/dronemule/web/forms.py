@@ -212,7 +212,7 @@ def validate(command: str, stored: Path, display: str, argv: list[str]) -> dict[
 
 def preview(stored: Path, display: str, range_m: float | None) -> dict[str, Any]:
     """The sensors of an upload as map data (before any plan), for picking start and end."""
-    from ..io.cetsp import read_cetsp
+    from ..io.cetsp_reader import read_cetsp
     from ..io.geojson_reader import read_geojson, read_latlon_csv
     from ..io.sensors_csv import read_metric_csv
     from ..plotting.html import map_data

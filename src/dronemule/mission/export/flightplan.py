@@ -36,7 +36,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ...errors import InputError
-from ...planning.geometry import point_segment_distances
+from ...planning.core.geometry import point_segment_distances
 
 __all__ = ["FlightPlanSensor", "FlightPlan", "nearer_end", "ROLE_TAKEOFF", "ROLE_WAYPOINT",
            "ROLE_LAND", "ROLE_RETURN"]

@@ -15,8 +15,8 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from ..geometry import in_disks
-from ..ordering import hilbert_keys
+from ..core.geometry import in_disks
+from ..flight.ordering import hilbert_keys
 
 
 def essential_disks(centers: np.ndarray, radii: np.ndarray, start: np.ndarray,

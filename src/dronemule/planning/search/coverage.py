@@ -3,8 +3,8 @@
 Each disk is registered in every grid cell that its bounding box overlaps; a segment only
 visits the cells it passes through (column by column), so a check costs O(segments x local
 density) instead of O(segments x disks). The search's moves decide with the core's stricter
-:func:`dronemule.planning.geometry.seg_covers`; :func:`uncovered_disks`, the search's last
-check, with the final predicate :func:`dronemule.planning.geometry.serves`. A grid walk can
+:func:`dronemule.planning.core.geometry.seg_covers`; :func:`uncovered_disks`, the search's last
+check, with the final predicate :func:`dronemule.planning.core.geometry.serves`. A grid walk can
 only miss a disk, never invent one, so both stay sound.
 """
 
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..geometry import COVER_TOL, seg_covers, serves
+from ..core.geometry import COVER_TOL, seg_covers, serves
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..geometry import path_length
+from ..core.geometry import path_length
 from . import localsearch as ls
 from .coverage import collect_segment
 

@@ -41,10 +41,10 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..ordering import improve_order, path_length_of_order
-from ..points_exact import solve_points
-from ..problem import Problem
-from ..stop import StoppingCriterion
+from ..flight.ordering import improve_order, path_length_of_order
+from ..flight.points_exact import solve_points
+from ..core.problem import Problem
+from ..core.stop import StoppingCriterion
 from . import crossover as xo
 from . import localsearch as ls
 from .construct import essential_disks, hilbert_order, knn_lists
@@ -52,7 +52,7 @@ from .coverage import build_grid, uncovered_disks
 from .reduce import Reduction, overlap_degree, reduce_disks, unfold
 from .sweep import best_sweep, turning_only
 from .windows import window_search
-from ..geometry import SEARCH_TOL, path_length, polyline_length, reflection_point
+from ..core.geometry import SEARCH_TOL, path_length, polyline_length, reflection_point
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit
 
 from .coverage import collect_segment, find_uncovered
-from ..geometry import dist, path_length, reflection_point, seg_covers
+from ..core.geometry import dist, path_length, reflection_point, seg_covers
 
 #: capacity of the list of disks served by the segments a safe move removes (more: no move)
 _BUF = 4096

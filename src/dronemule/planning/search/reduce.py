@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from ..geometry import in_disks
+from ..core.geometry import in_disks
 from .construct import centre_grid
 
 #: relative shrink of every proxy radius: a path within the search's tolerance of a proxy

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..geometry import polyline_length, seg_d2
-from ..points_exact import solve_points
+from ..core.geometry import polyline_length, seg_d2
+from ..flight.points_exact import solve_points
 
 #: track spacing searched, in multiples of the median essential radius (measured optimum:
 #: 2.2 at n = 1M, 2.4 at n = 256k of the pair-center generator)

@@ -18,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from ..problem import Problem
+from ..core.problem import Problem
 from .coverage import collect_segment
 from .localsearch import _served_by as segments_serve
 
@@ -125,7 +125,7 @@ def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
 
     Each window runs :func:`.ils.search` for ``iterations`` iterations (seeded per window, so
     an iteration budget gives the same tour every run)."""
-    from ..stop import MaxIterations
+    from ..core.stop import MaxIterations
     from .ils import search
 
     count = [0]

@@ -1,6 +1,6 @@
 """Primal-dual interior-point method (Mehrotra, Nesterov-Todd) on the SOCP itself.
 
-Part of :mod:`dronemule.planning.points_exact` (see its docstring for the method)."""
+Part of :mod:`dronemule.planning.flight.points_exact` (see its docstring for the method)."""
 
 from __future__ import annotations
 

@@ -10,7 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import InputError
+from ...errors import InputError
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ best
     Route search over order and points together (anytime; never longer than ``exact``); the
     default, as on the command line.
 
-The budget of ``best`` is one stopping criterion (:mod:`dronemule.planning.stop`); its clock
+The budget of ``best`` is one stopping criterion (:mod:`dronemule.planning.core.stop`); its clock
 starts when ``solve`` starts, so the visiting order and the exact start count against it.
 """
 
@@ -25,19 +25,26 @@ from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
-from ..errors import InputError
+from ...errors import InputError
 from .clusters import cluster_in_order, expand
-from .geometry import polyline_length as path_length
+from ..core.geometry import polyline_length as path_length
 from .ordering import tsp_order
 from .points_dp import cluster_candidates, layered_dp
 from .points_exact import solve_points
-from .problem import Problem
-from .result import Result, SolveStats
-from .served import first_service, prune_waypoints, simplify_path
-from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
+from ..core.problem import Problem
+from ..core.result import Result, SolveStats
+from ..core.served import first_service, prune_waypoints, simplify_path
+from ..core.stop import (
+    DEFAULT_RUNTIME_S,
+    MaxIterations,
+    MaxRuntime,
+    MultipleCriteria,
+    StoppingCriterion,
+    criterion_of,
+)
 
 if TYPE_CHECKING:  # the search (numba kernels) is imported only when ``best`` runs
-    from .search import SearchParams
+    from ..search import SearchParams
 
 __all__ = ["METHODS", "DEFAULT_SECONDS", "solve", "visiting_order", "served_at_ends",
            "budget_of"]
@@ -45,7 +52,7 @@ __all__ = ["METHODS", "DEFAULT_SECONDS", "solve", "visiting_order", "served_at_e
 METHODS = ("paper", "exact", "best")
 
 #: budget of ``best`` when no criterion is given: seconds for the whole call
-DEFAULT_SECONDS = 10.0
+DEFAULT_SECONDS = DEFAULT_RUNTIME_S
 
 #: set-up time of ``best`` per sensor on large instances (visiting order + exact points +
 #: the search's preprocessing): a base plus a share per overlapping neighbour (up to 100),
@@ -61,7 +68,7 @@ SETUP_CHECK_MIN = 50_000
 def served_at_ends(problem: Problem) -> np.ndarray:
     """Mask of the sensors whose region contains the start or the end (collected there),
     by the planners' strict predicate, so the final check surely agrees."""
-    from .geometry import in_disks
+    from ..core.geometry import in_disks
 
     c, r = problem.centers, problem.radii
     return (in_disks(problem.start, c, r, search=True)
@@ -115,12 +122,7 @@ def _criterion(stop: StoppingCriterion | None, time_limit: float | None,
     warnings.warn("solve(time_limit=..., max_iterations=...) is deprecated: pass "
                   "stop=MaxRuntime(s), MaxIterations(n) or MultipleCriteria([...])",
                   DeprecationWarning, stacklevel=3)
-    crit: list[StoppingCriterion] = []
-    if time_limit is not None:
-        crit.append(MaxRuntime(time_limit))
-    if max_iterations is not None:
-        crit.append(MaxIterations(max_iterations))
-    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
+    return criterion_of(time_limit, max_iterations)
 
 
 def _finish(method: str, problem: Problem, pts: np.ndarray, order: np.ndarray, t0: float,
@@ -188,7 +190,7 @@ def solve(problem: Problem, method: str = "best", *, stop: StoppingCriterion | N
         raise InputError(f"candidates must be >= 1, got {candidates}", field="candidates")
     stop = _criterion(stop, time_limit, max_iterations)
     if params is not None:
-        from .search import SearchParams
+        from ..search import SearchParams
 
         if not isinstance(params, SearchParams):
             raise InputError(f"params must be a SearchParams, got {type(params).__name__}",
@@ -231,7 +233,7 @@ def _check_setup_fits(problem: Problem, seconds: float) -> None:
     n = problem.n
     if n < SETUP_CHECK_MIN or not math.isfinite(seconds):
         return
-    from .search.reduce import overlap_degree
+    from ..search.reduce import overlap_degree
 
     ov = min(100.0, overlap_degree(problem.centers, problem.radii))
     need = 1.2 * (SETUP_S_PER_SENSOR + SETUP_S_PER_NEIGHBOUR * ov) * n
@@ -247,7 +249,7 @@ def _solve_best(problem: Problem, exact: Result, t0: float, seed: int,
                 stop: StoppingCriterion, params: SearchParams | None, warm: Result | None,
                 progress: Callable[[float, float, int], None] | None,
                 record: dict[str, Any]) -> Result:
-    from .search import SearchParams, search
+    from ..search import SearchParams, search
 
     init = exact.order
     if warm is not None and len(warm.order):

@@ -1,7 +1,7 @@
 """Upload-aware planning: the path and holds of least mission energy (flight + hover).
 
 A path that merely touches a region (assumption A1) leaves a sensor no time to upload; the
-timeline (:mod:`dronemule.mission.timeline`) then holds the UAV there. Holding costs hover power
+timeline (:mod:`dronemule.planning.uploads.timeline`) then holds the UAV there. Holding costs hover power
 (168.5 W with the defaults), flying costs ``c`` J/m (118.6 W at 60 km/h for the linear model),
 so it is usually cheaper to fly deeper into a region, so that a chord carries the upload, than
 to hover; but not where sensors cluster on few channels, where the holds come from contention.
@@ -30,7 +30,7 @@ to hover; but not where sensors cluster on few channels, where the holds come fr
     rounds.
 
 Every candidate's timeline is verified by the independent check
-(:mod:`dronemule.mission.timeline_check`) before it is compared. The result is never worse in
+(:mod:`dronemule.planning.uploads.timeline_check`) before it is compared. The result is never worse in
 energy than (a) or (b), as both are candidates; among candidates within 1e-9 of the least
 energy the one with the least hold wins (so tiny data gives no holds).
 """
@@ -45,9 +45,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InputError
-from ..mission.timeline import Timeline, in_range_intervals, mission_energy, schedule
-from ..mission.timeline_check import check_or_raise
+from ...errors import InputError
+from ..core.costs import UavModel, mission_energy
+from .timeline import Timeline, in_range_intervals, schedule
+from .timeline_check import check_or_raise
 
 __all__ = ["Candidate", "UploadAwarePlan", "plan_upload_aware", "shrink_depths", "shrunk_problem"]
 
@@ -216,7 +217,7 @@ def _propose(cand: Candidate, centers: np.ndarray, radii: np.ndarray, tt: np.nda
 
 
 def plan_upload_aware(problem: Any, solve_fn: Callable[[Any], Any], upload_s: ArrayLike,
-                      speed_mps: float, *, channels: int = 1, uav: Any = None,
+                      speed_mps: float, *, uav: UavModel, channels: int = 1,
                       hover_power_w: float | None = None, rounds: int = 3,
                       max_solves: int = 12, ideal: Any = None) -> UploadAwarePlan:
     """Plan of least mission energy (flight + hover) among ideal, shrunk and mixed candidates.
@@ -234,10 +235,11 @@ def plan_upload_aware(problem: Any, solve_fn: Callable[[Any], Any], upload_s: Ar
         Cruise speed ``V``.
     channels : int
         Receiver channels ``K``.
-    uav : UavParams, optional
-        UAV model pricing the flight (its speed should be ``V``).
+    uav : UavModel
+        UAV model pricing the flight (its speed should be ``V``), e.g.
+        :class:`dronemule.energy.model.UavParams`.
     hover_power_w : float, optional
-        Hover power; default the rotary model's ``P(0)``.
+        Hover power; default ``uav.hover_power_w``.
     rounds : int
         Rounds of proposals after the first (from (a), (b) and ``chord``); each round expands
         the two best candidates not expanded yet (up to 6 solves).

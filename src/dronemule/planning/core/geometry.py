@@ -7,7 +7,7 @@ reflection point (the best point of a disk between two points), the polyline len
 the single coverage predicate :func:`serves` with its one tolerance :data:`COVER_TOL`.
 
 Soundness of the tolerance ("decide strictly, check leniently"): the final check
-(:func:`serves`, used by :func:`dronemule.planning.served.first_service` and so by
+(:func:`serves`, used by :func:`dronemule.planning.core.served.first_service` and so by
 ``Result.feasible``) accepts a distance ``d <= r + cover_slack(r, scale)``, i.e. ``COVER_TOL r``
 plus 64 ulps of the coordinates' magnitude, which bounds the rounding error of any distance
 computed here. Every planner decision -- the route search's moves, the disks dropped as

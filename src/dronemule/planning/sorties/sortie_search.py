@@ -1,6 +1,6 @@
 """Plans that fit the battery: sorties with returns to base, for one UAV or a fleet (issue 12).
 
-:func:`plan_sorties` takes a :class:`~dronemule.planning.problem.Problem`, the bases where a
+:func:`plan_sorties` takes a :class:`~dronemule.planning.core.problem.Problem`, the bases where a
 UAV may take off, land and swap its battery, the energy a sortie may use (``E_max (1 -
 reserve)``), the upload time of every sensor and the fleet, and returns a :class:`SortiePlan`:
 sorties that each start and end at a base, each within the budget by its own energy (flight
@@ -18,14 +18,14 @@ Algorithm
 1. *One flight when it fits.* The single best tour (``solve(problem, "best")``, or the caller's
    plan) with its upload holds; if its energy is within the budget it is the plan, unchanged.
 2. *Split.* Otherwise the tour is a giant tour, split optimally into a chain of sorties by
-   dynamic programming (:mod:`dronemule.planning.split`, Prins' split with the bases as a
+   dynamic programming (:mod:`dronemule.planning.sorties.split`, Prins' split with the bases as a
    state): least number of sorties, then least energy; or, for ``objective="time"``, the least
    makespan the M UAVs reach (binary search over a makespan bound). Each sortie is then
    evaluated with the exact collection points of its own sub-sequence
-   (:func:`~dronemule.planning.points_exact.solve_points`, base to base), and adjacent sorties
+   (:func:`~dronemule.planning.flight.points_exact.solve_points`, base to base), and adjacent sorties
    are merged or trade boundary sensors while that lowers the objective.
    A second start, when PyVRP is installed and N <= 2,500, is a distance-limited VRP on
-   disk-aware distances (:mod:`dronemule.planning.vrpstart`; the limit is tightened until the
+   disk-aware distances (:mod:`dronemule.planning.sorties.vrpstart`; the limit is tightened until the
    routes fit): its routes as sorties (one base, or at least one UAV per base), and the routes
    flown one after the other as a giant tour for the same split. Each start gets a share of
    the time; the best plan by the objective wins.
@@ -35,9 +35,9 @@ Algorithm
 4. *Iterate.* The sorties, flown one after the other, form a new giant tour (a sensor first
    reached by another sortie now belongs there); 2-3 are repeated while the objective improves.
 5. *Upload schedule and check.* Each sortie's holds and windows come from ``holds_fn``
-   (default :func:`dronemule.mission.timeline.schedule`); a sortie whose scheduled energy
+   (default :func:`dronemule.planning.uploads.timeline.schedule`); a sortie whose scheduled energy
    exceeds the budget hands a boundary sensor to a neighbour or is split. The UAVs get their
-   sorties by :func:`dronemule.planning.fleet.assign` (least makespan).
+   sorties by :func:`dronemule.planning.sorties.fleet.assign` (least makespan).
 
 With uploads, sorties are planned with each disk shrunk to ``sqrt(rho^2 - (V T / 2)^2)``, so
 that a path touching the shrunk disk crosses the real one on a chord long enough for the
@@ -65,15 +65,22 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from ..errors import InfeasibleError, InputError
-from ..energy.model import UavParams, propulsion_power
+from ...errors import InfeasibleError, InputError
 from . import fleet as _fleet
 from . import split as _split
-from .points_exact import solve_points
-from .problem import Problem
-from .result import Result
-from .served import first_service, path_length, prune_waypoints, simplify_path
-from .stop import MaxIterations, MaxRuntime, MultipleCriteria, StoppingCriterion
+from ..flight.points_exact import solve_points
+from ..core.costs import UavModel
+from ..core.problem import Problem
+from ..core.result import Result
+from ..core.served import first_service, path_length, prune_waypoints, simplify_path
+from ..core.stop import (
+    Budget,
+    MaxIterations,
+    MaxRuntime,
+    MultipleCriteria,
+    StoppingCriterion,
+    criterion_of,
+)
 
 __all__ = ["Sortie", "SortiePlan", "BoundSortie", "plan_sorties", "check_reachable",
            "planning_radii", "required_energy", "OBJECTIVES"]
@@ -267,8 +274,8 @@ class _Cand:
 
 
 def default_holds(path, centers, radii, upload_s, speed_mps, channels):
-    """The upload schedule of :mod:`dronemule.mission.timeline` (path, holds, windows)."""
-    from ..mission.timeline import schedule
+    """The upload schedule of :mod:`dronemule.planning.uploads.timeline` (path, holds, windows)."""
+    from ..uploads.timeline import schedule
 
     return schedule(path, centers, radii, upload_s, speed_mps, channels)
 
@@ -310,7 +317,7 @@ def _in_range_m(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.
 class _Model:
     """Energy, evaluation and construction of sorties for one problem."""
 
-    def __init__(self, problem: Problem, bases: np.ndarray, budget: float, uav: UavParams,
+    def __init__(self, problem: Problem, bases: np.ndarray, budget: float, uav: UavModel,
                  upload: np.ndarray, speed: float, channels: int, p_hover: float,
                  holds_fn: Callable, shrink: bool) -> None:
         self.problem = problem
@@ -451,7 +458,7 @@ def _arc_of(path: np.ndarray, seg: np.ndarray, at: np.ndarray) -> np.ndarray:
     return cum[seg] + np.hypot(*(at - p[seg]).T)
 
 
-def required_energy(problem: Problem, bases: np.ndarray, uav: UavParams | None = None,
+def required_energy(problem: Problem, bases: np.ndarray, uav: UavModel,
                     upload_s: float | np.ndarray | None = None, *,
                     hover_power_w: float | None = None) -> np.ndarray:
     """Least energy of a one-sensor sortie for each sensor (J; the reachability test).
@@ -462,15 +469,15 @@ def required_energy(problem: Problem, bases: np.ndarray, uav: UavParams | None =
         Sensors and radii.
     bases : array (B, 2)
         Places to take off from and land at.
-    uav : UavParams, optional
+    uav : UavModel
         UAV model (flight ``c D - c0``; speed ``V``).
     upload_s : float or array, optional
         Upload time of each sensor (s); default 0.
     hover_power_w : float, optional
-        Hover power; default the rotary-wing model's ``P(0)``.
+        Hover power; default ``uav.hover_power_w``.
     """
-    u = UavParams() if uav is None else uav
-    ph = float(propulsion_power(0.0, u)) if hover_power_w is None else float(hover_power_w)
+    u = uav
+    ph = float(u.hover_power_w if hover_power_w is None else hover_power_w)
     t = np.broadcast_to(np.asarray(0.0 if upload_s is None else upload_s, float),
                         (problem.n,)).copy()
     m = _Model(problem, np.asarray(bases, float).reshape(-1, 2), math.inf, u, t, u.speed_mps,
@@ -479,8 +486,8 @@ def required_energy(problem: Problem, bases: np.ndarray, uav: UavParams | None =
     return np.min(np.diagonal(e, axis1=1, axis2=2), axis=1) if problem.n else np.zeros(0)
 
 
-def check_reachable(problem: Problem, budget_j: float, bases: np.ndarray | None = None,
-                    uav: UavParams | None = None, upload_s: float | np.ndarray | None = None, *,
+def check_reachable(problem: Problem, budget_j: float, bases: np.ndarray | None = None, *,
+                    uav: UavModel, upload_s: float | np.ndarray | None = None,
                     hover_power_w: float | None = None) -> None:
     """Raise :class:`InfeasibleError` (one line: the sensor, the energy it needs, the budget)
     when a sensor cannot be collected by any sortie; the test :func:`plan_sorties` makes
@@ -489,8 +496,8 @@ def check_reachable(problem: Problem, budget_j: float, bases: np.ndarray | None 
     Parameters are those of :func:`plan_sorties` (``bases`` default: the start, and the end
     of an open problem).
     """
-    u = UavParams() if uav is None else uav
-    ph = float(propulsion_power(0.0, u)) if hover_power_w is None else float(hover_power_w)
+    u = uav
+    ph = float(u.hover_power_w if hover_power_w is None else hover_power_w)
     t = np.broadcast_to(np.asarray(0.0 if upload_s is None else upload_s, float),
                         (problem.n,)).copy()
     m = _Model(problem, _default_bases(problem, bases), float(budget_j), u, t, u.speed_mps, 1,
@@ -513,20 +520,11 @@ def _default_bases(problem: Problem, bases: np.ndarray | None) -> np.ndarray:
 # --------------------------------------------------------------------------- re-optimisation
 def _default_solve(problem: Problem, *, stop: StoppingCriterion, seed: int,
                    warm: Result | None = None) -> Result:
-    from .solve import solve
+    from ..flight.solve import solve
 
     return solve(problem, "best", stop=stop, seed=seed, warm=warm, tsp_backend="greedy")
 
 
-def _make_stop(seconds: float | None, iterations: int | None) -> StoppingCriterion:
-    crit: list[StoppingCriterion] = []
-    if seconds is not None:
-        crit.append(MaxRuntime(max(0.0, float(seconds))))
-    if iterations is not None:
-        crit.append(MaxIterations(int(iterations)))
-    if not crit:
-        crit.append(MaxRuntime(10.0))
-    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
 
 
 def _reopt_task(payload: tuple) -> np.ndarray:
@@ -535,7 +533,7 @@ def _reopt_task(payload: tuple) -> np.ndarray:
     sub = Problem.from_points(centers, radii, start=a, end=b)
     warm = Result.from_path("exact", sub, warm_path, np.arange(len(centers)))
     fn = _default_solve if solve_fn is None else solve_fn
-    res = fn(sub, stop=_make_stop(seconds, iterations), seed=seed, warm=warm)
+    res = fn(sub, stop=criterion_of(seconds, iterations), seed=seed, warm=warm)
     return np.asarray(res.path, float)
 
 
@@ -840,10 +838,10 @@ def _tour_of(cands: list[_Cand]) -> np.ndarray:
 
 # --------------------------------------------------------------------------- public entry
 def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None = None,
-                 uav: UavParams | None = None, upload_s: float | np.ndarray | None = None,
+                 uav: UavModel, upload_s: float | np.ndarray | None = None,
                  speed_mps: float | None = None, channels: int = 1, uavs: int = 1,
                  swap_s: float = 300.0, objective: str = "energy",
-                 time_limit: float | None = None, max_iterations: int | None = None,
+                 stop: StoppingCriterion | None = None,
                  seed: int = 0, solve_fn: Callable | None = None, single: Result | None = None,
                  holds_fn: Callable | None = None, hover_power_w: float | None = None,
                  workers: int | None = None, client: Any = None, max_rounds: int = 4,
@@ -860,7 +858,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     bases : array (B, 2), optional
         Places to take off from, land at and swap batteries; default the start (and the end
         of an open problem).
-    uav : UavParams, optional
+    uav : UavModel
         UAV model: flight energy ``c D - c0`` of each sortie (the c0 counts once per sortie).
     upload_s : float or array (N,), optional
         Upload time ``T_n`` of each sensor (s); default 0 (the paper's A1: no holds).
@@ -874,10 +872,10 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
         Battery swap time between two sorties of a UAV (s).
     objective : {'energy', 'time'}
         Least (number of sorties, total energy), or least (makespan, total energy).
-    time_limit, max_iterations : optional
-        Budget of the whole call (s; default 10 s when neither is given) and of the searches
-        (iterations of the giant tour; each sortie's re-optimisation gets its share by size).
-        With ``max_iterations`` alone the plan is deterministic for a seed.
+    stop : StoppingCriterion, optional
+        The budget of the whole split (default :func:`~dronemule.planning.core.stop.default_stop`):
+        its clock counts for all the searches together, its :class:`MaxIterations` for each
+        search; with an iteration budget alone the plan is deterministic for a seed.
     seed : int
         Seed of the searches.
     solve_fn : callable, optional
@@ -890,9 +888,9 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     holds_fn : callable, optional
         ``holds_fn(path, centers, radii, upload_s, speed_mps, channels)`` returning an object
         with ``path``, ``holds_s``, ``windows``, ``channel`` (default
-        :func:`dronemule.mission.timeline.schedule`).
+        :func:`dronemule.planning.uploads.timeline.schedule`).
     hover_power_w : float, optional
-        Hover power; default the rotary-wing model's ``P(0)``.
+        Hover power; default ``uav.hover_power_w``.
     workers : int, optional
         Local processes for the re-optimisation (default: the CPU count, used when there are
         at least twice as many sorties and 20 s or more to spend).
@@ -906,7 +904,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
         Plan on disks shrunk so that a crossing carries the upload (see the module notes).
     vrp : bool, optional
         Also start from PyVRP's distance-limited VRP on disk-aware distances
-        (:mod:`dronemule.planning.vrpstart`; default: when PyVRP is installed and N <= 2,500).
+        (:mod:`dronemule.planning.sorties.vrpstart`; default: when PyVRP is installed and N <= 2,500).
     improve : bool
         False gives the plain optimal split of the single tour (exact points per sortie, no
         local moves, no re-optimisation, one round): the benchmark's baseline.
@@ -935,7 +933,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
         raise InputError(f"swap time must be >= 0, got {swap_s}", field="swap_s")
     if isinstance(channels, bool) or int(channels) != channels or channels < 1:
         raise InputError(f"channels must be an integer >= 1, got {channels}", field="channels")
-    u = UavParams() if uav is None else uav
+    u = uav
     v = u.speed_mps if speed_mps is None else float(speed_mps)
     if not (math.isfinite(v) and v > 0):
         raise InputError(f"speed must be > 0, got {speed_mps}", field="speed")
@@ -944,13 +942,15 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
                         (problem.n,)).copy()
     if not np.all(np.isfinite(t)) or np.any(t < 0):
         raise InputError("upload times must be finite and >= 0", field="upload_s")
-    ph = float(propulsion_power(0.0, u)) if hover_power_w is None else float(hover_power_w)
+    ph = float(u.hover_power_w if hover_power_w is None else hover_power_w)
     model = _Model(problem, b, float(budget_j), u, t, v, int(channels), ph,
                    default_holds if holds_fn is None else holds_fn, shrink)
     model.check_reachable(problem.ids)
 
-    timed = time_limit is not None or max_iterations is None
-    tl_total = (10.0 if time_limit is None else float(time_limit)) if timed else math.inf
+    budget = Budget.of(stop)
+    max_iterations = budget.iterations
+    timed = budget.deadline is not None
+    tl_total = budget.seconds_left() if timed else math.inf
     deadline = t0 + tl_total
     nw = int(workers) if workers is not None else (os.cpu_count() or 1)
     stats: dict[str, Any] = {"rounds": 0}
@@ -962,7 +962,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     if single is None:
         fn = _giant_solve if solve_fn is None else solve_fn
         secs = 0.4 * tl_total if timed else None
-        single = fn(plan_problem, stop=_make_stop(secs, max_iterations), seed=seed, warm=None)
+        single = fn(plan_problem, stop=criterion_of(secs, max_iterations), seed=seed, warm=None)
     spath = np.asarray(single.path, float)
     one = model.make(np.arange(problem.n), 0, 0, spath)
     # the estimated hold is a lower bound: a tour already over the budget skips the schedule
@@ -1104,7 +1104,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
 
 def _giant_solve(problem: Problem, *, stop: StoppingCriterion, seed: int,
                  warm: Result | None = None) -> Result:
-    from .solve import solve
+    from ..flight.solve import solve
 
     return solve(problem, "best", stop=stop, seed=seed)
 

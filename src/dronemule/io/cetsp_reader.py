@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..planning.problem import Problem
+from ..planning.core.problem import Problem
 
 #: largest coordinate or radius accepted (see dronemule.io.deployment.MAX_METRES)
 MAX_METRES = 1e9

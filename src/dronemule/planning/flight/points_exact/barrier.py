@@ -1,6 +1,6 @@
 """Log-barrier path-following method on the SOCP (the fallback of the primal-dual method).
 
-Part of :mod:`dronemule.planning.points_exact` (see its docstring for the method)."""
+Part of :mod:`dronemule.planning.flight.points_exact` (see its docstring for the method)."""
 
 from __future__ import annotations
 

@@ -4,13 +4,13 @@ The model is ``shared/reference/mission-timeline.md``: the UAV flies the polylin
 ``V``, may hover ``holds_s[i]`` at vertex ``i``, sensor ``n`` needs one contiguous window of
 ``T_n`` seconds while the UAV is within its horizontal radius, and at most ``K`` windows overlap.
 :func:`schedule` returns the windows and the least hold time it can find; :func:`in_range_intervals`
-gives the exact arc-length intervals in range; :func:`mission_energy` prices flight and hover.
+gives the exact arc-length intervals in range; the energy is priced by :func:`dronemule.planning.core.costs.mission_energy`.
 
 Algorithm and what is proven
 ----------------------------
 1. *Intervals.* Each sensor's in-range set along the path is a union of closed arc-length
    intervals (closed-form segment/disk intersection with the service radius of the planners'
-   final coverage check, :func:`dronemule.planning.geometry.segment_disk_intervals`). Each sensor uses its longest interval (a path may enter a disk more
+   final coverage check, :func:`dronemule.planning.core.geometry.segment_disk_intervals`). Each sensor uses its longest interval (a path may enter a disk more
    than once; this choice is a heuristic).
 2. *Hold sites suffice (proven).* Call ``S(x)`` the set of sensors whose chosen interval contains
    arc position ``x``. It is constant between consecutive interval end points, and at an end
@@ -69,16 +69,14 @@ from numba import njit
 from numpy.typing import ArrayLike
 from scipy.spatial import cKDTree
 
-from ..errors import InfeasibleError, InputError
-from ..planning.geometry import cover_slack, segment_disk_intervals
+from ...errors import InfeasibleError, InputError
+from ..core.geometry import cover_slack, segment_disk_intervals
 
 __all__ = [
     "EXACT_LIMIT",
     "Timeline",
     "in_range_intervals",
-    "mission_energy",
     "schedule",
-    "upload_times",
 ]
 
 EXACT_LIMIT = 5040
@@ -164,30 +162,6 @@ class Timeline:
 
 
 # --------------------------------------------------------------------------- inputs
-def upload_times(bits: ArrayLike, radio: Any = None) -> np.ndarray:
-    """``T_n = B_n / (W log2(1 + SNR_target))`` per sensor (s), from the scenario's radio.
-
-    Parameters
-    ----------
-    bits : array_like (N,)
-        Bits per sensor (finite, >= 0).
-    radio : RadioParams, optional
-        Link parameters (defaults of the reference note: 289,557 bit/s).
-    """
-    try:
-        from dronemule.energy.model import (  # after the layout move
-            RadioParams,
-            spectral_eff,
-        )
-    except ImportError:  # pragma: no cover - before it
-        from dronemule.energy import RadioParams, spectral_eff  # type: ignore[no-redef]
-    rp = RadioParams() if radio is None else radio
-    b = np.asarray(bits, dtype=float)
-    if not np.all(np.isfinite(b)) or np.any(b < 0):
-        raise InputError("data bits must be finite and >= 0", field="data_bits")
-    return b / (rp.bandwidth_hz * float(spectral_eff(rp.snr_target)))
-
-
 def _as_points(a: ArrayLike, name: str) -> np.ndarray:
     p = np.asarray(a, dtype=float)
     if p.size == 0:
@@ -794,30 +768,3 @@ def _insert_vertices(p: np.ndarray, s_v: np.ndarray, g0: np.ndarray, place: list
         new_p, new_s, new_g, ins = p.copy(), s_v.copy(), g0.copy(), np.zeros(len(p), bool)
     idx = np.searchsorted(new_s, np.asarray(place, dtype=float), side="left")
     return new_p, new_s, new_g, ins, idx.tolist()
-
-
-# --------------------------------------------------------------------------- energy
-def mission_energy(length_m: float, holds_total_s: float, uav: Any = None, *,
-                   hover_power_w: float | None = None) -> dict[str, float]:
-    """Flight, hover and total energy (J) of a mission (reference note, "Energy").
-
-    Parameters
-    ----------
-    length_m : float
-        Flown distance ``D``.
-    holds_total_s : float
-        Sum of the holds.
-    uav : UavParams, optional
-        UAV model (its ``speed_kmh`` is the cruise speed the flight energy is priced at).
-    hover_power_w : float, optional
-        Hover power; default the rotary-wing model's ``P(0)`` (168.5 W with the defaults).
-    """
-    try:
-        from dronemule.energy.model import UavParams, propulsion_power, uav_energy
-    except ImportError:  # pragma: no cover - before the layout move
-        from dronemule.energy import UavParams, propulsion_power, uav_energy  # type: ignore
-    u = UavParams() if uav is None else uav
-    p_h = float(propulsion_power(0.0, u)) if hover_power_w is None else float(hover_power_w)
-    flight = float(uav_energy(float(length_m), u))
-    hover = p_h * float(holds_total_s)
-    return {"flight": flight, "hover": hover, "total": flight + hover}

@@ -3,8 +3,8 @@
 A cluster's region is the intersection of its members' disks; the UAV collects all members
 at one point of it. Pairwise overlap is not enough: every cluster is checked to have a
 non-empty common intersection, with the same candidates as
-:func:`dronemule.planning.boundaries.common_point` and the planners' predicate
-(:func:`dronemule.planning.geometry.seg_covers`, strictly inside the final check's tolerance).
+:func:`dronemule.planning.flight.boundaries.common_point` and the planners' predicate
+(:func:`dronemule.planning.core.geometry.seg_covers`, strictly inside the final check's tolerance).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from .geometry import circle_crossings, seg_covers
+from ..core.geometry import circle_crossings, seg_covers
 
 #: largest cluster considered (the exact emptiness test is O(k^3) in the cluster size)
 MAX_CLUSTER = 24

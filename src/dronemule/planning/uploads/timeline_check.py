@@ -1,6 +1,6 @@
 """Independent re-simulation of an upload timeline: does every window hold up?
 
-Shares no code with :mod:`dronemule.mission.timeline` (it re-derives the motion from the
+Shares no code with :mod:`dronemule.planning.uploads.timeline` (it re-derives the motion from the
 reference note ``shared/reference/mission-timeline.md`` alone). Given the path, the holds, the
 speed and the schedule, it rebuilds ``p(t)`` and checks, for every sensor:
 
@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import DronemuleError
+from ...errors import DronemuleError
 
 __all__ = ["TimelineCheckError", "check_or_raise", "check_plan_dict", "check_timeline"]
 

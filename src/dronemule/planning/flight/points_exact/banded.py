@@ -1,6 +1,6 @@
 """Band Cholesky factorisation and solves of the block-tridiagonal Newton systems.
 
-Part of :mod:`dronemule.planning.points_exact` (see its docstring for the method)."""
+Part of :mod:`dronemule.planning.flight.points_exact` (see its docstring for the method)."""
 
 from __future__ import annotations
 

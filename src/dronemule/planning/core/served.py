@@ -4,7 +4,7 @@
 it and the first point within range (the plan's ``segment`` and ``served_at``, and so
 ``Result.feasible``); :func:`prune_waypoints` drops waypoints the path does not need and
 :func:`simplify_path` collinear ones. All decide with the core predicate
-:func:`dronemule.planning.geometry.serves` (one tolerance, ``COVER_TOL``); a k-d tree of the
+:func:`dronemule.planning.core.geometry.serves` (one tolerance, ``COVER_TOL``); a k-d tree of the
 sensors keeps them at O((N + P) log N) for 10^5 sensors.
 """
 
@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 from .geometry import (cover_slack, polyline_length, seg_dist, segment_disk_interval,
                        serve_radius, serves)
 
-#: Deprecated alias of :func:`dronemule.planning.geometry.polyline_length` (result.py, solve.py).
+#: Deprecated alias of :func:`dronemule.planning.core.geometry.polyline_length` (result.py, solve.py).
 path_length = polyline_length
 
 
@@ -79,7 +79,7 @@ def first_service(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
     radius, and the first point of that segment within range.
 
     Returns ``(segment, served_at)``; ``segment`` is -1 (and ``served_at`` NaN) for a sensor
-    the path never reaches. The decision is :func:`dronemule.planning.geometry.serves`.
+    the path never reaches. The decision is :func:`dronemule.planning.core.geometry.serves`.
     KD-tree ball queries per segment, exact tests compiled with numba; O((N + P) log N).
     """
     p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)

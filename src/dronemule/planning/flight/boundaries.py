@@ -4,7 +4,7 @@ The paper's method collects a cluster of sensors at one point of the intersectio
 disks; :func:`common_point` decides whether that intersection is empty (exactly, from O(k^2)
 candidates), :func:`intersection_boundary` finds the arcs bounding it and
 :func:`boundary_candidates` spreads the method's K candidate points over them. Circle
-crossings and point membership come from the core (:mod:`dronemule.planning.geometry`):
+crossings and point membership come from the core (:mod:`dronemule.planning.core.geometry`):
 membership is the planners' strict predicate, inside the final check's tolerance.
 """
 
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import circle_crossings, in_disks
+from ..core.geometry import circle_crossings, in_disks
 
 
 def circle_intersections(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float) -> np.ndarray:

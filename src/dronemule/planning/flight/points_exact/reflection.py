@@ -1,10 +1,10 @@
 """Exact one-disk moves of the exact solver: reflection points and the Gauss-Seidel sweep.
 
 The best point of one disk between two fixed points is the core's
-:func:`dronemule.planning.geometry.reflection_point_in_disk` (the one reflection kernel,
+:func:`dronemule.planning.core.geometry.reflection_point_in_disk` (the one reflection kernel,
 clipped into the disk so that the solver's points are feasible in floating point); this module
 vectorises it, gives the path length in the solver's terms and sweeps reflection moves along a
-path (never lengthening it). Part of :mod:`dronemule.planning.points_exact`.
+path (never lengthening it). Part of :mod:`dronemule.planning.flight.points_exact`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..geometry import clip_to_disk, polyline_length, reflection_point_in_disk
+from ...core.geometry import clip_to_disk, polyline_length, reflection_point_in_disk
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -32,7 +32,7 @@ def reflection_point(p: np.ndarray, q: np.ndarray, c: np.ndarray, r: float) -> n
 
     If the segment ``pq`` meets the disk, the answer is the point of the segment closest to
     ``c`` (the detour is zero); otherwise it is the boundary point satisfying the reflection
-    law (the core's :func:`~dronemule.planning.geometry.reflection_point`, a safeguarded
+    law (the core's :func:`~dronemule.planning.core.geometry.reflection_point`, a safeguarded
     Newton iteration on the angle between the directions of ``p`` and ``q``).
 
     Parameters

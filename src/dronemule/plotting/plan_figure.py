@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
 from ..io.atomic import atomic_write
-from ..planning.result import Result
+from ..planning.core.result import Result
 
 
 def _nice_length(span: float) -> float:

@@ -1,6 +1,6 @@
 """The driver: split the order into independent pieces at pinned disks, start points, the primal-dual solve with the barrier fallback, and :func:`solve_points`.
 
-Part of :mod:`dronemule.planning.points_exact` (see its docstring for the method)."""
+Part of :mod:`dronemule.planning.flight.points_exact` (see its docstring for the method)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ...errors import InputError
+from ....errors import InputError
 from .barrier import _barrier_core, _length
 from .primal_dual import _pd_core
 from .layout import seg_vec

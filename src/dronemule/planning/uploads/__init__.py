@@ -1,0 +1,1 @@
+"""Upload-aware planning: the collection schedule (windows, holds), its independent check and the upload-aware search."""
