@@ -324,7 +324,7 @@ class Mission:
         from ..planning.core.costs import mission_energy
 
         if self.sorties:   # the sum of the sorties (c0 counts once per sortie)
-            e = [s.to_dict()["energy_j"] for s in self.sorties]
+            e = [s.energy_j for s in self.sorties]
             f, h = float(sum(x["flight"] for x in e)), float(sum(x["hover"] for x in e))
             return {"flight": f, "hover": h, "total": f + h}
         uav = self.scenario.uav
@@ -421,17 +421,72 @@ class Mission:
         return {"holds_s": self.holds_s,
                 "upload_start_s": np.asarray(self.schedule.windows, float)[:, 0]}
 
-    def flight_plan(self, doc: Mapping[str, Any] | None = None) -> FlightPlan:
-        """The :class:`~dronemule.mission.export.flightplan.FlightPlan` the exporters write."""
-        from .export.flightplan import FlightPlan
+    def _flight_plan(self, path: np.ndarray, holds: np.ndarray | None, idx: np.ndarray,
+                     segment: np.ndarray, windows: Mapping[str, tuple[float, float, int]],
+                     closed: bool) -> FlightPlan:
+        """The :class:`~dronemule.mission.export.flightplan.FlightPlan` of one flight: ``path``
+        with its ``holds``, the sensors ``idx`` (deployment indices) served on the legs
+        ``segment`` (a sensor is attributed to the nearer end of its leg), their windows."""
+        from .export.flightplan import FlightPlan, FlightPlanSensor, nearer_end
 
         check_exportable(self.deployment, ["export"])
-        return FlightPlan.from_plan(self.to_dict() if doc is None else doc,
-                                    self.deployment.projection,
-                                    altitude_m=self.problem.altitude,
-                                    home_amsl_m=self.home_amsl_m,
-                                    cruise_speed_mps=self.upload.speed_mps,
-                                    firmware_type=FIRMWARE[self.firmware])
+        dep, pr = self.deployment, self.problem
+        proj = dep.projection
+        path = np.asarray(path, float)
+        lat, lon = proj.to_latlon(path[:, 0], path[:, 1])  # type: ignore[union-attr]
+        c = pr.centers
+        sensors = tuple(FlightPlanSensor(str(pr.ids[i]), float(c[i, 0]), float(c[i, 1]),
+                                         float(dep.lat[i]), float(dep.lon[i]),  # type: ignore[index]
+                                         float(dep.given_ranges[i]))  # type: ignore[index]
+                        for i in idx)
+        serves: list[list[str]] = [[] for _ in range(len(path))]
+        for i, k in zip(idx, segment):
+            if k >= 0:
+                serves[nearer_end(path, int(k), c[i])].append(str(pr.ids[i]))
+        method = str(self.result.method)
+        return FlightPlan(path[:, 0], path[:, 1], np.atleast_1d(np.asarray(lat, float)),
+                          np.atleast_1d(np.asarray(lon, float)),
+                          tuple(tuple(v) for v in serves), sensors,
+                          altitude_m=pr.altitude, home_amsl_m=self.home_amsl_m,
+                          cruise_speed_mps=self.upload.speed_mps, closed=closed,
+                          crs=str(getattr(proj, "crs", "")), name=f"dronemule {method}",
+                          method=method, firmware_type=FIRMWARE[self.firmware],
+                          holds_s=None if holds is None else np.asarray(holds, float),
+                          windows=windows)
+
+    def flight_plan(self) -> FlightPlan:
+        """The :class:`~dronemule.mission.export.flightplan.FlightPlan` of a single flight,
+        what the exporters write."""
+        res, pr = self.result, self.problem
+        windows: dict[str, tuple[float, float, int]] = {}
+        holds = None
+        if self.schedule is not None:
+            holds = self.holds_s
+            w, ch = np.asarray(self.schedule.windows, float), self.schedule.channel
+            windows = {str(pr.ids[i]): (float(w[i, 0]), float(w[i, 1]), int(ch[i]))
+                       for i in range(pr.n)}
+        return self._flight_plan(res.path, holds, np.arange(pr.n), np.asarray(res.segment),
+                                 windows, bool(pr.closed))
+
+    def sortie_flight_plans(self) -> list[tuple[int, int, FlightPlan]]:
+        """``(uav, index, FlightPlan)`` of every sortie (1-based), each base to base with its
+        own sensors served on its own path."""
+        from ..planning.core.served import first_service
+
+        pr = self.problem
+        where = {str(i): k for k, i in enumerate(pr.ids)}
+        out = []
+        for s in self.sorties:
+            idx = np.array([where[i] for i in s.sensors], np.int64)
+            seg = np.zeros(0, np.int64)
+            if idx.size:
+                rho = pr.radii[idx]
+                seg, _ = first_service(s.path, pr.centers[idx], rho * (1 + 1e-9) + 1e-9)
+            windows = {i: (float(w[0]), float(w[1]), int(c))
+                       for i, w, c in zip(s.sensors, s.windows, s.channel)}
+            out.append((s.uav, s.index, self._flight_plan(s.path, s.holds_s, idx, seg,
+                                                          windows, s.closed)))
+        return out
 
     def write(self, out_dir: str | Path, formats: str | Iterable[str] = (), *,
               title: str | None = None, html: bool = True,
@@ -477,24 +532,19 @@ class Mission:
         exports: list[Path] = []
         plot_kw = self._plot_schedule()
         if self.sorties:
-            from .sortie_mission import sortie_docs
-
-            subs = sortie_docs(doc, self.problem)
             if "upload_start_s" in plot_kw:   # colour by mission time (take-off + window)
-                at = {str(w["id"]): s["t_takeoff_s"] + w["t_start_s"]
-                      for s in doc["sorties"] for w in s["schedule"]}
+                at = {i: s.t_takeoff_s + float(w[0]) for s in self.sorties
+                      for i, w in zip(s.sensors, s.windows)}
                 plot_kw["upload_start_s"] = np.array([at.get(str(i), np.nan)
                                                       for i in self.problem.ids], float)
-            plot_kw.update(sorties=[(int(s["uav"]), np.asarray(s["path"], float))
-                                    for s in doc["sorties"]],
+            plot_kw.update(sorties=[(s.uav, s.path) for s in self.sorties],
                            bases=np.asarray(doc.get("bases") or [], float).reshape(-1, 2))
             if names:
                 from .export.sortie_files import export_sorties
 
-                exports = export_sorties([(u, k, self.flight_plan(sd)) for u, k, sd in subs],
-                                         out, names)
+                exports = export_sorties(self.sortie_flight_plans(), out, names)
         elif names:
-            exports = export_all(self.flight_plan(doc), out, names, stem="plan")
+            exports = export_all(self.flight_plan(), out, names, stem="plan")
         written = [atomic_write_json(out / "plan.json", doc),
                    plot_plan(self.result, out / "plan.png", title=title,
                              geographic=self.deployment.geographic, **plot_kw)]

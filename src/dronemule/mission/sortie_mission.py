@@ -14,7 +14,7 @@ speed plus the holds. ``energy_j`` is the sum of the sorties' energies (joins no
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,22 +23,98 @@ import numpy as np
 from ..planning.core.problem import Problem
 from ..planning.core.result import Result
 
-__all__ = ["GeoSortie", "joined_result", "joined_timeline", "sortie_totals", "sorties_energy"]
+__all__ = ["MissionSortie", "joined_result", "joined_timeline", "plan_split_mission",
+           "sortie_totals", "sorties_energy"]
 
 
 @dataclass(frozen=True, eq=False)
-class GeoSortie:
-    """A bound sortie (``to_dict()``) with ``path_latlon`` added for geographic input."""
+class MissionSortie:
+    """One flight of a split mission, with its sensors' ids and its bases' positions.
 
-    bound: Any
+    Attributes
+    ----------
+    uav, index : int
+        UAV and position among that UAV's sorties, both 1-based (the export names
+        ``plan_u1_s1``).
+    base_start, base_end : array (2,)
+        Take-off and landing base in the planning plane.
+    path : array (P, 2)
+        The flight, base to base.
+    holds_s : array (P,)
+        Hover time at each vertex (s).
+    sensors : tuple of str
+        Ids of the sensors collected, in the order of their windows.
+    windows : array (n, 2)
+        Upload window of each sensor (s from this sortie's take-off).
+    channel : array (n,) of int
+        Receiver channel of each window.
+    length_m, duration_s, t_takeoff_s : float
+        Flown distance, flight time (flight + holds) and take-off time on its UAV's clock.
+    energy_j : mapping
+        ``flight``, ``hover`` and ``total`` (J).
+    projection : LocalProjection, optional
+        Geographic input: adds ``path_latlon`` and the bases' lat/lon to :meth:`to_dict`.
+    """
+
+    uav: int
+    index: int
+    base_start: np.ndarray
+    base_end: np.ndarray
+    path: np.ndarray
+    holds_s: np.ndarray
+    sensors: tuple[str, ...]
+    windows: np.ndarray
+    channel: np.ndarray
+    length_m: float
+    duration_s: float
+    energy_j: Mapping[str, float]
+    t_takeoff_s: float
     projection: Any = None
+
+    @classmethod
+    def of(cls, sortie: Any, ids: Sequence[str], bases: np.ndarray,
+           projection: Any = None) -> "MissionSortie":
+        """The planner's :class:`~dronemule.planning.sorties.sortie_search.Sortie` bound to
+        the sensors' ids and the bases."""
+        return cls(int(sortie.uav) + 1, int(sortie.index) + 1,
+                   np.asarray(bases[sortie.base_start], float),
+                   np.asarray(bases[sortie.base_end], float),
+                   np.asarray(sortie.path, float), np.asarray(sortie.holds_s, float),
+                   tuple(str(ids[int(n)]) for n in sortie.sensors),
+                   np.asarray(sortie.windows, float).reshape(-1, 2),
+                   np.asarray(sortie.channel, np.int64), float(sortie.length_m),
+                   float(sortie.duration_s),
+                   {k: float(v) for k, v in sortie.energy_j.items()},
+                   float(sortie.t_takeoff_s), projection)
+
+    @property
+    def t_land_s(self) -> float:
+        """Landing time on its UAV's clock (s)."""
+        return self.t_takeoff_s + self.duration_s
+
+    @property
+    def closed(self) -> bool:
+        """Back at the base it left (a closed tour: RTL in the exports)."""
+        return bool(np.hypot(*(self.path[0] - self.path[-1])) <= 1e-6)
 
     def to_dict(self) -> dict[str, Any]:
         """The element of ``plan.json``'s ``sorties`` (metric, plus lat/lon when geographic)."""
-        d = self.bound.to_dict()
+        d: dict[str, Any] = {
+            "uav": self.uav, "index": self.index,
+            "base_start": [float(v) for v in self.base_start],
+            "base_end": [float(v) for v in self.base_end],
+            "path": [[float(x), float(y)] for x, y in self.path],
+            "holds_s": [float(h) for h in self.holds_s],
+            "schedule": [{"id": i, "t_start_s": float(w[0]), "t_end_s": float(w[1]),
+                          "channel": int(c)}
+                         for i, w, c in zip(self.sensors, self.windows, self.channel)],
+            "sensors": list(self.sensors),
+            "length_m": float(self.length_m), "duration_s": float(self.duration_s),
+            "energy_j": {k: float(v) for k, v in self.energy_j.items()},
+            "t_takeoff_s": float(self.t_takeoff_s),
+        }
         if self.projection is not None:
-            p = np.asarray(d["path"], float).reshape(-1, 2)
-            lat, lon = self.projection.to_latlon(p[:, 0], p[:, 1])
+            lat, lon = self.projection.to_latlon(self.path[:, 0], self.path[:, 1])
             d["path_latlon"] = [[float(a), float(b)] for a, b in
                                 zip(np.atleast_1d(lat), np.atleast_1d(lon))]
             for k in ("base_start", "base_end"):
@@ -102,35 +178,6 @@ def sorties_energy(plan: Any) -> dict[str, float]:
     return {"flight": f, "hover": h, "total": f + h}
 
 
-def sortie_docs(doc: dict[str, Any], problem: Problem
-                ) -> list[tuple[int, int, dict[str, Any]]]:
-    """``(uav, index, plan document)`` of every sortie, for the exporters: the sortie's path,
-    holds and schedule, its own sensors (served on its path), start and end at its bases (a
-    sortie back at its base is a closed tour: RTL)."""
-    from ..planning.core.served import first_service
-
-    by_id = {str(s["id"]): s for s in doc["sensors"]}
-    where = {str(i): k for k, i in enumerate(problem.ids)}
-    out = []
-    for s in doc["sorties"]:
-        p = np.asarray(s["path"], float).reshape(-1, 2)
-        sens = [dict(by_id[str(i)]) for i in s["sensors"]]
-        if sens:
-            k = np.array([where[str(i)] for i in s["sensors"]], np.int64)
-            rho = problem.radii[k]
-            seg, at = first_service(p, problem.centers[k], rho * (1 + 1e-9) + 1e-9)
-            for e, k, a in zip(sens, seg, at):
-                e["segment"] = int(k)
-                e["served_at"] = None if k < 0 else [float(a[0]), float(a[1])]
-        closed = bool(np.hypot(*(p[0] - p[-1])) <= 1e-6)
-        sd = {"method": doc.get("method"), "closed": closed, "start": s["base_start"],
-              "end": s["base_end"], "path": s["path"], "holds_s": s["holds_s"],
-              "schedule": s["schedule"], "sensors": sens,
-              "parameters": doc.get("parameters", {})}
-        out.append((int(s["uav"]), int(s["index"]), sd))
-    return out
-
-
 def plan_split_mission(dep: Any, options: Any, scenario: Any, fleet: Any, single: Result,
                        stop: Any) -> Any:
     """The :class:`~dronemule.mission.mission.Mission` of the sorties (``single``: the single
@@ -174,7 +221,8 @@ def plan_split_mission(dep: Any, options: Any, scenario: Any, fleet: Any, single
     c, c0 = fleet.uav.coefficients()
     proj = dep.projection if dep.geographic else None
     return mission.replace(
-        schedule=tl, sorties=tuple(GeoSortie(b, proj) for b in sp.bind(list(problem.ids))),
+        schedule=tl, sorties=tuple(MissionSortie.of(s, problem.ids, sp.bases, proj)
+                                  for s in sp.sorties),
         sortie_plan=sp, sortie_totals=totals,
         sortie_check={"budget_j": fleet.budget_j, "c_j_per_m": c, "c0_j": c0,
                       "hover_power_w": fleet.hover_power_w})
