@@ -1,4 +1,5 @@
-"""Load a deployment from any supported file into a :class:`~dronemule.planning.core.problem.Problem`.
+"""Load a deployment from any supported file into a
+:class:`~dronemule.planning.core.problem.Problem`.
 
 Formats: metric CSV (``id,x,y[,range_m]``), geographic CSV (``id,lat,lon``), GeoJSON
 FeatureCollection of Points, and Mennell ``.cetsp`` (its depot is start and end). With
@@ -9,17 +10,18 @@ loaded (``inputs``), which ``plan.json`` reports.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
-from ..planning.core.problem import Problem
 from ..io.cetsp_reader import MAX_METRES as CETSP_MAX_METRES
 from ..io.cetsp_reader import read_cetsp
 from ..io.sensors_csv import csv_kind, read_metric_csv
+from ..planning.core.problem import Problem
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,7 +71,8 @@ class Deployment:
 
 
 def point_text(pt: Sequence[float] | None) -> str | None:
-    """``(a, b)`` as ``"a,b"`` with the shortest exact decimals (``(0.0, 1e4)`` -> ``"0,10000"``)."""
+    """``(a, b)`` as ``"a,b"`` with the shortest exact decimals
+    (``(0.0, 1e4)`` -> ``"0,10000"``)."""
     if pt is None:
         return None
 
@@ -86,8 +89,8 @@ MAX_METRES = CETSP_MAX_METRES
 
 
 def _check_extent(centers: np.ndarray, ranges: np.ndarray, ids: Sequence[str], src: str,
-                  start: Sequence[float] | None, end: Sequence[float] | None,
-                  altitude: float) -> None:
+                  start: Sequence[float] | np.ndarray | None,
+                  end: Sequence[float] | np.ndarray | None, altitude: float) -> None:
     """Refuse numbers so large that the geometry would overflow (exit 2, not a crash)."""
     c = np.asarray(centers, float).reshape(-1, 2)
     big = np.flatnonzero(np.abs(c).max(axis=1) > MAX_METRES) if len(c) else np.empty(0, int)
@@ -172,7 +175,7 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         is_closed = closed or end is None or tuple(end) == tuple(s)
         rc = pr.ranges if range_m is None else np.full(pr.n, float(range_m))
         _check_extent(pr.centers, rc, pr.ids, str(p), s, None if is_closed else end, altitude)
-        prob = Problem(pr.centers, rc, s, None if is_closed else end,
+        prob = Problem(pr.centers, rc, s, s if is_closed else np.asarray(end, float),
                        closed=is_closed, altitude=altitude, ids=pr.ids)
         _check_altitude(prob.ranges, altitude, prob.ids, str(p))
         return Deployment(prob, source=str(p), given_ranges=prob.ranges, inputs=inputs)
@@ -184,13 +187,13 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         r = _ranges(ms.range_m, range_m, ms.ids, str(p))
         _check_extent(ms.xy, r, ms.ids, str(p), start, None if is_closed else end, altitude)
         _check_altitude(r, altitude, ms.ids, str(p))
-        prob = Problem(ms.xy, r, np.asarray(start, float),
-                       None if is_closed else np.asarray(end, float), closed=is_closed,
+        s = np.asarray(start, float)
+        prob = Problem(ms.xy, r, s, s if is_closed else np.asarray(end, float), closed=is_closed,
                        altitude=altitude, ids=ms.ids)
         return Deployment(prob, source=str(p), given_ranges=r, inputs=inputs,
                           data_bits=np.asarray(ms.data_bits, float))
-    from .projection import LocalProjection
     from ..io.geojson_reader import read_geojson, read_latlon_csv
+    from .projection import LocalProjection
 
     gs = read_geojson(p) if kind == "geojson" else read_latlon_csv(p)
     _check_latlon(start, "start")
@@ -201,13 +204,15 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
     _check_altitude(r, altitude, gs.ids, str(p))
     lat = np.asarray(gs.lat, float)
     lon = np.asarray(gs.lon, float)
-    pts_lat = np.concatenate([lat, [start[0]], [] if is_closed else [end[0]]])
-    pts_lon = np.concatenate([lon, [start[1]], [] if is_closed else [end[1]]])
+    ends = [start] if is_closed or end is None else [start, end]
+    pts_lat = np.concatenate([lat, [float(q[0]) for q in ends]])
+    pts_lon = np.concatenate([lon, [float(q[1]) for q in ends]])
     proj = LocalProjection.for_points(pts_lat, pts_lon, crs=crs)
     x, y = proj.to_xy(lat, lon)
     sx, sy = proj.to_xy(start[0], start[1])
-    e = None
+    e = np.array([sx, sy], float)
     if not is_closed:
+        assert end is not None
         ex, ey = proj.to_xy(end[0], end[1])
         e = np.array([ex, ey], float)
     r_plan = np.asarray(proj.planar_slant_range(r, altitude), float)

@@ -11,8 +11,8 @@ with the assumption-A1 upload check, and prices the flight with the UAV model.
 ground-control exports, each file atomically. The command line is argparse around these calls.
 
 Extension points: :attr:`Mission.schedule` (an upload timeline: holds and one window per
-sensor, issue 11; its fields join ``plan.json`` and its holds the energy) and
-:attr:`Mission.sorties` (the flights of a mission split to fit the battery, issue 12; listed
+sensor; its fields join ``plan.json`` and its holds the energy) and
+:attr:`Mission.sorties` (the flights of a mission split to fit the battery; listed
 under ``sorties`` in ``plan.json``). Both are empty for a plan under assumption A1.
 """
 
@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +35,7 @@ from .deployment import Deployment
 
 if TYPE_CHECKING:
     from .export.flightplan import FlightPlan
+    from .sortie_mission import MissionSortie
 
 __all__ = ["Mission", "UploadModel", "A1Check", "GeodesicCheck", "FIRMWARE",
            "check_exportable"]
@@ -66,7 +68,7 @@ class UploadModel:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario | None = None, *, speed_mps: float | None = None,
-                      data_bits: float | None = None) -> "UploadModel":
+                      data_bits: float | None = None) -> UploadModel:
         """The scenario's radio and UAV (default :class:`Scenario`), with optional overrides."""
         sc = Scenario() if scenario is None else scenario
         bits = sc.radio.bits
@@ -139,7 +141,7 @@ def _geodesic(result: Result, dep: Deployment) -> GeodesicCheck:
     from .projection import geodesic_distance_to_path
 
     path = np.asarray(result.path)
-    lat, lon = dep.projection.to_latlon(path[:, 0], path[:, 1])  # type: ignore[union-attr]
+    lat, lon = dep.projection.to_latlon(path[:, 0], path[:, 1])
     d = geodesic_distance_to_path(dep.lat, dep.lon, np.atleast_1d(np.asarray(lat, float)),
                                   np.atleast_1d(np.asarray(lon, float)))
     h = result.problem.altitude
@@ -178,15 +180,15 @@ class Mission:
     firmware : str
         Autopilot named in the ``.plan`` export (``ardupilot``, ``px4`` or ``generic``).
     schedule : optional
-        Extension point (issue 11): an upload timeline (e.g.
+        Extension point: an upload timeline (e.g.
         :class:`dronemule.planning.uploads.timeline.Timeline`) with ``holds_s`` (one per vertex of
         ``result.path``: a timeline that inserts hold vertices comes with
         ``result.with_path(timeline.path, ...)``) and ``to_dict(ids)`` giving the ``plan.json``
         fields (``speed_mps``, ``channels``, ``holds_s``, ``schedule``, ``duration_s``);
         ``energy_j`` is added from :meth:`energy_j`. Set it with
         ``mission.replace(schedule=...)``; None under assumption A1.
-    sorties : tuple
-        Extension point (issue 12): the flights of a split mission, each with ``to_dict()``;
+    sorties : tuple of MissionSortie
+        The flights of a split mission (:class:`~dronemule.mission.sortie_mission.MissionSortie`);
         empty for a single flight, whose fields stay at the top level of ``plan.json``.
         With sorties, :attr:`schedule` is their joined timeline and ``result.path`` their
         joined path (:mod:`dronemule.mission.sortie_mission`).
@@ -211,7 +213,7 @@ class Mission:
     home_amsl_m: float = 0.0
     firmware: str = "ardupilot"
     schedule: Any = None
-    sorties: tuple[Any, ...] = ()
+    sorties: tuple[MissionSortie, ...] = ()
     sortie_totals: Mapping[str, Any] = field(default_factory=dict)
     sortie_check: Mapping[str, float] = field(default_factory=dict)
     sortie_plan: Any = None
@@ -222,7 +224,7 @@ class Mission:
                     scenario: Scenario | None = None, speed_mps: float | None = None,
                     data_bits: float | None = None, ensure_a1: bool = False,
                     parameters: Mapping[str, Any] | None = None, home_amsl_m: float = 0.0,
-                    firmware: str = "ardupilot", check_geodesic: bool = True) -> "Mission":
+                    firmware: str = "ardupilot", check_geodesic: bool = True) -> Mission:
         """Check and annotate a plan for ``deployment``.
 
         Parameters
@@ -286,7 +288,7 @@ class Mission:
         return cls(result, deployment, upload, sc, a1, geo, params, float(home_amsl_m),
                    firmware)
 
-    def replace(self, **changes: Any) -> "Mission":
+    def replace(self, **changes: Any) -> Mission:
         """A copy with some fields changed (e.g. ``schedule=...`` once computed)."""
         return dataclasses.replace(self, **changes)
 
@@ -384,13 +386,13 @@ class Mission:
         doc["parameters"].update(self.parameters)
         if dep.geographic:
             proj = dep.projection
-            doc["crs"] = proj.crs  # type: ignore[union-attr]
+            doc["crs"] = proj.crs
             path = np.asarray(res.path)
-            lat, lon = proj.to_latlon(path[:, 0], path[:, 1])  # type: ignore[union-attr]
+            lat, lon = proj.to_latlon(path[:, 0], path[:, 1])
             doc["path_latlon"] = [[float(a), float(b)] for a, b in zip(np.atleast_1d(lat),
                                                                        np.atleast_1d(lon))]
-            slat, slon = proj.to_latlon(res.problem.start[0], res.problem.start[1])  # type: ignore[union-attr]
-            elat, elon = proj.to_latlon(res.problem.end[0], res.problem.end[1])  # type: ignore[union-attr]
+            slat, slon = proj.to_latlon(res.problem.start[0], res.problem.start[1])
+            elat, elon = proj.to_latlon(res.problem.end[0], res.problem.end[1])
             doc["start_latlon"] = [float(slat), float(slon)]
             doc["end_latlon"] = [float(elat), float(elon)]
             for i, s in enumerate(doc["sensors"]):
@@ -398,7 +400,7 @@ class Mission:
                 s["range_m"] = float(dep.given_ranges[i])  # type: ignore[index]
                 s["planning_range_m"] = float(res.problem.ranges[i])
                 if s["served_at"] is not None:
-                    a, b = proj.to_latlon(*s["served_at"])  # type: ignore[union-attr]
+                    a, b = proj.to_latlon(*s["served_at"])
                     s["served_at_latlon"] = [float(a), float(b)]
         for s, chk in zip(doc["sensors"], self.a1):
             s["a1"] = chk.to_dict()
@@ -433,7 +435,7 @@ class Mission:
         dep, pr = self.deployment, self.problem
         proj = dep.projection
         path = np.asarray(path, float)
-        lat, lon = proj.to_latlon(path[:, 0], path[:, 1])  # type: ignore[union-attr]
+        lat, lon = proj.to_latlon(path[:, 0], path[:, 1])
         c = pr.centers
         sensors = tuple(FlightPlanSensor(str(pr.ids[i]), float(c[i, 0]), float(c[i, 1]),
                                          float(dep.lat[i]), float(dep.lon[i]),  # type: ignore[index]

@@ -22,8 +22,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -161,7 +162,7 @@ class PlanOptions:
 
             check_dask_address(self.dask)
 
-    def replace(self, **changes: Any) -> "PlanOptions":
+    def replace(self, **changes: Any) -> PlanOptions:
         """A copy with some options changed (checked again)."""
         return dataclasses.replace(self, **changes)
 
@@ -195,7 +196,7 @@ def _bases_xy(options: PlanOptions, dep: Deployment) -> np.ndarray | None:
         if bad.size:
             raise InputError(f"--bases: ({arr[bad[0], 0]:g}, {arr[bad[0], 1]:g}) is not a "
                              f"LAT,LON pair", field="bases")
-        x, y = dep.projection.to_xy(arr[:, 0], arr[:, 1])  # type: ignore[union-attr]
+        x, y = dep.projection.to_xy(arr[:, 0], arr[:, 1])
         arr = np.column_stack([np.atleast_1d(x), np.atleast_1d(y)]).astype(float)
     return arr
 

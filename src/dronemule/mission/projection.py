@@ -191,7 +191,7 @@ class LocalProjection:
     @classmethod
     def for_points(cls, lat: Any, lon: Any, crs: str | None = None, *,
                    margin_m: float = DEFAULT_MARGIN_M,
-                   budget: float = SCALE_ERROR_BUDGET) -> "LocalProjection":
+                   budget: float = SCALE_ERROR_BUDGET) -> LocalProjection:
         """Choose the projection for a deployment with these points (degrees, WGS84).
 
         ``crs`` forces a projected metric CRS (e.g. ``"EPSG:28355"``); otherwise the UTM zone
@@ -250,7 +250,7 @@ class LocalProjection:
 
     @classmethod
     def _make(cls, name: str, cand: _Candidate, clat: float, clon: float,
-              scale: tuple[float, float]) -> "LocalProjection":
+              scale: tuple[float, float]) -> LocalProjection:
         return cls(crs=name, kind=cand.label, centre_lat=clat, centre_lon=clon,
                    min_scale=scale[0], max_scale=scale[1], _fwd=cand.fwd, _inv=cand.inv)
 

@@ -1,4 +1,4 @@
-"""Independent check of a split mission's sorties, from ``plan.json`` alone (issue 12).
+"""Independent check of a split mission's sorties, from ``plan.json`` alone.
 
 Every sortie must start and end at one of the plan's bases, stay within the battery budget by
 its own energy recomputed from its path and holds (``c D - c0 + P_hover sum(holds)``, the
@@ -92,5 +92,7 @@ def check_sorties(doc: Mapping[str, Any], centers: Any, radii: Any, upload_s: An
 
 
 def check_sorties_or_raise(*args: Any, **kw: Any) -> None:
-    """:func:`check_sorties`, raising :class:`~dronemule.planning.uploads.timeline_check.TimelineCheckError` (exit 1) on a problem."""
+    """:func:`check_sorties`, raising
+    :class:`~dronemule.planning.uploads.timeline_check.TimelineCheckError` (exit 1) on a
+    problem."""
     raise_problems(check_sorties(*args, **kw), "the sorties")

@@ -1,4 +1,4 @@
-"""A mission split into sorties (issue 12): the :class:`~dronemule.mission.mission.Mission` of a
+"""A mission split into sorties: the :class:`~dronemule.mission.mission.Mission` of a
 :class:`~dronemule.planning.sorties.sortie_search.SortiePlan`.
 
 ``plan.json`` of a split mission keeps every top-level field a single plan has, so existing
@@ -73,7 +73,7 @@ class MissionSortie:
 
     @classmethod
     def of(cls, sortie: Any, ids: Sequence[str], bases: np.ndarray,
-           projection: Any = None) -> "MissionSortie":
+           projection: Any = None) -> MissionSortie:
         """The planner's :class:`~dronemule.planning.sorties.sortie_search.Sortie` bound to
         the sensors' ids and the bases."""
         return cls(int(sortie.uav) + 1, int(sortie.index) + 1,
@@ -124,8 +124,8 @@ class MissionSortie:
 
 
 def joined_timeline(plan: Any, upload_s: np.ndarray, speed_mps: float, channels: int) -> Any:
-    """The :class:`~dronemule.planning.uploads.timeline.Timeline` of the sorties joined in order (the
-    top-level ``path``/``holds_s``/``schedule`` of ``plan.json``)."""
+    """The :class:`~dronemule.planning.uploads.timeline.Timeline` of the sorties joined in
+    order (the top-level ``path``/``holds_s``/``schedule`` of ``plan.json``)."""
     from ..planning.uploads.timeline import Timeline
 
     n = len(upload_s)

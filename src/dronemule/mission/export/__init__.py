@@ -10,12 +10,13 @@ is written, and nothing temporary is left behind on error.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Callable, Iterable, NamedTuple, Sequence
+from typing import NamedTuple
 
 from ...errors import InputError
-from . import csv_writer, geojson_writer, kml, qgc_plan, wpl
 from ...io.atomic import remove_quietly, write_temp
+from . import csv_writer, geojson_writer, kml, qgc_plan, wpl
 from .flightplan import FlightPlan, FlightPlanSensor
 
 __all__ = ["ExportFormat", "FORMATS", "FlightPlan", "FlightPlanSensor", "parse_export_list",
@@ -26,7 +27,7 @@ class ExportFormat(NamedTuple):
     name: str
     suffix: str
     render: Callable[[FlightPlan], bytes]
-    write: Callable[[FlightPlan, "str | Path"], Path]
+    write: Callable[[FlightPlan, str | Path], Path]
     description: str
 
 

@@ -30,8 +30,9 @@ sensor) is used.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -232,8 +233,8 @@ class FlightPlan:
         for sid, w in dict(self.windows or {}).items():
             if str(sid) not in by_id:
                 raise InputError(f"window of unknown sensor '{sid}'", field="schedule")
-            a, b, ch = w
-            wins[str(sid)] = (_finite(a, f"window of {sid}"), _finite(b, f"window of {sid}"),
+            t0, t1, ch = w
+            wins[str(sid)] = (_finite(t0, f"window of {sid}"), _finite(t1, f"window of {sid}"),
                               int(ch))
         object.__setattr__(self, "windows", wins)
 
@@ -326,7 +327,7 @@ class FlightPlan:
     def from_plan(cls, plan: Mapping[str, Any], projection: Any, *,
                   altitude_m: float | None = None, home_amsl_m: float = 0.0,
                   cruise_speed_mps: float | None = None, name: str | None = None,
-                  firmware_type: int = 3, vehicle_type: int = 2) -> "FlightPlan":
+                  firmware_type: int = 3, vehicle_type: int = 2) -> FlightPlan:
         """Build a mission from dronemule's plan.json dict and the plan's LocalProjection.
 
         ``altitude_m`` and ``cruise_speed_mps`` default to the plan's ``parameters``

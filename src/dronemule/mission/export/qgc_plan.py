@@ -72,7 +72,7 @@ def items(m: FlightPlan) -> list[dict[str, Any]]:
     out.append(_positioned(CMD_TAKEOFF, 1, [0, 0, 0, None], m.lat[0], m.lon[0], alt))
     out.append(_plain(CMD_CHANGE_SPEED, 2,
                       [SPEED_TYPE_GROUND, _num(m.cruise_speed_mps, 3), -1, 0, 0, 0, 0]))
-    for role, i, hold in m.mission_points()[1:-1]:
+    for _role, i, hold in m.mission_points()[1:-1]:
         p1: float | int = float(hold) if hold > 0 else 0
         out.append(_positioned(CMD_WAYPOINT, len(out) + 1, [p1, 0, 0, None], m.lat[i], m.lon[i],
                                alt))

@@ -1,4 +1,4 @@
-"""Exports of a mission split into sorties (issue 12).
+"""Exports of a mission split into sorties.
 
 One ``.plan`` and one ``.waypoints`` per sortie (``plan_u1_s1.plan``, ``plan_u1_s1.waypoints``,
 ...: 1-based UAV and sortie numbers), each the single-flight export of that sortie; and every

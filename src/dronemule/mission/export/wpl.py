@@ -20,8 +20,17 @@ from pathlib import Path
 
 from ...io.atomic import atomic_write_bytes
 from .flightplan import FlightPlan
-from .qgc_plan import (CMD_CHANGE_SPEED, CMD_LAND, CMD_RTL, CMD_TAKEOFF, CMD_WAYPOINT,
-                       FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, FRAME_MISSION, SPEED_TYPE_GROUND)
+from .qgc_plan import (
+    CMD_CHANGE_SPEED,
+    CMD_LAND,
+    CMD_RTL,
+    CMD_TAKEOFF,
+    CMD_WAYPOINT,
+    FRAME_GLOBAL,
+    FRAME_GLOBAL_RELATIVE_ALT,
+    FRAME_MISSION,
+    SPEED_TYPE_GROUND,
+)
 
 __all__ = ["SUFFIX", "HEADER", "render", "write"]
 
