@@ -32,8 +32,8 @@ from .mission.mission import Mission, UploadModel
 from .mission.planner import PlanOptions, plan_mission
 from .planning.core.problem import Problem
 from .planning.core.result import Result, SolveStats
-from .planning.flight.solve import METHODS, solve, visiting_order
 from .planning.core.stop import MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
+from .planning.flight.solve import METHODS, solve, visiting_order
 
 __version__ = "0.1.0"
 

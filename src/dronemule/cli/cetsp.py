@@ -32,8 +32,8 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import InfeasibleError
     from ..io.atomic import atomic_write_json
     from ..io.cetsp_reader import read_cetsp
-    from ..planning.flight.solve import solve
     from ..planning.core.stop import MaxRuntime
+    from ..planning.flight.solve import solve
     from . import T_PROCESS
     from .common import positive
 

@@ -38,8 +38,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the demo; returns the exit code."""
     from ..mission.deployment import Deployment
     from ..mission.mission import Mission
-    from ..planning.flight.solve import solve
     from ..planning.core.stop import MaxRuntime
+    from ..planning.flight.solve import solve
     from .common import positive, prepare_output_dir
 
     positive("time-limit", args.time_limit)

@@ -32,9 +32,10 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, ClassVar, Iterable, Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -419,7 +420,7 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str | Path | None = None,
-                  extra_tables: Iterable[str] = ()) -> "Scenario":
+                  extra_tables: Iterable[str] = ()) -> Scenario:
         """Build from ``{'radio': {...}, 'uav': {...}, 'cost': {...}}`` (each optional).
 
         Raises

@@ -48,15 +48,16 @@ from __future__ import annotations
 import bisect
 import csv
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Mapping, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from .model import CostParams, RadioParams, Scenario, UavParams, r_s_max, sensor_term, uav_energy
 from ..errors import InfeasibleError, InputError
+from .model import CostParams, RadioParams, Scenario, UavParams, r_s_max, sensor_term, uav_energy
 
 if TYPE_CHECKING:
     from ..planning.core.problem import Problem
@@ -97,8 +98,8 @@ def range_planner(problem: Problem, method: str = "best", *, max_iterations: int
     callable
         ``planner(r_m, warm) -> (length_m, Result)``, warm-started with ``warm``.
     """
-    from ..planning.flight.solve import solve
     from ..planning.core.stop import MaxIterations
+    from ..planning.flight.solve import solve
 
     def planner(r: float, warm: Any) -> tuple[float, Any]:
         pr = problem.with_ranges(np.full(problem.n, max(float(r), problem.altitude)))

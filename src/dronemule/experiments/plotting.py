@@ -9,8 +9,9 @@ dashed, in the same colours in every figure.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,7 +32,7 @@ _STYLE = {"paper": dict(color="C0", marker="o", ls="-"),
 Rows = Sequence[dict[str, Any]]
 
 
-def _new_figure(size: tuple[float, float] = (6.4, 4.4)) -> "Figure":
+def _new_figure(size: tuple[float, float] = (6.4, 4.4)) -> Figure:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     fig = Figure(figsize=size)
@@ -39,7 +40,7 @@ def _new_figure(size: tuple[float, float] = (6.4, 4.4)) -> "Figure":
     return fig
 
 
-def _save(fig: "Figure", path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
     return atomic_write(path, lambda p: fig.savefig(p, dpi=150, format="png"))
 
@@ -49,7 +50,7 @@ def _column(rows: Rows, key: str, scale: float = 1.0) -> np.ndarray:
     return np.array([row.get(key, math.nan) for row in rows], float) / scale
 
 
-def _errband(ax: "Axes", x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+def _errband(ax: Axes, x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.ndarray,
              method: str, label: str) -> None:
     st = _STYLE.get(method, dict(color="C2", marker="^", ls=":"))
     ax.plot(x, y, color=st["color"], marker=st["marker"], ls=st["ls"], ms=4, lw=1.6,
@@ -59,14 +60,14 @@ def _errband(ax: "Axes", x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.nd
         ax.fill_between(x[ok], lo[ok], hi[ok], color=st["color"], alpha=0.15, lw=0)
 
 
-def _legend(ax: "Axes", ax2: "Axes", **kw: Any) -> None:
+def _legend(ax: Axes, ax2: Axes, **kw: Any) -> None:
     """One legend for a plot and its twin axis."""
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, framealpha=0.9, **kw)
 
 
-def plot_energy(study: "Study", rows: Rows, summary: dict[str, Any], path: Path) -> Path:
+def plot_energy(study: Study, rows: Rows, summary: dict[str, Any], path: Path) -> Path:
     """Fig. 2: E_uav, the weighted sensor term and the cost C(r) against r, with r*."""
     lam = study.scenario.cost.lam
     term = study.scenario.cost.sensor_term
@@ -135,7 +136,7 @@ def plot_rstar(xname: str, rows: Rows, methods: Sequence[str], path: Path, title
     return _save(fig, path)
 
 
-def plot_saving(study: "Study", rows: Rows, methods: Sequence[str], path: Path) -> Path:
+def plot_saving(study: Study, rows: Rows, methods: Sequence[str], path: Path) -> Path:
     """Fig. 4: bars of the UAV energy at r = 0 and r = r*, and the saving in per cent."""
     fig = _new_figure((6.4, 4.6))
     ax = fig.add_subplot(1, 1, 1)
@@ -174,7 +175,7 @@ def plot_saving(study: "Study", rows: Rows, methods: Sequence[str], path: Path) 
     return _save(fig, path)
 
 
-def plot_k(study: "Study", rows: Rows, path: Path) -> Path:
+def plot_k(study: Study, rows: Rows, path: Path) -> Path:
     """Fig. 5: C(r*) of the paper's method against K (log 2), and the DP's FLOPs."""
     fig = _new_figure((6.4, 4.6))
     ax = fig.add_subplot(1, 1, 1)

@@ -12,14 +12,15 @@
 
 from __future__ import annotations
 
-import re
 import json
 import multiprocessing as mp
 import os
+import re
 import sys
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 from ..errors import InputError
 from ..io.atomic import atomic_write_text

@@ -11,7 +11,8 @@ and the summary recorded in the figure's JSON sidecar. Columns of a method other
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from scipy import stats as sps

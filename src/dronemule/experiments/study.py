@@ -17,9 +17,10 @@ import math
 import platform
 import sys
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +66,7 @@ class Study:
     scenario: Scenario = field(default_factory=Scenario)
 
     @classmethod
-    def preset(cls, quick: bool = False, **overrides: Any) -> "Study":
+    def preset(cls, quick: bool = False, **overrides: Any) -> Study:
         """The full study, or with ``quick`` few trials (same grids and methods)."""
         base = cls(trials=4) if quick else cls()
         return replace(base, **overrides) if overrides else base

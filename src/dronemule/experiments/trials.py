@@ -16,13 +16,14 @@ import hashlib
 import json
 import math
 import time
-from typing import Any, Callable, Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 
 from ..energy.model import RadioParams, Scenario, r_s_max
-from ..planning.core.problem import Problem
 from ..energy.rangeopt import optimize_range
+from ..planning.core.problem import Problem
 
 __all__ = ["TRIAL_FORMAT", "derive_seed", "deployment", "trial_params", "trial_key",
            "run_trial", "PLANNER", "make_planner", "range_grid"]

@@ -9,8 +9,8 @@ Kept apart from solving; uses matplotlib's Agg canvas directly (no pyplot global
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
