@@ -25,6 +25,8 @@ or, in the plane: ``solve(Problem.from_points(centers, 2000.0, start=(0, 10_000)
 end=(20_000, 10_000)), "best", stop=MaxIterations(200))``.
 """
 
+from typing import TYPE_CHECKING
+
 from .errors import DronemuleError, InfeasibleError, InputError
 from .io.cetsp_reader import read_cetsp
 from .mission.deployment import Deployment, load_deployment
@@ -34,6 +36,11 @@ from .planning.core.problem import Problem
 from .planning.core.result import Result, SolveStats
 from .planning.core.stop import MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
 from .planning.flight.solve import METHODS, solve, visiting_order
+
+if TYPE_CHECKING:  # loaded lazily by __getattr__ below
+    from .energy.rangeopt import optimize_range, range_planner
+    from .experiments import reproduce
+    from .planning.search import SearchParams
 
 __version__ = "0.1.0"
 

@@ -548,7 +548,8 @@ def transmit_time(radio: RadioParams | None = None, *, bits: float | None = None
 
 
 def tx_power(r_m: ArrayLike, radio: RadioParams | None = None) -> np.ndarray | float:
-    """Transmit power ``P_g(r) = r^eta SNR_target N0 / beta0`` (W) reaching the target at ``r`` (E4).
+    """Transmit power ``P_g(r) = r^eta SNR_target N0 / beta0`` (W) reaching the target at ``r``
+    (E4).
 
     Not clipped at ``P_max``: values above it mean ``r > r_s*``.
     """
@@ -594,7 +595,8 @@ def propulsion_power(v_mps: ArrayLike, uav: UavParams | None = None) -> np.ndarr
     k = u.rotor_constants()
     v = np.asarray(v_mps, dtype=float)
     v2 = v * v
-    induced = np.sqrt(np.sqrt(1.0 + v2 * v2 / (4.0 * k["v0_mps"] ** 4)) - v2 / (2.0 * k["v0_mps"] ** 2))
+    v0 = k["v0_mps"]
+    induced = np.sqrt(np.sqrt(1.0 + v2 * v2 / (4.0 * v0 ** 4)) - v2 / (2.0 * v0 ** 2))
     parasite = 0.5 * u.fuselage_drag_ratio * u.air_density_kg_m3 * u.rotor_solidity \
         * u.rotor_disc_area_m2 * v2 * v
     return _ret(k["p0_w"] * (1.0 + 3.0 * v2 / k["u_tip_mps"] ** 2) + k["pi_w"] * induced + parasite,

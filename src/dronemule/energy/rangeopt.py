@@ -85,7 +85,8 @@ def range_planner(problem: Problem, method: str = "best", *, max_iterations: int
         The deployment; its own ranges are ignored. Ranges below the flight altitude are
         raised to it (a slant range cannot be shorter).
     method : str
-        ``best`` (default), ``exact`` or ``paper`` (see :func:`dronemule.planning.flight.solve.solve`).
+        ``best`` (default), ``exact`` or ``paper`` (see
+        :func:`dronemule.planning.flight.solve.solve`).
     max_iterations : int or None
         Route-search iterations per range for ``best`` (a new
         :class:`~dronemule.planning.core.stop.MaxIterations` each call, so the sweep is
@@ -365,10 +366,9 @@ def optimize_range(planner: Planner, n_sensors: int, *, scenario: Scenario | Non
 
     # final envelope over every evaluation; r* = argmin of the written curve in the interval
     rows: list[CurveRow] = []
-    best_d, best_k = math.inf, -1
-    for k, (r, d) in enumerate(zip(sweep.r, sweep.d)):
-        if d < best_d:
-            best_d, best_k = d, k
+    best_d = math.inf
+    for r, d in zip(sweep.r, sweep.d):
+        best_d = min(best_d, d)
         es = float(sensor_term(r, n, rp, cp))
         e_uav = c * best_d - c0
         rows.append(CurveRow(r, best_d, e_uav, es, cp.lam * es + e_uav, d,

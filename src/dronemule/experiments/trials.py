@@ -89,7 +89,8 @@ PLANNER = "solve"
 def make_planner(centers: np.ndarray, start: Any, end: Any, method: str, *, candidates: int,
                  max_iterations: int | None, seed: int
                  ) -> Callable[[float, Any], tuple[float, Any]]:
-    """``planner(r, warm) -> (length, result)`` for :func:`dronemule.energy.rangeopt.optimize_range`.
+    """``planner(r, warm) -> (length, result)`` for
+    :func:`dronemule.energy.rangeopt.optimize_range`.
 
     :func:`~dronemule.energy.rangeopt.range_planner` on the open path ``start -> end`` at
     altitude 0 (``max_iterations`` applies to ``best``; ``candidates`` to ``paper``).

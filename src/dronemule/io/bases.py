@@ -12,7 +12,8 @@ from ..errors import InputError
 
 __all__ = ["parse_point_list", "read_bases_csv", "looks_like_point_list"]
 
-_PAIR = re.compile(r"^\s*[-+0-9.eE]+\s*,\s*[-+0-9.eE]+\s*(;\s*[-+0-9.eE]+\s*,\s*[-+0-9.eE]+\s*)*;?\s*$")
+_NUM = r"\s*[-+0-9.eE]+\s*"
+_PAIR = re.compile(rf"^{_NUM},{_NUM}(;{_NUM},{_NUM})*;?\s*$")
 
 
 def looks_like_point_list(text: str) -> bool:
