@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class DronemuleError(Exception):
     """Base class of every error dronemule raises on purpose."""
@@ -29,6 +31,10 @@ class InputError(DronemuleError, ValueError):
 
 
 class InfeasibleError(DronemuleError):
-    """The problem has no solution, e.g. the battery cannot cover the flight (exit 3)."""
+    """The problem has no solution, e.g. the battery cannot cover the flight (exit 3).
+
+    ``result`` is what was computed before giving up (e.g. the range sweep's curve), or None.
+    """
 
     exit_code = 3
+    result: Any = None

@@ -11,6 +11,7 @@ import importlib
 import os
 import sys
 import time
+from typing import NoReturn
 
 from ..errors import DronemuleError
 
@@ -23,7 +24,7 @@ _COMMANDS = ("plan", "demo", "cetsp", "range", "reproduce", "serve")
 class _Parser(argparse.ArgumentParser):
     """argparse that reports a usage error as one ``error:`` line (exit 2)."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         sys.stderr.write(f"error: {self.prog}: {message} (see --help)\n")
         raise SystemExit(2)
 

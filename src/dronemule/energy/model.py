@@ -35,7 +35,7 @@ import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NoReturn, Self
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -85,6 +85,7 @@ def _ret(a: np.ndarray, like: Any) -> np.ndarray | float:
 
 
 # --------------------------------------------------------------------------- params base
+@dataclass(frozen=True)
 class _Params:
     """Shared ``to_dict``/``from_dict``/validation for the frozen parameter dataclasses."""
 
@@ -95,11 +96,11 @@ class _Params:
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as a plain, JSON- and TOML-friendly dict (``None`` means "derived")."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}  # type: ignore[arg-type]
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, *, source: str | Path | None = None,
-                  table: str | None = None):
+                  table: str | None = None) -> Self:
         """Build from a mapping as written by :meth:`to_dict`; missing keys take defaults.
 
         Parameters
@@ -125,7 +126,7 @@ class _Params:
         if not isinstance(data, Mapping):
             raise InputError(f"expected a table of parameters, got {type(data).__name__}",
                              file=src, field=table)
-        names = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+        names = {f.name for f in fields(cls)}
         for k in data:
             if k not in names:
                 raise InputError(f"unknown key (allowed: {', '.join(sorted(names))})",
@@ -133,11 +134,14 @@ class _Params:
         try:
             return cls(**dict(data))
         except InputError as e:
-            raise InputError(getattr(e, "detail", str(e)), file=src,
+            raise InputError(e.detail if isinstance(e, _ParamError) else str(e), file=src,
                              field=key(e.field) if e.field else table) from None
 
+    def __post_init__(self) -> None:
+        self._validate()
+
     def _validate(self) -> None:
-        for f in fields(self):  # type: ignore[arg-type]
+        for f in fields(self):
             v = getattr(self, f.name)
             if f.name in self._choices:
                 if not isinstance(v, str) or v not in self._choices[f.name]:
@@ -158,10 +162,16 @@ class _Params:
             object.__setattr__(self, f.name, v)
 
 
-def _bad(name: str, msg: str) -> None:
-    err = InputError(msg, field=name)
-    err.detail = msg  # type: ignore[attr-defined]
-    raise err
+class _ParamError(InputError):
+    """A bad parameter value; ``detail`` is the message without the field's name."""
+
+    def __init__(self, name: str, msg: str) -> None:
+        super().__init__(msg, field=name)
+        self.detail = msg
+
+
+def _bad(name: str, msg: str) -> NoReturn:
+    raise _ParamError(name, msg)
 
 
 # --------------------------------------------------------------------------- radio
@@ -212,9 +222,6 @@ class RadioParams(_Params):
     _optional: ClassVar[tuple[str, ...]] = ("beta0", "n0_w")
     _positive: ClassVar[tuple[str, ...]] = ("carrier_hz", "beta0", "eta", "bandwidth_hz", "n0_w",
                                             "bits")
-
-    def __post_init__(self) -> None:
-        self._validate()
 
     @property
     def gain_at_1m(self) -> float:
@@ -317,7 +324,7 @@ fuselage_drag_ratio : float
                                                "fuselage_drag_ratio")
 
     def __post_init__(self) -> None:
-        self._validate()
+        super().__post_init__()
         if self.model == "rotary" and self.c_j_per_m is not None:
             _bad("c_j_per_m", "cannot be set with model 'rotary' (c = P(V)/V there)")
         if self.c0_mode == "match_emax" and self.c0_j != 0.0:
@@ -390,9 +397,6 @@ class CostParams(_Params):
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {"sensor_term": ("per_sensor", "sum")}
     _nonnegative: ClassVar[tuple[str, ...]] = ("lam",)
 
-    def __post_init__(self) -> None:
-        self._validate()
-
 
 # --------------------------------------------------------------------------- scenario
 @dataclass(frozen=True)
@@ -407,8 +411,7 @@ class Scenario:
     cost: CostParams = field(default_factory=CostParams)
     extra: Mapping[str, Any] = field(default_factory=dict)
 
-    _tables: ClassVar[dict[str, type]] = {"radio": RadioParams, "uav": UavParams,
-                                          "cost": CostParams}
+    _tables: ClassVar[tuple[str, ...]] = ("radio", "uav", "cost")
 
     def to_dict(self) -> dict[str, Any]:
         """``{'radio': {...}, 'uav': {...}, 'cost': {...}}``, readable by :meth:`from_dict`."""
@@ -438,9 +441,10 @@ class Scenario:
                                  file=src, field=str(k))
             if k in allowed and k not in cls._tables:
                 extra[k] = data[k]
-        parts = {k: t.from_dict(data.get(k), source=source, table=k)  # type: ignore[attr-defined]
-                 for k, t in cls._tables.items()}
-        return cls(extra=extra, **parts)
+        return cls(radio=RadioParams.from_dict(data.get("radio"), source=source, table="radio"),
+                   uav=UavParams.from_dict(data.get("uav"), source=source, table="uav"),
+                   cost=CostParams.from_dict(data.get("cost"), source=source, table="cost"),
+                   extra=extra)
 
 
 def load_scenario(path: str | Path, *, extra_tables: Iterable[str] = ()) -> Scenario:

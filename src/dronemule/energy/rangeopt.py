@@ -246,7 +246,7 @@ def _fmt_km(x: float) -> str:
 def optimize_range(planner: Planner, n_sensors: int, *, scenario: Scenario | None = None,
                    radio: RadioParams | None = None, uav: UavParams | None = None,
                    cost_params: CostParams | None = None,
-                   r_grid: Sequence[float] | None = None, r_max_m: float | None = None,
+                   r_grid: Sequence[float] | np.ndarray | None = None, r_max_m: float | None = None,
                    n_grid: int = 41, r_min_m: float = 0.0, tol_m: float = 1.0,
                    strict: bool = True, params_extra: Mapping[str, Any] | None = None
                    ) -> RangeResult:
@@ -264,7 +264,7 @@ def optimize_range(planner: Planner, n_sensors: int, *, scenario: Scenario | Non
         Radio, UAV and cost parameters (defaults of the note).
     radio, uav, cost_params : optional
         Override the corresponding part of ``scenario``.
-    r_grid : sequence of float, optional
+    r_grid : sequence or array of float, optional
         Coarse grid of ranges (m). Default: ``n_grid`` evenly spaced ranges from ``r_min_m``
         to ``r_max_m``. ``r_min_m`` and ``r_s*`` are always added.
     r_max_m : float, optional
@@ -400,7 +400,7 @@ def optimize_range(planner: Planner, n_sensors: int, *, scenario: Scenario | Non
         else:
             why = f"r_uav* = {_fmt_km(r_uav)} > r_s* = {_fmt_km(rs)}"
         err = InfeasibleError(f"no feasible communication range: {why}")
-        err.result = res  # type: ignore[attr-defined]
+        err.result = res
         raise err
     return res
 

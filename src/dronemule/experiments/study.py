@@ -20,7 +20,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NotRequired, TypedDict
 
 import numpy as np
 
@@ -33,6 +33,15 @@ from .statistics import Results, suffix
 from .trials import derive_seed, trial_key, trial_params
 
 __all__ = ["Study", "FIGURES", "study_tasks", "reproduce", "write_figures"]
+
+
+class _Point(TypedDict):
+    """The x value of one point of a figure: the keywords of :meth:`Study.task` it sets."""
+
+    n: int
+    snr_db: float
+    candidates: NotRequired[int]
+
 
 FIGURES = ("fig2_energy_vs_range", "fig3a_rstar_vs_n", "fig3a_rstar_vs_n_15db",
            "fig3b_rstar_vs_snr", "fig4_baseline_vs_proposed", "fig5_cost_flops_vs_k")
@@ -94,22 +103,23 @@ class Study:
         reps = range(self.trials)
         out: dict[str, list[list[dict[str, Any]]]] = {}
         for m in self.methods:
+            xs: list[_Point]
             if name == "fig2_energy_vs_range":
-                xs = [dict(n=self.fig2_n, snr_db=self.fig2_snr_db)]
+                xs = [{"n": self.fig2_n, "snr_db": self.fig2_snr_db}]
             elif name == "fig3a_rstar_vs_n":
-                xs = [dict(n=n, snr_db=self.fig3a_snr_db[0]) for n in self.n_values]
+                xs = [{"n": n, "snr_db": self.fig3a_snr_db[0]} for n in self.n_values]
             elif name == "fig3a_rstar_vs_n_15db":
-                xs = [dict(n=n, snr_db=self.fig3a_snr_db[-1]) for n in self.n_values]
+                xs = [{"n": n, "snr_db": self.fig3a_snr_db[-1]} for n in self.n_values]
             elif name == "fig3b_rstar_vs_snr":
-                xs = [dict(n=self.fig3b_n, snr_db=s) for s in self.snr_values_db]
+                xs = [{"n": self.fig3b_n, "snr_db": s} for s in self.snr_values_db]
             elif name == "fig4_baseline_vs_proposed":
-                xs = [dict(n=n, snr_db=self.fig4_snr_db) for n in self.n_values]
+                xs = [{"n": n, "snr_db": self.fig4_snr_db} for n in self.n_values]
             elif name == "fig5_cost_flops_vs_k":
                 if m == "paper":
-                    xs = [dict(n=self.fig5_n, snr_db=self.fig5_snr_db, candidates=k)
+                    xs = [{"n": self.fig5_n, "snr_db": self.fig5_snr_db, "candidates": k}
                           for k in self.k_values]
                 else:   # the best planner has no K: one reference value
-                    xs = [dict(n=self.fig5_n, snr_db=self.fig5_snr_db)]
+                    xs = [{"n": self.fig5_n, "snr_db": self.fig5_snr_db}]
             else:
                 raise KeyError(name)
             out[m] = [[self.task(rep=r, method=m, **x) for r in reps] for x in xs]
@@ -186,6 +196,7 @@ def reproduce(output: str | Path, quick: bool = False, trials: int | None = None
                     "workers": workers, "dask": None if dask_address is None else
                     str(dask_address) if isinstance(dask_address, str) else "client"}}
     written = write_figures(study, results, out, meta=meta)
+    # a documented attribute of this function; mypy does not model function attributes
     reproduce.last_stats = dict(stats, wall_seconds=wall)  # type: ignore[attr-defined]
     return written
 

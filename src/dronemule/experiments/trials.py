@@ -97,8 +97,7 @@ def make_planner(centers: np.ndarray, start: Any, end: Any, method: str, *, cand
     """
     from ..energy.rangeopt import range_planner
 
-    prob = Problem.from_points(centers, 0.0, np.asarray(start, float), np.asarray(end, float),
-                               closed=False)
+    prob = Problem.from_points(centers, 0.0, start, end, closed=False)
     return range_planner(prob, method, seed=seed, candidates=candidates,
                          max_iterations=None if method == "paper" else max_iterations)
 

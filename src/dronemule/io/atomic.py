@@ -10,7 +10,8 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -37,19 +38,26 @@ def _temp_for(path: Path) -> tuple[int, str]:
                          file=str(path.parent)) from None
 
 
-def _write_temp_with(target: Path, fill: Callable[[Path], None]) -> str:
-    fd, tmp = _temp_for(target)
-    os.close(fd)
+@contextmanager
+def _removed_on_failure(tmp: str, target: Path) -> Iterator[None]:
+    """Remove ``tmp`` if the block fails; an ``OSError`` becomes an error naming ``target``."""
     try:
-        fill(Path(tmp))
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.chmod(tmp, _MODE)
+        yield
     except BaseException as exc:
         remove_quietly(tmp)
         if isinstance(exc, OSError):
             raise InputError(f"cannot write: {exc.strerror or exc}", file=str(target)) from None
         raise
+
+
+def _write_temp_with(target: Path, fill: Callable[[Path], object]) -> str:
+    fd, tmp = _temp_for(target)
+    os.close(fd)
+    with _removed_on_failure(tmp, target):
+        fill(Path(tmp))
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.chmod(tmp, _MODE)
     return tmp
 
 
@@ -62,18 +70,16 @@ def write_temp(path: str | os.PathLike[str], data: bytes) -> str:
 
 
 def _replace(tmp: str, target: Path) -> Path:
-    try:
+    with _removed_on_failure(tmp, target):
         os.replace(tmp, target)
-    except BaseException as exc:
-        remove_quietly(tmp)
-        if isinstance(exc, OSError):
-            raise InputError(f"cannot write: {exc.strerror or exc}", file=str(target)) from None
-        raise
     return target
 
 
-def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp_path)`` then rename ``tmp_path`` onto ``path`` (created folder)."""
+def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], object]) -> Path:
+    """Call ``write(tmp_path)`` then rename ``tmp_path`` onto ``path`` (created folder).
+
+    What ``write`` returns is ignored.
+    """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     return _replace(_write_temp_with(target, write), target)

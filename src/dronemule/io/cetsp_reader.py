@@ -77,5 +77,6 @@ def read_cetsp(path: str | Path) -> Problem:
     if not pts:
         raise InputError("no targets", file=str(p))
     a = np.asarray(pts, dtype=np.float64)
-    return Problem(a[:, :2], a[:, 2], np.asarray(depot), None, closed=True,
+    home = np.asarray(depot)
+    return Problem(a[:, :2], a[:, 2], home, home, closed=True,
                    ids=tuple(str(i + 1) for i in range(len(pts))))

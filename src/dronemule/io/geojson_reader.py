@@ -138,6 +138,23 @@ def _read_text(path: str | PathLike[str]) -> tuple[str, str]:
         raise InputError(f"not UTF-8 text (byte {exc.start})", file=name) from None
 
 
+def _csv_rows(path: str | PathLike[str], expected: str) -> tuple[str, list[list[str]]]:
+    """The file's name and its CSV rows that are not blank (the header first).
+
+    Raises :class:`InputError` on malformed CSV or when no row is left; ``expected`` names the
+    header's columns in that message.
+    """
+    name, text = _read_text(path)
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise InputError(f"malformed CSV: {exc}", file=name) from None
+    rows = [r for r in rows if any(c.strip() for c in r)]
+    if not rows:
+        raise InputError(f"empty file: expected a header with {expected} columns", file=name)
+    return name, rows
+
+
 def _check_crs(crs: Any, name: str) -> None:
     if crs is None:
         return
@@ -262,7 +279,8 @@ def read_geojson(path: str | PathLike[str]) -> GeoSensors:
         bits.append(_number(props.get("data_bits"), name, i, "data_bits", minimum=0.0))
         extra.append({k: v for k, v in props.items() if k not in ("id", "range_m", "data_bits")})
     _check_unique(ids, name, "feature")
-    return GeoSensors(tuple(ids), lat, lon, rng, bits, tuple(extra), source=name)
+    return GeoSensors(tuple(ids), np.asarray(lat, float), np.asarray(lon, float),
+                      np.asarray(rng, float), np.asarray(bits, float), tuple(extra), source=name)
 
 
 _ALIASES = {
@@ -292,35 +310,28 @@ def _csv_number(cell: str, name: str, row: int, field: str, *, required: bool,
 
 def read_latlon_csv(path: str | PathLike[str]) -> GeoSensors:
     """Read a CSV with ``lat``, ``lon`` and optional ``id``, ``range_m``, ``data_bits``."""
-    name, text = _read_text(path)
-    try:
-        rows = list(csv.reader(io.StringIO(text, newline="")))
-    except csv.Error as exc:
-        raise InputError(f"malformed CSV: {exc}", file=name) from None
-    rows = [(k, r) for k, r in enumerate(rows) if any(c.strip() for c in r)]
-    if not rows:
-        raise InputError("empty file: expected a header with lat and lon columns", file=name)
-    header = [h.strip().lower() for h in rows[0][1]]
+    name, rows = _csv_rows(path, "lat and lon")
+    header = [h.strip().lower() for h in rows[0]]
     cols: dict[str, int] = {}
     for j, h in enumerate(header):
         key = _ALIASES.get(h)
         if key is None:
             continue
         if key in cols:
-            raise _err(f"two columns for '{key}' ('{rows[0][1][cols[key]].strip()}' and "
-                       f"'{rows[0][1][j].strip()}')", name, 0, key, "row")
+            raise _err(f"two columns for '{key}' ('{rows[0][cols[key]].strip()}' and "
+                       f"'{rows[0][j].strip()}')", name, 0, key, "row")
         cols[key] = j
     for need in ("lat", "lon"):
         if need not in cols:
-            raise _err(f"no '{need}' column in the header {rows[0][1]}", name, 0, need, "row")
-    others = [(j, h.strip()) for j, h in enumerate(rows[0][1]) if j not in cols.values()]
+            raise _err(f"no '{need}' column in the header {rows[0]}", name, 0, need, "row")
+    others = [(j, h.strip()) for j, h in enumerate(rows[0]) if j not in cols.values()]
     data = rows[1:]
     if not data:
         raise InputError("no data rows (no sensors)", file=name)
     ids: list[str] = []
     lat, lon, rng, bits = [], [], [], []
     extra: list[dict[str, Any]] = []
-    for r, (_, cells) in enumerate(data, start=1):
+    for r, cells in enumerate(data, start=1):
         if len(cells) != len(header):
             raise _err(f"has {len(cells)} fields, the header has {len(header)}", name, r,
                        None, "row")
@@ -342,7 +353,8 @@ def read_latlon_csv(path: str | PathLike[str]) -> GeoSensors:
                                 minimum=0.0) if "data_bits" in cols else float("nan"))
         extra.append({h: cells[j] for j, h in others})
     _check_unique(ids, name, "row", offset=1)
-    return GeoSensors(tuple(ids), lat, lon, rng, bits, tuple(extra), source=name)
+    return GeoSensors(tuple(ids), np.asarray(lat, float), np.asarray(lon, float),
+                      np.asarray(rng, float), np.asarray(bits, float), tuple(extra), source=name)
 
 
 def read_sensors(path: str | PathLike[str]) -> GeoSensors:

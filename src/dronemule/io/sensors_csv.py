@@ -7,7 +7,6 @@ geographic readers: the header is row 0, the first data row is row 1.
 from __future__ import annotations
 
 import csv
-import io
 from dataclasses import dataclass
 from os import PathLike
 from typing import Any
@@ -15,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .geojson_reader import _check_unique, _csv_number, _err, _read_text
+from .geojson_reader import _check_unique, _csv_number, _csv_rows, _err, _read_text
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,14 +31,7 @@ class MetricSensors:
 
 def read_metric_csv(path: str | PathLike[str]) -> MetricSensors:
     """Read ``id,x,y[,range_m][,data_bits]`` (column names case-insensitive)."""
-    name, text = _read_text(path)
-    try:
-        rows = list(csv.reader(io.StringIO(text, newline="")))
-    except csv.Error as exc:
-        raise InputError(f"malformed CSV: {exc}", file=name) from None
-    rows = [r for r in rows if any(c.strip() for c in r)]
-    if not rows:
-        raise InputError("empty file: expected a header with id, x and y columns", file=name)
+    name, rows = _csv_rows(path, "id, x and y")
     header = [h.strip().lower() for h in rows[0]]
     cols: dict[str, int] = {}
     for j, h in enumerate(header):

@@ -76,6 +76,12 @@ def _pair(v: Any) -> tuple[float, float] | None:
     return None if a is None or b is None else (a, b)
 
 
+def _table(doc: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+    """``doc[key]`` when it is a mapping, else an empty one."""
+    v = doc.get(key)
+    return v if isinstance(v, Mapping) else {}
+
+
 def _pairs(v: Any) -> list[tuple[float, float]]:
     if not isinstance(v, Sequence) or isinstance(v, (str, bytes)):
         return []
@@ -222,11 +228,12 @@ def map_data(doc: Mapping[str, Any], title: str | None = None,
         raise TypeError("plan document must be a mapping")
     if geographic is None:
         geographic = _is_geographic(doc)
-    params = doc.get("parameters") if isinstance(doc.get("parameters"), Mapping) else {}
+    params = _table(doc, "parameters")
     h = _num(params.get("altitude_m")) or 0.0
     default_bits = _num(params.get("data_bits"))
 
-    def pos(xy: tuple[float, float], ll: tuple[float, float] | None) -> list[float]:
+    def pos(xy: tuple[float, float],
+            ll: tuple[float | None, float | None] | None) -> list[float | None]:
         return [ll[0], ll[1]] if geographic and ll else [xy[1], xy[0]]
 
     tracks = _tracks(doc, geographic)
@@ -323,7 +330,7 @@ def _title(doc: Mapping[str, Any]) -> str:
 def _summary(doc: Mapping[str, Any], sensors: list[Mapping[str, Any]],
              tracks: list[dict[str, Any]]) -> list[list[str]]:
     rows: list[list[str]] = []
-    params = doc.get("parameters") if isinstance(doc.get("parameters"), Mapping) else {}
+    params = _table(doc, "parameters")
 
     def add(label: str, value: Any) -> None:
         if value is not None and value != "":
@@ -362,7 +369,7 @@ def _summary(doc: Mapping[str, Any], sensors: list[Mapping[str, Any]],
         add("A1 short", f"{int(doc['a1_flagged'])} sensors")
     if _num(params.get("altitude_m")):
         add("altitude", f"{float(params['altitude_m']):g} m")
-    stats = doc.get("stats") if isinstance(doc.get("stats"), Mapping) else {}
+    stats = _table(doc, "stats")
     if _num(stats.get("seconds")) is not None:
         add("search time", f"{float(stats['seconds']):.1f} s"
             + (" (stopped)" if stats.get("interrupted") else ""))

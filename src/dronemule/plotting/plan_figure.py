@@ -43,8 +43,9 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
     With ``geographic`` the axes are metres of the local projection and the map gets a scale
     bar and a north arrow (grid north of the projection). ``holds_s`` (one per vertex of
     ``result.path``) marks the holds, ``upload_start_s`` (one per sensor) colours the sensors
-    by the time their upload starts. ``sorties`` (``(uav, path)`` per sortie, issue 12) draws
-    each sortie instead of ``result.path``, coloured per UAV, and ``bases`` marks the bases.
+    by the time their upload starts. ``sorties`` (``(uav, path)`` per sortie of a
+    multi-sortie plan) draws each sortie instead of ``result.path``, coloured per UAV, and
+    ``bases`` marks the bases.
     """
     pr = result.problem
     fig = Figure(figsize=(7.5, 7.0))
