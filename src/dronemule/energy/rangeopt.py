@@ -48,15 +48,16 @@ from __future__ import annotations
 import bisect
 import csv
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Mapping, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from .model import CostParams, RadioParams, Scenario, UavParams, r_s_max, sensor_term, uav_energy
 from ..errors import InfeasibleError, InputError
+from .model import CostParams, RadioParams, Scenario, UavParams, r_s_max, sensor_term, uav_energy
 
 if TYPE_CHECKING:
     from ..planning.core.problem import Problem
@@ -84,7 +85,8 @@ def range_planner(problem: Problem, method: str = "best", *, max_iterations: int
         The deployment; its own ranges are ignored. Ranges below the flight altitude are
         raised to it (a slant range cannot be shorter).
     method : str
-        ``best`` (default), ``exact`` or ``paper`` (see :func:`dronemule.planning.flight.solve.solve`).
+        ``best`` (default), ``exact`` or ``paper`` (see
+        :func:`dronemule.planning.flight.solve.solve`).
     max_iterations : int or None
         Route-search iterations per range for ``best`` (a new
         :class:`~dronemule.planning.core.stop.MaxIterations` each call, so the sweep is
@@ -97,8 +99,8 @@ def range_planner(problem: Problem, method: str = "best", *, max_iterations: int
     callable
         ``planner(r_m, warm) -> (length_m, Result)``, warm-started with ``warm``.
     """
-    from ..planning.flight.solve import solve
     from ..planning.core.stop import MaxIterations
+    from ..planning.flight.solve import solve
 
     def planner(r: float, warm: Any) -> tuple[float, Any]:
         pr = problem.with_ranges(np.full(problem.n, max(float(r), problem.altitude)))
@@ -244,7 +246,7 @@ def _fmt_km(x: float) -> str:
 def optimize_range(planner: Planner, n_sensors: int, *, scenario: Scenario | None = None,
                    radio: RadioParams | None = None, uav: UavParams | None = None,
                    cost_params: CostParams | None = None,
-                   r_grid: Sequence[float] | None = None, r_max_m: float | None = None,
+                   r_grid: Sequence[float] | np.ndarray | None = None, r_max_m: float | None = None,
                    n_grid: int = 41, r_min_m: float = 0.0, tol_m: float = 1.0,
                    strict: bool = True, params_extra: Mapping[str, Any] | None = None
                    ) -> RangeResult:
@@ -262,7 +264,7 @@ def optimize_range(planner: Planner, n_sensors: int, *, scenario: Scenario | Non
         Radio, UAV and cost parameters (defaults of the note).
     radio, uav, cost_params : optional
         Override the corresponding part of ``scenario``.
-    r_grid : sequence of float, optional
+    r_grid : sequence or array of float, optional
         Coarse grid of ranges (m). Default: ``n_grid`` evenly spaced ranges from ``r_min_m``
         to ``r_max_m``. ``r_min_m`` and ``r_s*`` are always added.
     r_max_m : float, optional
@@ -364,10 +366,9 @@ def optimize_range(planner: Planner, n_sensors: int, *, scenario: Scenario | Non
 
     # final envelope over every evaluation; r* = argmin of the written curve in the interval
     rows: list[CurveRow] = []
-    best_d, best_k = math.inf, -1
-    for k, (r, d) in enumerate(zip(sweep.r, sweep.d)):
-        if d < best_d:
-            best_d, best_k = d, k
+    best_d = math.inf
+    for r, d in zip(sweep.r, sweep.d):
+        best_d = min(best_d, d)
         es = float(sensor_term(r, n, rp, cp))
         e_uav = c * best_d - c0
         rows.append(CurveRow(r, best_d, e_uav, es, cp.lam * es + e_uav, d,
@@ -399,7 +400,7 @@ def optimize_range(planner: Planner, n_sensors: int, *, scenario: Scenario | Non
         else:
             why = f"r_uav* = {_fmt_km(r_uav)} > r_s* = {_fmt_km(rs)}"
         err = InfeasibleError(f"no feasible communication range: {why}")
-        err.result = res  # type: ignore[attr-defined]
+        err.result = res
         raise err
     return res
 

@@ -16,13 +16,14 @@ import hashlib
 import json
 import math
 import time
-from typing import Any, Callable, Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 
 from ..energy.model import RadioParams, Scenario, r_s_max
-from ..planning.core.problem import Problem
 from ..energy.rangeopt import optimize_range
+from ..planning.core.problem import Problem
 
 __all__ = ["TRIAL_FORMAT", "derive_seed", "deployment", "trial_params", "trial_key",
            "run_trial", "PLANNER", "make_planner", "range_grid"]
@@ -88,15 +89,15 @@ PLANNER = "solve"
 def make_planner(centers: np.ndarray, start: Any, end: Any, method: str, *, candidates: int,
                  max_iterations: int | None, seed: int
                  ) -> Callable[[float, Any], tuple[float, Any]]:
-    """``planner(r, warm) -> (length, result)`` for :func:`dronemule.energy.rangeopt.optimize_range`.
+    """``planner(r, warm) -> (length, result)`` for
+    :func:`dronemule.energy.rangeopt.optimize_range`.
 
     :func:`~dronemule.energy.rangeopt.range_planner` on the open path ``start -> end`` at
     altitude 0 (``max_iterations`` applies to ``best``; ``candidates`` to ``paper``).
     """
     from ..energy.rangeopt import range_planner
 
-    prob = Problem.from_points(centers, 0.0, np.asarray(start, float), np.asarray(end, float),
-                               closed=False)
+    prob = Problem.from_points(centers, 0.0, start, end, closed=False)
     return range_planner(prob, method, seed=seed, candidates=candidates,
                          max_iterations=None if method == "paper" else max_iterations)
 
