@@ -14,8 +14,8 @@ import numpy as np
 def warm_up() -> float:
     """Solve a few tiny problems with every method and backend; returns the seconds taken."""
     from .planning.core.problem import Problem
-    from .planning.flight.solve import solve
     from .planning.core.stop import MaxIterations
+    from .planning.flight.solve import solve
 
     t = time.perf_counter()
     rng = np.random.default_rng(0)
