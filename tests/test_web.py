@@ -182,7 +182,8 @@ def test_api_crashed_worker_is_500_and_server_keeps_serving(client, tmp_path, mo
     from dronemule.web import jobs
 
     f = _metric(tmp_path / "m.csv")
-    monkeypatch.setattr(jobs, "CHILD", "import os, signal; os.kill(os.getpid(), signal.SIGKILL)")
+    monkeypatch.setattr(jobs, "WORKER",
+                        ("-c", "import os, signal; os.kill(os.getpid(), signal.SIGKILL)"))
     jid = _post(client, "/api/plans", f, range=900, start="0,0").json()["id"]
     r = _wait(client, f"/api/plans/{jid}")
     assert r.status_code == 500

@@ -1,9 +1,12 @@
 """``dronemule serve``: a local web app to load sensors, plan, watch the search and download
 the mission files.
 
-The app (:mod:`.app`, Starlette on uvicorn) validates an upload with the same readers and
-option parser as the command line (:mod:`.forms`) and runs every plan as a child process
-``dronemule plan ... --output JOBDIR`` (:mod:`.jobs`), so its files are exactly the CLI's.
+The app (:mod:`.app`, Starlette on uvicorn) checks a posted form in the server, as the
+command line checks its options (:mod:`.forms`: the sensors read, the
+:class:`~dronemule.mission.planner.PlanOptions` built), and runs every job as a child process
+(:mod:`.jobs`, :mod:`.worker`) that calls :func:`~dronemule.mission.planner.plan_mission` (or
+the range optimisation) from the job spec (:mod:`.spec`) and writes the files as the command
+line does.
 """
 
 from __future__ import annotations

@@ -3,8 +3,9 @@
 API (every answer JSON, errors ``{"error": "..."}``):
 
 * ``POST /api/plans`` multipart: a ``sensors`` file and fields named after ``dronemule plan``'s
-  options (dashes as underscores) -> 202 ``{"id"}``; bad input 400 with the CLI's error line,
-  a body over ``--max-upload-mb`` 413.
+  options (dashes as underscores: PlanOptions' fields, the deployment's and the budget's; see
+  :mod:`.forms`) -> 202 ``{"id"}``; bad input 400 with the CLI's error line, a body over
+  ``--max-upload-mb`` 413.
 * ``GET /api/plans/{id}`` -> ``{"status": queued|running|done|failed|stopped, "progress",
   "error", "plan", "map", "files", ...}``; 404 for an unknown id; 500 when the worker crashed.
 * ``POST /api/plans/{id}/stop``; ``GET /api/plans/{id}/files/{name}`` for the fixed names only.
@@ -176,8 +177,7 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
         accepts any host (binding to a non-loopback address).
     """
     static = _static()
-    own_root = root is None
-    root_dir = Path(tempfile.mkdtemp(prefix="dronemule-serve-")) if own_root else Path(root)
+    root_dir = Path(tempfile.mkdtemp(prefix="dronemule-serve-")) if root is None else Path(root)
     root_dir.mkdir(parents=True, exist_ok=True)
     manager = JobManager(root_dir, max_running=jobs, kill_after=kill_after)
 
@@ -195,7 +195,9 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
             return origin != "null"
         return urlsplit(origin).netloc == request.headers.get("host", "")
 
-    async def read_upload(request: Request) -> tuple[str, bytes, dict[str, str]]:
+    async def read_upload(request: Request) -> tuple[str, str, bytes, dict[str, str]]:
+        """The upload's display name, the suffix of its stored copy, its bytes and the
+        other (text) fields of the form."""
         form = await request.form(max_files=1, max_fields=200, max_part_size=1024 * 1024)
         try:
             f = form.get("sensors")
@@ -214,7 +216,7 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
                 fields[k] = v
         finally:
             await form.close()
-        return display, data, fields
+        return display, forms.upload_suffix(display), data, fields
 
     def store(display: str, data: bytes, suffix: str) -> tuple[Path, Path]:
         workdir = manager.new_workdir()
@@ -223,28 +225,19 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
         return workdir, stored
 
     async def create(request: Request, kind: str) -> Response:
-        if not same_origin(request):
-            return _error(403, "cross-origin request refused")
         workdir = None
         try:
-            display, data, fields = await read_upload(request)
-            suffix = forms.upload_suffix(display)
-            argv = forms.form_to_argv(kind, fields)
+            display, suffix, data, fields = await read_upload(request)
+            values = forms.convert(kind, fields)
             workdir, stored = await run_in_threadpool(store, display, data, suffix)
-            info = await run_in_threadpool(forms.validate, kind, stored, display, argv)
-            if kind == "plan" and info["geographic"] and info["altitude"] > 0 and \
-                    not info.get("export"):
-                argv.append("--export=all")  # geographic input gets every export
-            note = ("no flight-plan exports: they need a flight altitude above 0 m"
-                    if kind == "plan" and info["geographic"] and info["altitude"] <= 0
-                    and not info.get("export") else None)
+            spec, notes = await run_in_threadpool(forms.job_spec, kind, values, stored,
+                                                  display, workdir / "out")
         except InputError as exc:
             if workdir is not None:
                 shutil.rmtree(workdir, ignore_errors=True)
             return _error(400, " ".join(str(exc).split()))
-        job = manager.submit(Job(kind, workdir, stored, display, argv, info))
-        if note:
-            job.warnings.append(note)
+        job = manager.submit(Job(kind, workdir, stored, display, spec))
+        job.warnings.extend(notes)
         return JSONResponse({"id": job.id, "status": job.status}, 202)
 
     def job_or_404(request: Request, kind: str) -> Job:
@@ -259,8 +252,6 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
         return JSONResponse(body, 500 if job.crashed else 200)
 
     async def stop(request: Request, kind: str) -> Response:
-        if not same_origin(request):
-            return _error(403, "cross-origin request refused")
         job = job_or_404(request, kind)
         manager.stop(job)
         return JSONResponse({"id": job.id, "status": job.status})
@@ -273,13 +264,10 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
         return FileResponse(p, media_type=_MEDIA.get(p.suffix, "application/octet-stream"),
                             filename=p.name, content_disposition_type="attachment")
 
-    async def preview(request: Request) -> Response:
-        if not same_origin(request):
-            return _error(403, "cross-origin request refused")
+    async def preview(request: Request, kind: str | None = None) -> Response:
         workdir = None
         try:
-            display, data, fields = await read_upload(request)
-            suffix = forms.upload_suffix(display)
+            display, suffix, data, fields = await read_upload(request)
             r = fields.get("range", "").strip()
             try:
                 range_m = float(r) if r else None
@@ -317,17 +305,22 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
         assert isinstance(exc, HTTPException)
         return _error(exc.status_code, str(exc.detail))
 
-    def bind(fn: Any, kind: str) -> Any:
+    def bind(fn: Any, kind: str | None, post: bool = False) -> Any:
+        """The endpoint of ``fn(request, kind)``; a POST one refuses other origins."""
         async def endpoint(request: Request) -> Response:
+            if post and not same_origin(request):
+                return _error(403, "cross-origin request refused")
             return await fn(request, kind)
         return endpoint
 
     routes = [Route("/", index), Route("/static/{name}", static_file),
-              Route("/api/options", options), Route("/api/preview", preview, methods=["POST"])]
+              Route("/api/options", options),
+              Route("/api/preview", bind(preview, None, post=True), methods=["POST"])]
     for kind, base in (("plan", "/api/plans"), ("range", "/api/ranges")):
-        routes += [Route(base, bind(create, kind), methods=["POST"]),
+        routes += [Route(base, bind(create, kind, post=True), methods=["POST"]),
                    Route(base + "/{job_id}", bind(status, kind)),
-                   Route(base + "/{job_id}/stop", bind(stop, kind), methods=["POST"]),
+                   Route(base + "/{job_id}/stop", bind(stop, kind, post=True),
+                         methods=["POST"]),
                    Route(base + "/{job_id}/files/{name}", bind(file, kind))]
     middleware = [Middleware(_Headers),
                   Middleware(_BodyLimit, limit=int(max_upload_mb * 2 ** 20))]

@@ -1,131 +1,333 @@
-"""Form fields of the web app to command-line arguments, validated as the CLI validates them.
+"""Form fields of the web app to a job spec (:mod:`.spec`), validated as the command line
+validates them.
 
-A field is named after a long option of ``dronemule plan`` (or ``optimize-range``) with dashes
-as underscores; its value is passed as ``--option=value`` (flags: ``true``/``false``). The
-arguments are parsed by the sub-command's own argparse definition and the sensors file is read
-by the CLI's loader, so bad input gives the same one-line error as the command line. Request
-strings never become file names: the upload is stored under a server-chosen name, and the
-error text shows the uploaded file's name in place of that path.
+A field is named after a :class:`~dronemule.mission.planner.PlanOptions` field, an argument of
+:func:`~dronemule.mission.deployment.load_deployment` (``range``, ``altitude``, ``start``,
+``end``, ``closed``, ``crs``) or the budget (``time_limit``, ``max_iterations``), the option of
+``dronemule plan`` (or ``optimize-range``) with dashes as underscores. A posted form is
+checked in the server before any job is queued: the values are converted with the option's
+type (the command line's message for a bad one), the sensors file is read, the PlanOptions
+built and the exports checked, so bad input is one error line at once. Request strings
+never become file names: the upload is stored under a server-chosen name, the error text
+shows the uploaded file's name in place of that path, and bases are a list of points only.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
+import dataclasses
+import math
 import re
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path, PurePath
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
+from ..mission.planner import PlanOptions
+from .spec import deployment_of, options_of, options_spec, public_message, scenario_of
 
 __all__ = [
     "COMMANDS",
+    "FIELDS",
     "SUFFIXES",
-    "command_parser",
-    "form_to_argv",
+    "Field",
+    "convert",
+    "job_spec",
     "options",
     "preview",
     "public_message",
     "safe_display_name",
     "upload_suffix",
-    "validate",
 ]
 
-#: web command -> (CLI sub-command, module of dronemule.cli that registers it)
-COMMANDS = {"plan": ("plan", "plan"), "range": ("optimize-range", "range")}
-#: options the server sets itself, or that would name a file or another host from a request
-_RESERVED = {"output", "quiet", "scenario", "help", "version", "dask"}
+#: web command -> the command-line sub-command it stands for (named in error messages)
+COMMANDS = {"plan": "plan", "range": "optimize-range"}
 #: input suffixes the loader knows; the stored copy gets one of these, never the request's
 SUFFIXES = (".csv", ".txt", ".geojson", ".json", ".cetsp")
 _TRUE, _FALSE = {"1", "true", "on", "yes"}, {"0", "false", "off", "no"}
-#: options that take a list of points or a file on the command line: only the list here
-_POINT_LISTS = {"bases"}
 _POINT_LIST = re.compile(r"^\s*[-+0-9.eE]+\s*,\s*[-+0-9.eE]+\s*(;\s*[-+0-9.eE]+\s*,\s*"
                          r"[-+0-9.eE]+\s*)*;?\s*$")
+_NONE = object()
 
 
-class _RaisingParser(argparse.ArgumentParser):
-    """argparse that raises the CLI's usage error as an InputError instead of exiting."""
+@dataclass(frozen=True)
+class Field:
+    """One form field: its name, kind (``float``, ``int``, ``text``, ``flag``, ``choice``,
+    ``point``, ``points``), default, choices and help; ``aliases`` are the command line's
+    other spellings of the option, named in its error messages."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
-        raise InputError(f"{self.prog}: {message} (see --help)")
+    name: str
+    kind: str
+    help: str
+    default: Any = None
+    choices: tuple[str, ...] | None = None
+    metavar: str | None = None
+    aliases: tuple[str, ...] = ()
 
-    def exit(self, status: int = 0, message: str | None = None) -> None:  # type: ignore[override]
-        raise InputError(" ".join((message or f"{self.prog}: exit {status}").split()))
+    @property
+    def option(self) -> str:
+        """The command-line option (``--max-iterations``)."""
+        return "--" + self.name.replace("_", "-")
 
-
-def command_parser(command: str) -> argparse.ArgumentParser:
-    """The argparse parser of the CLI sub-command behind a web command (``plan``/``range``)."""
-    cli_name, module = COMMANDS[command]
-    root = _RaisingParser(prog="dronemule")
-    sub = root.add_subparsers(dest="command", parser_class=_RaisingParser)
-    importlib.import_module(f"dronemule.cli.{module}").register(sub)
-    return sub.choices[cli_name]
-
-
-def _fields(parser: argparse.ArgumentParser) -> dict[str, argparse.Action]:
-    out: dict[str, argparse.Action] = {}
-    for act in parser._actions:
-        for opt in act.option_strings:
-            if opt.startswith("--"):
-                name = opt[2:].replace("-", "_")
-                if name not in _RESERVED and act.dest not in _RESERVED:
-                    out[name] = act
-    return out
+    def to_api(self) -> dict[str, Any]:
+        """The field as ``GET /api/options`` lists it."""
+        default = self.default if isinstance(self.default, (int, float, str, bool)) else None
+        return {"name": self.name, "flag": self.kind == "flag", "help": self.help,
+                "choices": list(self.choices) if self.choices else None, "default": default,
+                "metavar": self.metavar}
 
 
-def _is_flag(act: argparse.Action) -> bool:
-    return act.nargs == 0
+_PLAN_DEFAULTS = {f.name: f.default for f in dataclasses.fields(PlanOptions)}
+
+
+def _o(name: str, kind: str, help: str, **kw: Any) -> Field:
+    """A field of PlanOptions, with its default."""
+    return Field(name, kind, help, default=_PLAN_DEFAULTS[name], **kw)
+
+
+def _deployment_fields(need_range: bool) -> tuple[Field, ...]:
+    out = [Field("range", "float", "communication range in metres (a range_m column "
+                 "overrides it)", metavar="M")] if need_range else []
+    return (*out,
+            Field("altitude", "float", "UAV altitude above the sensors / take-off point "
+                  "(default 0)", default=0.0, metavar="M"),
+            Field("start", "point", "take-off point: X,Y metres, or LAT,LON for geographic "
+                  "input", metavar="X,Y"),
+            Field("end", "point", "landing point (omitted: back to the start, a closed tour)",
+                  metavar="X,Y"),
+            Field("closed", "flag", "closed tour that ends at the start", default=False),
+            Field("crs", "text", "projected CRS for geographic input (default: UTM zone of "
+                  "the centre)", metavar="EPSG:XXXX"))
+
+
+_METHODS = ("paper", "exact", "best")
+
+#: the fields of each web command, in the order the page shows them
+FIELDS: dict[str, tuple[Field, ...]] = {
+    "plan": (
+        *_deployment_fields(True),
+        _o("method", "choice", "paper: the paper's two steps with K candidates; exact: same "
+           "order, exact points; best: route search (default)", choices=_METHODS),
+        _o("candidates", "int", "candidate points per boundary for method paper (default 16)",
+           metavar="K", aliases=("-K",)),
+        _o("seed", "int", "random seed of the route search"),
+        Field("time_limit", "float", "seconds for the whole job, shared among the searches "
+              "(default 10, or none when max_iterations is given)", metavar="S"),
+        Field("max_iterations", "int", "iteration budget of each search (deterministic; "
+              "without a time limit it replaces it)", metavar="N"),
+        _o("tsp_backend", "choice", "order of visit: OR-Tools routing, the greedy + "
+           "2-opt/Or-opt backend, or auto (OR-Tools up to 300 sensors)",
+           choices=("auto", "ortools", "greedy")),
+        Field("export", "text", "flight-plan files beside plan.json for geographic input: "
+              "plan,waypoints,kml,geojson,csv or all (default all)", metavar="LIST"),
+        _o("speed_mps", "float", "cruise speed (default the scenario's, 16.67 m/s)",
+           metavar="M/S", aliases=("--speed",)),
+        _o("data_bits", "float", "bits each sensor uploads where the file gives none "
+           "(default 4e5)", metavar="B"),
+        _o("channels", "int", "receiver channels: uploads at the same time (default 1)",
+           metavar="K"),
+        _o("ideal_upload", "flag", "the paper's assumption A1: uploads take no time"),
+        _o("ensure_a1", "flag", "plan on regions shrunk by V T_n / 2, then the holds"),
+        _o("home_amsl_m", "float", "take-off point altitude above mean sea level, for exports",
+           metavar="M", aliases=("--home-amsl",)),
+        _o("firmware", "choice", "autopilot named in the .plan export (default ardupilot)",
+           choices=("ardupilot", "px4", "generic")),
+        _o("battery_j", "float", "battery energy of one sortie before the reserve (default "
+           "213,444 J)", metavar="J"),
+        _o("reserve", "float", "share of the battery kept in reserve, in [0, 1) (default 0.2)",
+           metavar="F"),
+        _o("bases", "points", "where sorties take off, land and swap batteries: 'X,Y;X,Y' "
+           "(LAT,LON;... for geographic input; default the start, and the end of an open "
+           "path)", metavar="LIST"),
+        _o("uavs", "int", "UAVs flying the sorties (default 1)", metavar="M"),
+        _o("swap_s", "float", "battery swap time between two sorties of a UAV (default 300 s)",
+           metavar="S"),
+        _o("objective", "choice", "when the plan needs sorties: least sorties then energy, or "
+           "least makespan", choices=("energy", "time")),
+    ),
+    "range": (
+        *_deployment_fields(False),
+        Field("snr_db", "float", "target SNR in dB (default 6)", metavar="S"),
+        Field("weight", "float", "weight of the sensors' energy (default 1e6)",
+              metavar="LAMBDA", aliases=("--lambda",)),
+        Field("sensor_term", "choice", "cost counts one sensor's energy (per_sensor) or the "
+              "sum over the sensors", choices=("per_sensor", "sum")),
+        Field("data_bits", "float", "bits per sensor upload (default 4e5)", metavar="B"),
+        Field("eta", "float", "path-loss exponent (default 2.5)"),
+        Field("bandwidth", "float", "signal bandwidth W in Hz (default 125e3)", metavar="HZ"),
+        Field("p_max_dbm", "float", "sensor max power (18.5 dBm)"),
+        Field("e_max", "float", "UAV battery energy E_max (default 213444 J)", metavar="J"),
+        Field("d_max", "float", "UAV range D_max for c = E_max / D_max (default 30000 m)",
+              metavar="M"),
+        Field("uav_model", "choice", "UAV energy: linear c D - c0 (default) or rotary-wing",
+              choices=("linear", "rotary")),
+        Field("speed_kmh", "float", "UAV speed (default 60 km/h)"),
+        Field("method", "choice", "planner at each range", default="best", choices=_METHODS),
+        Field("candidates", "int", "candidate points per boundary for method paper",
+              default=16, metavar="K", aliases=("-K",)),
+        Field("iterations", "int", "route-search iterations per range for method best "
+              "(default 300; deterministic)", default=300, metavar="N"),
+        Field("grid", "int", "coarse grid size (41)", default=41, metavar="N"),
+        Field("seed", "int", "random seed", default=0),
+    ),
+}
+#: range-job fields -> (scenario table, key)
+_SCENARIO_KEYS = {"snr_db": ("radio", "snr_target_db"), "data_bits": ("radio", "bits"),
+                  "eta": ("radio", "eta"), "bandwidth": ("radio", "bandwidth_hz"),
+                  "p_max_dbm": ("radio", "p_max_dbm"), "e_max": ("uav", "e_max_j"),
+                  "d_max": ("uav", "d_max_m"), "uav_model": ("uav", "model"),
+                  "speed_kmh": ("uav", "speed_kmh"), "weight": ("cost", "lam"),
+                  "sensor_term": ("cost", "sensor_term")}
 
 
 def options(command: str) -> list[dict[str, Any]]:
     """The fields a web form may send for ``command``, for the page to render."""
-    parser = command_parser(command)
-    seen: set[int] = set()
-    out = []
-    for name, act in _fields(parser).items():
-        if id(act) in seen:  # an alias such as --lambda for --weight
-            continue
-        seen.add(id(act))
-        default = act.default if isinstance(act.default, (int, float, str, bool)) else None
-        out.append({"name": name, "flag": _is_flag(act), "help": act.help or "",
-                    "choices": list(act.choices) if act.choices else None,
-                    "default": default, "metavar": act.metavar if isinstance(act.metavar, str)
-                    else None})
-    return out
+    return [f.to_api() for f in FIELDS[command]]
 
 
-def form_to_argv(command: str, fields: Mapping[str, str]) -> list[str]:
-    """Command-line arguments (after the sensors file) for the form ``fields``.
+def _usage(command: str, f: Field, message: str) -> InputError:
+    """The command line's usage error for option ``f``."""
+    shown = "/".join((f.option, *f.aliases))
+    return InputError(f"dronemule {COMMANDS[command]}: argument {shown}: {message} (see --help)")
 
-    Empty values are left out, so the CLI's default applies.
+
+def _value(command: str, f: Field, value: str) -> Any:
+    if f.kind == "flag":
+        if value.lower() in _TRUE:
+            return True
+        if value.lower() in _FALSE:
+            return False
+        raise InputError(f"{f.option} is a switch: expected true or false, got {value[:40]!r}",
+                         field=f.name)
+    if f.kind in ("float", "int"):
+        try:
+            return float(value) if f.kind == "float" else int(value)
+        except ValueError:
+            raise _usage(command, f, f"invalid {f.kind} value: {value!r}") from None
+    if f.kind == "choice":
+        if value not in (f.choices or ()):
+            listed = ", ".join(map(repr, f.choices or ()))
+            raise _usage(command, f, f"invalid choice: {value!r} (choose from {listed})")
+    if f.kind == "points" and not _POINT_LIST.match(value):
+        raise InputError(f"{f.option}: expected points 'A,B;A,B' (a file cannot be named "
+                         f"here), got {value[:40]!r}", field=f.name)
+    return value
+
+
+def convert(command: str, fields: Mapping[str, str]) -> dict[str, Any]:
+    """Every field of ``command`` with its typed value: the posted one, else its default.
+
+    Empty values are left out, so the default applies; an unknown field, a bad number or
+    choice, or a switch that is not true/false is an InputError.
     """
-    known = _fields(command_parser(command))
-    argv: list[str] = []
+    known = {f.name: f for f in FIELDS[command]}
+    values = {f.name: f.default for f in FIELDS[command]}
     for name, raw in fields.items():
-        act = known.get(name)
-        if act is None:
-            raise InputError(f"unknown field '{name}' for {COMMANDS[command][0]}",
+        f = known.get(name)
+        if f is None:
+            raise InputError(f"unknown field '{name}' for {COMMANDS[command]}",
                              field=str(name)[:60])
         value = str(raw).strip()
-        if value == "":
-            continue
-        opt = "--" + name.replace("_", "-")
-        if _is_flag(act):
-            if value.lower() in _TRUE:
-                argv.append(opt)
-            elif value.lower() not in _FALSE:
-                raise InputError(f"{opt} is a switch: expected true or false, got {value[:40]!r}",
-                                 field=name)
-            continue
-        if name in _POINT_LISTS and not _POINT_LIST.match(value):
-            raise InputError(f"{opt}: expected points 'A,B;A,B' (a file cannot be named here), "
-                             f"got {value[:40]!r}", field=name)
-        argv.append(f"{opt}={value}")
-    return argv
+        if value != "":
+            values[name] = _value(command, f, value)
+    return values
+
+
+def _point(text: str | None, name: str) -> list[float] | None:
+    """``"A,B"`` to two finite numbers, with the command line's messages."""
+    if text is None:
+        return None
+    parts = [t.strip() for t in str(text).split(",")]
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        a, b = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise InputError(f"--{name}: expected two numbers 'A,B', got {text!r}",
+                         field=name) from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise InputError(f"--{name}: coordinates must be finite, got {text!r}", field=name)
+    return [a, b]
+
+
+def _positive(name: str, value: float | None) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise InputError(f"--{name} must be a finite number > 0, got {value}", field=name)
+
+
+def job_spec(command: str, values: Mapping[str, Any], stored: Path, display: str,
+             out: Path) -> tuple[dict[str, Any], list[str]]:
+    """The job spec of converted form ``values`` (see :func:`convert`), checked as the
+    command line checks its options: the sensors are read and the options built here.
+
+    Returns the spec and the notes to show with the job. InputError (with the upload's name
+    in place of the stored path) for bad input.
+    """
+    try:
+        return _plan_spec(values, stored, display, out) if command == "plan" else \
+            (_range_spec(values, stored, display, out), [])
+    except InputError as exc:
+        raise InputError(public_message(str(exc), stored, display)) from None
+
+
+def _base_spec(command: str, values: Mapping[str, Any], stored: Path, display: str,
+               out: Path, range_m: float | None) -> dict[str, Any]:
+    return {"kind": command, "sensors": str(stored), "display": display, "output": str(out),
+            "deployment": {"range_m": range_m, "altitude": values["altitude"],
+                           "start": _point(values["start"], "start"),
+                           "end": _point(values["end"], "end"),
+                           "closed": bool(values["closed"]), "crs": values["crs"]}}
+
+
+def _plan_spec(values: Mapping[str, Any], stored: Path, display: str,
+               out: Path) -> tuple[dict[str, Any], list[str]]:
+    from ..io.bases import parse_point_list
+    from ..mission.export import parse_export_list
+    from ..mission.mission import check_exportable
+    from ..mission.planner import fleet_of
+
+    formats = parse_export_list(values["export"]) if values["export"] else []
+    spec = _base_spec("plan", values, stored, display, out, values["range"])
+    dep = deployment_of(spec)
+    opts = {name: values[name] for name in _PLAN_DEFAULTS if name in values}
+    if opts.get("bases") is not None:
+        opts["bases"] = parse_point_list(opts["bases"], geographic=dep.geographic)
+    options = PlanOptions(**opts)
+    _positive("time-limit", values["time_limit"])
+    if values["max_iterations"] is not None and values["max_iterations"] < 0:
+        raise InputError("--max-iterations must be >= 0", field="max-iterations")
+    check_exportable(dep, formats)
+    fleet_of(dep, options)   # the bases in the plane (InputError for a bad one)
+    notes = []
+    if not formats and dep.geographic:   # geographic input gets every export
+        if dep.problem.altitude > 0:
+            formats = parse_export_list("all")
+        else:
+            notes.append("no flight-plan exports: they need a flight altitude above 0 m")
+    spec.update(options=options_spec(options), export=formats,
+                budget={"seconds": values["time_limit"],
+                        "iterations": values["max_iterations"]})
+    options_of(spec)   # what the worker will build
+    return spec, notes
+
+
+def _range_spec(values: Mapping[str, Any], stored: Path, display: str,
+                out: Path) -> dict[str, Any]:
+    _positive("iterations", values["iterations"])
+    _positive("grid", values["grid"])
+    overrides: dict[str, dict[str, Any]] = {"radio": {}, "uav": {}, "cost": {}}
+    for name, (table, key) in _SCENARIO_KEYS.items():
+        if values[name] is not None:
+            overrides[table][key] = values[name]
+    scenario_of(overrides)
+    # ranges are swept, so the file's own ranges are placeholders (altitude is the minimum)
+    spec = _base_spec("range", values, stored, display, out, max(values["altitude"], 0.0))
+    deployment_of(spec)
+    spec.update(scenario=overrides, method=values["method"], candidates=values["candidates"],
+                iterations=values["iterations"], grid=values["grid"], seed=values["seed"])
+    return spec
 
 
 _CTRL = re.compile(r"[\x00-\x1f\x7f]")
@@ -139,75 +341,23 @@ def safe_display_name(filename: str | None) -> str:
 
 
 def upload_suffix(display: str) -> str:
-    """One of :data:`SUFFIXES` for the stored copy, or the CLI's unknown-file-type error."""
+    """One of :data:`SUFFIXES` for the stored copy, or the loader's unknown-file-type error."""
     suf = PurePath(display).suffix.lower()
     if suf in SUFFIXES:
         return SUFFIXES[SUFFIXES.index(suf)]
-    _file_kind(PurePath(display))  # raises the CLI's error for an unknown file type
-    raise InputError("unknown file type", file=display)  # pragma: no cover - never reached
+    raise InputError(f"unknown file type '{suf or '(none)'}': expected .csv, .geojson, .json "
+                     "or .cetsp", file=display)
 
 
-def _deployment_module() -> Any:
-    for name in ("dronemule.mission.deployment", "dronemule.io.deployment"):
-        try:
-            return importlib.import_module(name)
-        except ModuleNotFoundError:
-            continue
-    raise ModuleNotFoundError("dronemule deployment loader")
+def _file_kind(path: Path) -> str:
+    from ..io.sensors_csv import csv_kind
 
-
-def _file_kind(path: Any) -> str:
-    return _deployment_module()._file_kind(Path(path))
-
-
-def public_message(text: str, stored: Path, display: str) -> str:
-    """One line of error text with the stored upload's path replaced by the upload's name."""
-    for p in {str(stored), str(stored.resolve())}:
-        text = text.replace(p, display)
-    return " ".join(text.split())
-
-
-def validate(command: str, stored: Path, display: str, argv: list[str]) -> dict[str, Any]:
-    """Parse ``argv`` and read the sensors as the CLI would; InputError for bad input.
-
-    Returns ``{"geographic": bool, "n": int, "altitude": float}``.
-    """
-    from ..cli.common import load_from_args, positive
-
-    parser = command_parser(command)
-    try:
-        args = parser.parse_args([str(stored), *argv, f"--output={stored.parent / 'out'}"])
-        if command == "plan":
-            positive("time-limit", args.time_limit)
-            positive("candidates", args.candidates)
-            if args.max_iterations is not None and args.max_iterations < 0:
-                raise InputError("--max-iterations must be >= 0", field="max-iterations")
-            if args.export:
-                from ..mission.export import parse_export_list
-
-                parse_export_list(args.export)
-            a1 = getattr(importlib.import_module("dronemule.cli.plan"), "_a1_params", None)
-            if a1 is not None:
-                a1(args)
-            dep = load_from_args(args)
-            if args.export and not dep.geographic:
-                raise InputError("--export needs geographic input (GeoJSON, or CSV with "
-                                 "lat,lon)", field="export")
-            if args.export and args.altitude <= 0:
-                raise InputError("--export needs a flight --altitude above 0 m",
-                                 field="altitude")
-        else:
-            positive("iterations", args.iterations)
-            positive("grid", args.grid)
-            rng = importlib.import_module("dronemule.cli.range")
-            if hasattr(rng, "_scenario"):
-                rng._scenario(args)
-            dep = load_from_args(args, range_m=max(args.altitude, 0.0))
-    except InputError as exc:
-        raise InputError(public_message(str(exc), stored, display)) from None
-    return {"geographic": bool(dep.geographic), "n": int(dep.problem.n),
-            "altitude": float(args.altitude), "export": args.export if command == "plan"
-            else None}
+    suf = path.suffix.lower()
+    if suf == ".cetsp":
+        return "cetsp"
+    if suf in (".geojson", ".json"):
+        return "geojson"
+    return csv_kind(path)
 
 
 def preview(stored: Path, display: str, range_m: float | None) -> dict[str, Any]:

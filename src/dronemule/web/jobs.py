@@ -1,12 +1,12 @@
-"""Planning jobs of the web app: each one a child process of the command line, a bounded
+"""Planning jobs of the web app: each one a child process of :mod:`.worker`, a bounded
 number at once.
 
-A job runs ``dronemule plan SENSORS ... --output JOBDIR/out`` (or ``optimize-range``) as a
-child process in its own session, so its files are exactly the CLI's, the server's event loop
-never plans, and a crash of the planner cannot take the server down. The child's stderr gives
-the progress line (``best: T s  best L  iteration I``) and the one ``error:`` line; Stop sends
-SIGINT, on which ``dronemule plan`` writes the best plan found so far (a child that does not
-end within ``kill_after`` seconds is killed).
+A job runs ``python -m dronemule.web.worker`` in its own session with the job spec
+(:mod:`.spec`) on stdin, so the server's event loop never plans and a crash of the planner
+cannot take the server down. The worker's stdout gives its events as JSON lines (the
+progress line ``best: T s  best L  iteration I``, warnings, the summary message and the one
+error line); Stop sends SIGINT, on which the planner writes the best plan found so far (a
+child that does not end within ``kill_after`` seconds is killed).
 """
 
 from __future__ import annotations
@@ -23,60 +23,46 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .forms import COMMANDS, public_message
+from .spec import public_message
 
-__all__ = ["CHILD", "PLAN_FILES", "RANGE_FILES", "Job", "JobManager"]
+__all__ = ["PLAN_FILES", "RANGE_FILES", "WORKER", "Job", "JobManager"]
 
 #: files a plan job may offer, the only names GET .../files/{name} serves
 PLAN_FILES = ("plan.json", "plan.plan", "plan.waypoints", "plan.kml", "plan.geojson",
               "plan.csv", "plan.png", "plan.html")
-#: per-sortie exports of a split plan (issue 12), the only other names a plan job serves
+#: per-sortie exports of a split plan, the only other names a plan job serves
 SORTIE_FILE = re.compile(r"^plan_u([0-9]{1,4})_s([0-9]{1,5})\.(plan|waypoints)$")
 RANGE_FILES = ("range.json", "range_curve.csv", "range.png", "plan.json", "plan.png",
                "plan.html")
 
-#: the child: the dronemule console entry point, with the non-terminal progress line once a
-#: second instead of every 5 s (the page shows it live); nothing else differs from the CLI
-CHILD = """\
-import sys
-try:
-    import dronemule.progress as _p
-    _init = _p.ProgressPrinter.__init__
-    def _every_second(self, *a, **k):
-        _init(self, *a, **k)
-        self.every = min(self.every, 1.0)
-    _p.ProgressPrinter.__init__ = _every_second
-except Exception:
-    pass
-from dronemule.cli import main
-sys.exit(main())
-"""
+#: interpreter arguments of the child (``-P``: the job folder is not on its import path)
+WORKER = ("-P", "-m", "dronemule.web.worker")
 
-_PROGRESS = re.compile(r"^\w+: +[\d.]+ s +best ")
 _KEEP_LINES = 30
 
 
 class Job:
-    """One planning job: its folder, arguments, state and the child's last words."""
+    """One planning job: its folder, job spec, state and the child's last words."""
 
     def __init__(self, kind: str, workdir: Path, stored: Path, display: str,
-                 argv: list[str], info: dict[str, Any] | None = None) -> None:
+                 spec: dict[str, Any]) -> None:
         self.id = secrets.token_hex(8)
         self.kind = kind
         self.workdir = workdir
         self.stored = stored
         self.display = display
-        self.argv = list(argv)
-        self.info = dict(info or {})
+        self.spec = dict(spec)
         self.status = "queued"
         self.progress = ""
         self.error: str | None = None
+        self.error_line: str | None = None
         self.crashed = False
         self.warnings: list[str] = []
         self.message = ""
         self.lines: list[str] = []
         self.proc: asyncio.subprocess.Process | None = None
         self.stop_requested = False
+        self.killed = False
         self.created = time.time()
         self.started: float | None = None
         self.finished: float | None = None
@@ -93,9 +79,9 @@ class Job:
         """The fixed list of files this kind of job may offer."""
         return PLAN_FILES if self.kind == "plan" else RANGE_FILES
 
-    def cli_argv(self) -> list[str]:
-        """Arguments of the child after ``python -c CHILD``."""
-        return [COMMANDS[self.kind][0], str(self.stored), *self.argv, f"--output={self.out}"]
+    def spec_bytes(self) -> bytes:
+        """The job spec the child reads on stdin."""
+        return json.dumps(self.spec).encode("utf-8")
 
     def file(self, name: str) -> Path | None:
         """The file ``name`` if it is one of :attr:`file_names` and was written, else None."""
@@ -124,26 +110,41 @@ class Job:
         return text.replace(str(self.out) + os.sep, "").replace(str(self.workdir), ".")
 
     def feed(self, line: str) -> None:
-        """One line of the child's stderr."""
+        """One line of the child's stdout: an event (see :mod:`.worker`), else kept as text."""
         line = line.strip()
-        if not line:
+        try:
+            event = json.loads(line) if line.startswith("{") else None
+        except ValueError:
+            event = None
+        if not isinstance(event, dict) or len(event) != 1 or \
+                not isinstance(next(iter(event.values())), str):
+            self.feed_text(line)
             return
-        if _PROGRESS.match(line):
-            self.progress = line
-            return
-        if line.startswith("warning:"):
-            self.warnings.append(self._text(line[len("warning:"):].strip()))
+        kind, text = next(iter(event.items()))
+        if kind == "progress":
+            self.progress = text
+        elif kind == "warning":
+            self.warnings.append(self._text(text))
             del self.warnings[:-20]
-            return
-        self.lines.append(line)
-        del self.lines[:-_KEEP_LINES]
+        elif kind == "message":
+            self.message = self._text(text)
+        elif kind == "error":
+            self.error_line = self._text(text)
+        else:
+            self.feed_text(line)
+
+    def feed_text(self, line: str) -> None:
+        """One line of the child's stderr (or other output), kept for a crash report."""
+        line = line.strip()
+        if line:
+            self.lines.append(line)
+            del self.lines[:-_KEEP_LINES]
 
     def finish(self, rc: int, killed_on_stop: bool = False) -> None:
         """Set the final state from the child's exit code."""
         self.returncode = rc
         self.finished = time.time()
-        errors = [ln for ln in self.lines if ln.startswith("error:")]
-        last_error = self._text(errors[-1][len("error:"):].strip()) if errors else None
+        last_error = self.error_line
         if rc == 0:
             if (self.out / "plan.json").is_file() or (self.out / "range.json").is_file():
                 self.status = "stopped" if self.stop_requested else "done"
@@ -294,24 +295,26 @@ class JobManager:
     async def _run(self, job: Job) -> None:
         job.status, job.started = "running", time.time()
         proc = await asyncio.create_subprocess_exec(
-            sys.executable, "-c", CHILD, *job.cli_argv(), cwd=str(job.workdir),
-            stdin=asyncio.subprocess.DEVNULL, stdout=asyncio.subprocess.PIPE,
-            stderr=asyncio.subprocess.PIPE, start_new_session=True, env=dict(os.environ))
+            sys.executable, *WORKER, cwd=str(job.workdir), stdin=asyncio.subprocess.PIPE,
+            stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE,
+            start_new_session=True, env=dict(os.environ))
         job.proc = proc
         if job.stop_requested:
             proc.send_signal(signal.SIGINT)
         killer = asyncio.create_task(self._kill_if_stuck(job))
         try:
-            out, _ = await asyncio.gather(proc.stdout.read(), _read_lines(proc.stderr, job.feed))
-            job.message = job._text(out.decode("utf-8", "replace").strip().splitlines()[-1]) \
-                if out.strip() else ""
+            assert proc.stdin is not None and proc.stdout is not None and \
+                proc.stderr is not None
+            await asyncio.gather(_write_spec(proc.stdin, job.spec_bytes()),
+                                 _read_lines(proc.stdout, job.feed),
+                                 _read_lines(proc.stderr, job.feed_text))
             rc = await proc.wait()
         except asyncio.CancelledError:
             _kill(proc)
             raise
         finally:
             killer.cancel()
-        job.finish(rc, killed_on_stop=getattr(job, "_killed", False))
+        job.finish(rc, killed_on_stop=job.killed)
 
     async def _kill_if_stuck(self, job: Job) -> None:
         while job.proc is not None and job.proc.returncode is None:
@@ -319,9 +322,20 @@ class JobManager:
             if job.stop_requested:
                 await asyncio.sleep(self.kill_after)
                 if job.proc.returncode is None:
-                    job._killed = True  # type: ignore[attr-defined]
+                    job.killed = True
                     _kill(job.proc)
                 return
+
+
+async def _write_spec(stdin: asyncio.StreamWriter, data: bytes) -> None:
+    """Hand the child its spec and close its stdin (a child that died early is no error
+    here: its exit code tells)."""
+    try:
+        stdin.write(data)
+        await stdin.drain()
+        stdin.close()
+    except (BrokenPipeError, ConnectionResetError):
+        pass
 
 
 async def _read_lines(stream: asyncio.StreamReader, feed: Any) -> None:
