@@ -235,6 +235,102 @@ def test_api_preview_and_range_job(client, tmp_path):
                        [rng["r_star_m"]] * 3).all()
 
 
+def test_api_sorties_are_the_command_lines(client, tmp_path, capsys):
+    """A metric deployment that needs sorties (the default scenario, a small battery), bases,
+    two UAVs, a seed and an iteration budget: the web's plan.json has the sorties of
+    ``dronemule plan`` with the same options, and names the upload, not the server's copy."""
+    from test_sorties_cli import deployment
+
+    f, _ = deployment(tmp_path, n=14, seed=3)
+    opts = dict(range=300, start="4000,4000", bases="4000,4000;2000,6000", uavs=2, seed=1,
+                max_iterations=40, battery_j=140_000)
+    r = _post(client, "/api/plans", f, name="field.csv", **opts)
+    assert r.status_code == 202, r.text
+    url = f"/api/plans/{r.json()['id']}"
+    body = _wait(client, url).json()
+    assert body["status"] == "done", body
+    got = client.get(f"{url}/files/plan.json")
+    assert got.status_code == 200
+    doc = json.loads(got.content)
+    out = tmp_path / "cli"
+    argv = ["plan", str(f), "--output", str(out), "-q"]
+    for k, v in opts.items():
+        argv += ["--" + k.replace("_", "-"), str(v)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    cli = json.loads((out / "plan.json").read_text())
+    assert len(cli["sorties"]) >= 2 and doc["sorties"] == cli["sorties"]
+    assert doc["makespan_s"] == cli["makespan_s"]
+    assert doc["parameters"]["input"] == "field.csv"
+    assert {k: v for k, v in doc["parameters"].items() if k != "input"} == \
+        {k: v for k, v in cli["parameters"].items() if k != "input"}
+    root = str(client.app.state.root)
+    assert root not in got.text and root not in json.dumps(body)
+    assert body["message"].startswith("best: ") and "; wrote plan.json" in body["message"]
+
+
+def test_api_no_solution_and_bad_bases_are_one_error_line(client, tmp_path):
+    """A sensor that no sortie reaches fails the job with the planner's message (not a
+    crash, no server path); bases that are not LAT,LON pairs of geographic input, or not a
+    list of points, are a 400 before any job."""
+    f = _csv(tmp_path / "far.csv", [("near", 100, 100), ("far", 90000, 0)])
+    r = _post(client, "/api/plans", f, range=50, start="0,0", battery_j=50_000)
+    assert r.status_code == 202, r.text
+    resp = _wait(client, f"/api/plans/{r.json()['id']}")
+    body = resp.json()
+    assert resp.status_code == 200 and body["status"] == "failed", body
+    assert "far" in body["error"] and str(client.app.state.root) not in body["error"]
+    for bases in ("1,2;3", "/etc/passwd", "sensors.csv"):
+        r = _post(client, "/api/plans", f, range=50, start="0,0", bases=bases)
+        assert r.status_code == 400 and "bases" in r.json()["error"], bases
+
+
+def test_web_fields_are_the_plan_options_and_web_imports_no_cli():
+    """Every PlanOptions field but the Dask address (another host) is a form field of its
+    own name; the web modules import nothing of dronemule.cli."""
+    import dataclasses
+
+    from dronemule.mission.planner import PlanOptions
+    from dronemule.web import forms
+
+    names = [o["name"] for o in forms.options("plan")]
+    assert len(names) == len(set(names))
+    assert {f.name for f in dataclasses.fields(PlanOptions)} - {"dask"} <= set(names)
+    assert {"range", "altitude", "start", "end", "closed", "crs", "time_limit",
+            "max_iterations", "export"} <= set(names)
+    assert not {"output", "scenario", "dask", "quiet"} & set(names)
+    code = ("import sys, dronemule.web.app, dronemule.web.worker; "
+            "print([m for m in sys.modules if m.startswith('dronemule.cli')])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_worker_writes_the_plan_of_a_spec(tmp_path):
+    """The worker alone: a spec on stdin, JSON events on stdout, the files in the output
+    folder; bad input is exit 2 with one error event naming the upload."""
+    import io
+
+    from dronemule.web import forms, worker
+
+    f = _metric(tmp_path / "up.csv")
+    out = tmp_path / "out"
+    values = forms.convert("plan", {"range": "900", "start": "0,0", "method": "exact"})
+    spec, notes = forms.job_spec("plan", values, f, "mine.csv", out)
+    assert notes == []
+    events = io.StringIO()
+    assert worker.main(io.StringIO(json.dumps(spec)), events) == 0
+    lines = [json.loads(ln) for ln in events.getvalue().splitlines()]
+    assert [next(iter(e)) for e in lines] == ["message"]
+    doc = json.loads((out / "plan.json").read_text())
+    assert doc["parameters"]["input"] == "mine.csv" and str(f) not in json.dumps(doc)
+    f.write_text("id,x,y\na,1,zz\n")
+    events = io.StringIO()
+    assert worker.main(io.StringIO(json.dumps(spec)), events) == 2
+    (err,) = [json.loads(ln) for ln in events.getvalue().splitlines()]
+    assert err["error"].startswith("mine.csv") and str(f) not in err["error"]
+
+
 # --------------------------------------------------------------------------- browser
 
 
