@@ -20,8 +20,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from browser import chromium, console_errors, overlay_paths, require_browser, wait_for
 from checks import reaches_all
-
 from dronemule.cli import main
+from dronemule.errors import InputError
 
 pytestmark = pytest.mark.timeout(300)
 XSS = "<img src=x onerror=alert(1)>"
@@ -299,6 +299,10 @@ def test_web_fields_are_the_plan_options_and_web_imports_no_cli():
     assert {"range", "altitude", "start", "end", "closed", "crs", "time_limit",
             "max_iterations", "export"} <= set(names)
     assert not {"output", "scenario", "dask", "quiet"} & set(names)
+    # the command line's other spelling of an option is the same field
+    assert forms.convert("plan", {"speed": "5"})["speed_mps"] == 5.0
+    with pytest.raises(InputError, match="given twice"):
+        forms.convert("plan", {"speed": "5", "speed_mps": "6"})
     code = ("import sys, dronemule.web.app, dronemule.web.worker; "
             "print([m for m in sys.modules if m.startswith('dronemule.cli')])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -392,6 +396,7 @@ def _status(d):
 
 def test_serve_geojson_plan_and_download_plan_file(server, browser, tmp_path):
     from selenium.webdriver.common.action_chains import ActionChains
+
     from test_export import _mavsdk_import
     from test_geo_cli import dist_to_path_geodesic, geojson_deployment
 

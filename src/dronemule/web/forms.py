@@ -219,19 +219,27 @@ def _value(command: str, f: Field, value: str) -> Any:
 def convert(command: str, fields: Mapping[str, str]) -> dict[str, Any]:
     """Every field of ``command`` with its typed value: the posted one, else its default.
 
-    Empty values are left out, so the default applies; an unknown field, a bad number or
-    choice, or a switch that is not true/false is an InputError.
+    Empty values are left out, so the default applies; an unknown field, one given twice
+    (also under another spelling), a bad number or choice, or a switch that is not
+    true/false is an InputError.
     """
     known = {f.name: f for f in FIELDS[command]}
+    # the command line's other long spellings (speed for speed_mps), as before
+    known.update({a[2:].replace("-", "_"): f for f in FIELDS[command] for a in f.aliases
+                  if a.startswith("--")})
     values = {f.name: f.default for f in FIELDS[command]}
+    seen: set[str] = set()
     for name, raw in fields.items():
         f = known.get(name)
         if f is None:
             raise InputError(f"unknown field '{name}' for {COMMANDS[command]}",
                              field=str(name)[:60])
+        if f.name in seen:
+            raise InputError("given twice", field=f.name)
+        seen.add(f.name)
         value = str(raw).strip()
         if value != "":
-            values[name] = _value(command, f, value)
+            values[f.name] = _value(command, f, value)
     return values
 
 
@@ -349,15 +357,14 @@ def upload_suffix(display: str) -> str:
                      "or .cetsp", file=display)
 
 
+_KINDS = {".cetsp": "cetsp", ".geojson": "geojson", ".json": "geojson"}
+
+
 def _file_kind(path: Path) -> str:
+    """``cetsp``, ``geojson``, or the CSV's kind (``metric`` or geographic)."""
     from ..io.sensors_csv import csv_kind
 
-    suf = path.suffix.lower()
-    if suf == ".cetsp":
-        return "cetsp"
-    if suf in (".geojson", ".json"):
-        return "geojson"
-    return csv_kind(path)
+    return _KINDS.get(path.suffix.lower()) or csv_kind(path)
 
 
 def preview(stored: Path, display: str, range_m: float | None) -> dict[str, Any]:
