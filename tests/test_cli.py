@@ -71,7 +71,7 @@ def test_plan_closed_and_per_sensor_range(tmp_path, capsys):
     f = write_csv(tmp_path / "r.csv", rows, "id,x,y,range_m")
     out = tmp_path / "o"
     code, _, err = run(["plan", f, "--start", "0,0", "--closed", "--method", "exact",
-                        "--output", out], capsys)
+                        "--margin", "0", "--output", out], capsys)   # a 0 m range: no margin
     assert code == 0, err
     doc = json.loads((out / "plan.json").read_text())
     assert doc["closed"] and doc["path"][0] == doc["path"][-1] == [0.0, 0.0]

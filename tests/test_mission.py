@@ -67,7 +67,7 @@ def test_api_writes_the_cli_files(farm, tmp_path, capsys):
     cli_out, api_out = tmp_path / "cli", tmp_path / "api"
     code = main(["plan", str(farm), "--range", "600", "--altitude", "60", "--start",
                  "-38.15,144.30", "--end", "-38.10,144.42", "--max-iterations", "40",
-                 "--seed", "1", "--export", "all", "-q", "--ideal-upload",
+                 "--seed", "1", "--export", "all", "-q", "--ideal-upload", "--margin", "0",
                  "--battery-j", "1e9",    # one flight, as the API's Mission.from_result
                  "--output", str(cli_out)])
     _, err = capsys.readouterr()

@@ -161,7 +161,8 @@ def test_ideal_upload_is_the_paper_plan(tmp_path, capsys):
     f = clustered_csv(tmp_path / "d.csv")
     out = tmp_path / "o"
     code, _, err = run(["plan", f, *BASE, "--max-iterations", 50, "--seed", 2,
-                        "--data-bits", 4e6, "--ideal-upload", "--output", out], capsys)
+                        "--data-bits", 4e6, "--ideal-upload", "--margin", 0, "--output", out],
+                       capsys)
     assert code == 0, err
     doc = json.loads((out / "plan.json").read_text())
     for key in ("holds_s", "schedule", "duration_s", "energy_j", "channels"):
@@ -343,26 +344,30 @@ def test_a_failing_check_is_an_internal_error(tmp_path, capsys, monkeypatch):
 
 
 def test_cli_default_is_the_api_timeline(tmp_path, capsys):
-    """The CLI's upload-aware exact plan = the library's: schedule() on the planned path,
-    the hold vertices through Result.with_path, Mission.replace(schedule=...)."""
+    """The CLI's upload-aware exact plan = the library's: schedule() on the planned path, its
+    holds rounded up to ArduPilot's whole seconds, the hold vertices through
+    Result.with_path, Mission.replace(schedule=...) (no position margin here)."""
     from dronemule.mission.deployment import load_deployment
     from dronemule.mission.mission import Mission
     from dronemule.energy.upload import upload_times
-    from dronemule.planning.uploads.timeline import schedule
     from dronemule.planning.flight.solve import solve
+    from dronemule.planning.uploads.holds import quantise_holds
+    from dronemule.planning.uploads.timeline import schedule
 
     f = clustered_csv(tmp_path / "d.csv")
     out = tmp_path / "o"
     code, _, err = run(["plan", f, *BASE, "--method", "exact", "--data-bits", 2e6,
-                        "--channels", 2, "--output", out], capsys)
+                        "--channels", 2, "--margin", 0, "--output", out], capsys)
     assert code == 0, err
     doc = json.loads((out / "plan.json").read_text())
     dep = load_deployment(f, range_m=250, start=(0, 2500), end=(10000, 2500))
     pr = dep.problem
     res = solve(pr, "exact")
-    tl = schedule(res.path, pr.centers, pr.radii, upload_times(np.full(pr.n, 2e6)),
-                  60 / 3.6, 2)
-    api = Mission.from_result(res.with_path(tl.path, res.order), dep, data_bits=2e6)
+    tl = quantise_holds(schedule(res.path, pr.centers, pr.radii,
+                                 upload_times(np.full(pr.n, 2e6)), 60 / 3.6, 2), 1.0)
+    assert np.all(np.asarray(doc["holds_s"]) == np.ceil(doc["holds_s"]))
+    api = Mission.from_result(res.with_path(tl.path, res.order), dep, data_bits=2e6,
+                              parameters={"margin_m": 0.0})
     api = api.replace(schedule=tl).to_dict()
     for key in ("path", "holds_s", "schedule", "duration_s", "energy_j", "speed_mps",
                 "channels", "length_m"):

@@ -97,6 +97,12 @@ def register(sub: Any) -> None:
                    help="re-optimise the sorties on this Dask scheduler (tcp://host:8786; "
                         "optional extra: pip install 'dronemule[dask]'); default local "
                         "processes when there are many sorties")
+    p.add_argument("--margin", "--margin-m", dest="margin_m", type=float, default=5.0,
+                   metavar="M",
+                   help="position margin in metres: every upload happens at least M inside "
+                        "its sensor's range, so a flight within M of the plan at every instant "
+                        "(GNSS error, waypoint radius, corner cutting) still collects every "
+                        "sensor (default 5; 0: the ideal plan on the edge of every region)")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress line")
     p.set_defaults(func=run)
 

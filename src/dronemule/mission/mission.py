@@ -284,6 +284,7 @@ class Mission:
             geo = _geodesic(result, deployment)
         params: dict[str, Any] = {"input": deployment.source, **deployment.inputs,
                                   "ensure_a1": bool(ensure_a1), **upload.to_dict(),
+                                  "margin_m": 0.0,
                                   **dict(parameters or {})}
         return cls(result, deployment, upload, sc, a1, geo, params, float(home_amsl_m),
                    firmware)
@@ -340,6 +341,34 @@ class Mission:
         """Total energy over the battery's usable energy ``E_max``."""
         return self.energy_j()["total"] / float(self.scenario.uav.e_max_j)
 
+    @property
+    def margin_m(self) -> float:
+        """The position margin the plan was made with (m; 0 for an ideal plan)."""
+        return float(self.parameters.get("margin_m", 0.0))
+
+    def depths_m(self) -> np.ndarray:
+        """Per sensor, how far inside its horizontal range its upload happens (m): the range
+        less the largest UAV-sensor distance during its window (re-simulated from the path,
+        holds, speed and windows; each sortie on its own clock), or less the closest approach
+        for a plan without a schedule."""
+        from .margin_check import path_depths, window_depths
+
+        pr = self.problem
+        windows = getattr(self.schedule, "windows", None)
+        if windows is None:
+            return path_depths(self.result.path, pr.centers, pr.radii)
+        if not self.sorties:
+            return window_depths(self.result.path, self.holds_s, self.upload.speed_mps,
+                                 np.asarray(windows, float), pr.centers, pr.radii)
+        where = {str(i): k for k, i in enumerate(pr.ids)}
+        out = np.full(pr.n, np.nan)
+        for s in self.sorties:
+            idx = np.array([where[i] for i in s.sensors], np.int64)
+            if idx.size:
+                out[idx] = window_depths(s.path, s.holds_s, self.upload.speed_mps, s.windows,
+                                         pr.centers[idx], pr.radii[idx])
+        return out
+
     def verify(self, doc: Mapping[str, Any] | None = None) -> None:
         """Re-check the written schedule from ``plan.json`` alone (independent re-simulation).
 
@@ -349,11 +378,20 @@ class Mission:
             A window out of range, too short, or over the channel limit: a bug, never bad
             input (exit 1, an internal error; nothing is written).
         """
-        if self.schedule is None:
-            return
         from ..planning.uploads.timeline_check import TimelineCheckError, check_plan_dict
 
         d = self.to_dict() if doc is None else doc
+        depth = np.array([s.get("depth_m", np.nan) for s in d["sensors"]], float)
+        # the ideal plan (margin 0) touches the boundaries: rounding may leave -1e-9 r
+        tol = 1e-6 + 1e-9 * self.problem.radii
+        shallow = np.flatnonzero(~(depth >= self.margin_m - tol))
+        if shallow.size:
+            i = int(shallow[0])
+            raise TimelineCheckError(f"internal error: sensor '{self.problem.ids[i]}' uploads "
+                                     f"{depth[i]:.3f} m inside its range, less than the "
+                                     f"{self.margin_m:g} m margin")
+        if self.schedule is None:
+            return
         pr = self.problem
         if self.sorties:
             from .sortie_check import check_sorties_or_raise
@@ -402,8 +440,9 @@ class Mission:
                 if s["served_at"] is not None:
                     a, b = proj.to_latlon(*s["served_at"])
                     s["served_at_latlon"] = [float(a), float(b)]
-        for s, chk in zip(doc["sensors"], self.a1):
+        for s, chk, dm in zip(doc["sensors"], self.a1, self.depths_m()):
             s["a1"] = chk.to_dict()
+            s["depth_m"] = float(dm)
         doc["a1_flagged"] = int(self.a1_flagged)
         if self.geodesic is not None:
             doc["geodesic_check"] = self.geodesic.to_dict()
@@ -454,7 +493,7 @@ class Mission:
                           crs=str(getattr(proj, "crs", "")), name=f"dronemule {method}",
                           method=method, firmware_type=FIRMWARE[self.firmware],
                           holds_s=None if holds is None else np.asarray(holds, float),
-                          windows=windows)
+                          windows=windows, accept_radius_m=self.margin_m)
 
     def flight_plan(self) -> FlightPlan:
         """The :class:`~dronemule.mission.export.flightplan.FlightPlan` of a single flight,

@@ -31,19 +31,27 @@ import numpy as np
 from ..energy.model import Scenario, UavParams
 from ..errors import InputError
 from ..planning.core.costs import flight_energy
+from ..planning.core.problem import Problem
 from ..planning.core.result import Result
 from ..planning.core.stop import Budget, MaxIterations, StoppingCriterion, criterion_of
 from .deployment import Deployment
 from .mission import FIRMWARE, Mission, UploadModel
 
 __all__ = ["PlanOptions", "plan_mission", "Fleet", "fleet_of", "check_reachable",
-           "MAX_SOLVES", "METHODS", "OBJECTIVES", "TSP_BACKENDS"]
+           "MAX_SOLVES", "METHODS", "OBJECTIVES", "TSP_BACKENDS", "DEFAULT_MARGIN_M",
+           "margin_problem"]
 
 #: most planner calls of the upload-aware ``best`` search (the ideal plan included)
 MAX_SOLVES = 8
 METHODS = ("best", "exact", "paper")
 OBJECTIVES = ("energy", "time")
 TSP_BACKENDS = ("auto", "ortools", "greedy")
+#: default position margin (m): standalone GNSS error (about 2-3 m horizontal, 95%) plus a
+#: typical waypoint acceptance radius (2 m); an RTK receiver and a tight radius allow less
+DEFAULT_MARGIN_M = 5.0
+#: planned this much deeper than the margin (m), so that the rounding of the window ends
+#: (computed on the reduced disks) never leaves a depth a hair under the margin
+MARGIN_SLACK_M = 1e-3
 #: seconds of the split after a Ctrl-C in the single plan's search
 INTERRUPTED_SPLIT_S = 1.0
 #: a first (A1-ideal) plan whose flight alone needs this share of the sortie budget goes to
@@ -112,6 +120,11 @@ class PlanOptions:
         When the plan needs sorties: least sorties then energy, or least makespan.
     dask : str, optional
         Re-optimise the sorties on this Dask scheduler (``tcp://host:8786``).
+    margin_m : float
+        Position margin (m): every upload happens at least this far inside its sensor's
+        horizontal range, so a flight that stays within ``margin_m`` of the plan at every
+        instant still collects every sensor (default :data:`DEFAULT_MARGIN_M`; 0 is the ideal
+        point-mass plan on the edge of every region).
     """
 
     method: str = "best"
@@ -132,6 +145,7 @@ class PlanOptions:
     swap_s: float = 300.0
     objective: str = "energy"
     dask: str | None = None
+    margin_m: float = DEFAULT_MARGIN_M
 
     def __post_init__(self) -> None:
         for name, value, choices in (("method", self.method, METHODS),
@@ -151,6 +165,7 @@ class PlanOptions:
         _finite("battery-j", self.battery_j)
         _finite("reserve", self.reserve, strict=False, below=1.0)
         _finite("swap-s", self.swap_s, strict=False)
+        _finite("margin", self.margin_m, strict=False)
         if self.bases is not None:
             pts = tuple((float(a), float(b)) for a, b in self.bases)
             if not pts or not all(math.isfinite(a) and math.isfinite(b) for a, b in pts):
@@ -221,12 +236,28 @@ def fleet_of(dep: Deployment, options: PlanOptions = PlanOptions(),
                  float(sc.uav.hover_power_w))
 
 
-def check_reachable(dep: Deployment, fleet: Fleet) -> None:
+def margin_problem(problem: Problem, margin_m: float) -> Problem:
+    """The problem to plan on for a position margin: every horizontal range less
+    ``margin_m`` (InputError naming a sensor whose range is not more than the margin)."""
+    if margin_m <= 0:
+        return problem
+    rho = problem.radii - (float(margin_m) + MARGIN_SLACK_M)
+    bad = np.flatnonzero(rho <= 0)
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(f"sensor '{problem.ids[i]}': horizontal range {problem.radii[i]:g} m "
+                         f"is not more than the position margin {margin_m:g} m (--margin)",
+                         field="margin")
+    h = problem.altitude
+    return problem.with_ranges(np.sqrt(rho * rho + h * h))
+
+
+def check_reachable(problem: Problem, fleet: Fleet) -> None:
     """InfeasibleError naming the first sensor no sortie can collect (its round trip from the
-    nearest base with its upload exceeds the budget)."""
+    nearest base with its upload exceeds the budget); ``problem`` is the one planned on."""
     from ..planning.sorties.sortie_search import check_reachable as _check
 
-    _check(dep.problem, fleet.budget_j, fleet.bases, uav=fleet.uav, upload_s=fleet.upload_s,
+    _check(problem, fleet.budget_j, fleet.bases, uav=fleet.uav, upload_s=fleet.upload_s,
            hover_power_w=fleet.hover_power_w)
 
 
@@ -261,8 +292,9 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
     sc = Scenario() if scenario is None else scenario
     budget = Budget.of(stop)
     fleet = fleet_of(dep, options, sc)
-    check_reachable(dep, fleet)
-    single = _plan_flight(dep, options, sc, budget, progress,
+    planned = margin_problem(dep.problem, options.margin_m)
+    check_reachable(planned, fleet)
+    single = _plan_flight(dep, planned, options, sc, budget, progress,
                           over=lambda r: fleet.flight_energy(r.length)
                           > OVER_MARGIN * fleet.budget_j)
     if isinstance(single, Mission) and single.energy_j()["total"] <= fleet.budget_j:
@@ -275,23 +307,25 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
         left = min(left if left is not None else INTERRUPTED_SPLIT_S, INTERRUPTED_SPLIT_S)
     from .sortie_mission import plan_split_mission
 
-    return plan_split_mission(dep, options, sc, fleet, giant,
+    return plan_split_mission(dep, planned, options, sc, fleet, giant,
                               criterion_of(left, None if giant.interrupted
                                            else budget.iterations))
 
 
-def _plan_flight(dep: Deployment, o: PlanOptions, sc: Scenario, budget: Budget,
+def _plan_flight(dep: Deployment, problem: Problem, o: PlanOptions, sc: Scenario,
+                 budget: Budget,
                  progress: Callable[[float, float, int], None] | None,
                  over: Callable[[Result], bool]) -> Mission | Result:
-    """One flight with its schedule; the first ``best`` result at once when ``over`` says it
-    is far over the battery (the giant tour of the sorties)."""
+    """One flight with its schedule, planned on ``problem`` (the deployment's, or its ranges
+    less the margin); the first ``best`` result at once when ``over`` says it is far over the
+    battery (the giant tour of the sorties)."""
     from ..energy.upload import upload_times
     from ..planning.flight.solve import solve
+    from ..planning.uploads.holds import hold_step_s, quantise_holds
     from ..planning.uploads.timeline import schedule
     from ..planning.uploads.upload_aware import plan_upload_aware, shrunk_problem
 
     upload = UploadModel.from_scenario(sc, speed_mps=o.speed_mps, data_bits=o.data_bits)
-    problem = dep.problem
 
     def run(pr: Any, stop: StoppingCriterion) -> Any:
         return solve(pr, o.method, stop=stop, seed=o.seed, candidates=o.candidates,
@@ -301,7 +335,8 @@ def _plan_flight(dep: Deployment, o: PlanOptions, sc: Scenario, budget: Budget,
                   ensure_a1=o.ensure_a1, home_amsl_m=o.home_amsl_m, firmware=o.firmware)
     if o.ideal_upload:
         res = run(upload.a1_problem(problem) if o.ensure_a1 else problem, budget.share(1))
-        return Mission.from_result(res, dep, **common)  # type: ignore[arg-type]
+        return Mission.from_result(res, dep, parameters={"margin_m": float(o.margin_m)},
+                                   **common)  # type: ignore[arg-type]
 
     bits = dep.bits(upload.data_bits)
     tt = upload_times(bits, sc.radio)
@@ -351,9 +386,11 @@ def _plan_flight(dep: Deployment, o: PlanOptions, sc: Scenario, budget: Budget,
     else:
         res = solve_fn(problem)
         tl = schedule(res.path, problem.centers, problem.radii, tt, v, k)
+    tl = quantise_holds(tl, hold_step_s(o.firmware))   # the holds the autopilot keeps
     if len(tl.path) != len(res.path) or not np.array_equal(tl.path, res.path):
         res = res.with_path(tl.path, res.order)
     params: dict[str, Any] = {"upload_aware": True, "channels": k,
+                              "margin_m": float(o.margin_m),
                               "data_bits_per_sensor": bool(
                                   dep.data_bits is not None
                                   and np.any(~np.isnan(np.asarray(dep.data_bits, float)))),

@@ -178,17 +178,26 @@ def sorties_energy(plan: Any) -> dict[str, float]:
     return {"flight": f, "hover": h, "total": f + h}
 
 
-def plan_split_mission(dep: Any, options: Any, scenario: Any, fleet: Any, single: Result,
-                       stop: Any) -> Any:
-    """The :class:`~dronemule.mission.mission.Mission` of the sorties (``single``: the single
-    plan, the giant tour of the split; ``stop``: the split's budget)."""
+def plan_split_mission(dep: Any, problem: Problem, options: Any, scenario: Any, fleet: Any,
+                       single: Result, stop: Any) -> Any:
+    """The :class:`~dronemule.mission.mission.Mission` of the sorties, planned on ``problem``
+    (the deployment's, or its ranges less the margin; ``single``: the single plan, the giant
+    tour of the split; ``stop``: the split's budget)."""
     from ..experiments.runner import dask_client
     from ..planning.core.stop import MaxIterations
     from ..planning.sorties.sortie_search import plan_sorties
+    from ..planning.uploads.holds import hold_step_s, quantise_holds
+    from ..planning.uploads.timeline import schedule
     from .mission import Mission
 
-    problem = dep.problem
-    kw = dict(budget_j=fleet.budget_j, bases=fleet.bases, uav=fleet.uav,
+    step = hold_step_s(options.firmware)
+
+    def holds_fn(path: Any, centers: Any, radii: Any, upload_s: Any, speed_mps: float,
+                 channels: int) -> Any:   # the holds the autopilot keeps
+        return quantise_holds(schedule(path, centers, radii, upload_s, speed_mps, channels),
+                              step)
+
+    kw = dict(holds_fn=holds_fn, budget_j=fleet.budget_j, bases=fleet.bases, uav=fleet.uav,
               upload_s=fleet.upload_s, speed_mps=fleet.speed_mps, channels=fleet.channels,
               uavs=int(options.uavs), swap_s=float(options.swap_s),
               objective=options.objective, seed=options.seed,
@@ -208,7 +217,7 @@ def plan_split_mission(dep: Any, options: Any, scenario: Any, fleet: Any, single
     tl = joined_timeline(sp, fleet.upload_s, fleet.speed_mps, fleet.channels)
     res = joined_result(single.for_problem(problem), problem, tl.path)
     params: dict[str, Any] = {"upload_aware": not options.ideal_upload,
-                              "channels": fleet.channels,
+                              "channels": fleet.channels, "margin_m": float(options.margin_m),
                               "hover_power_w": fleet.hover_power_w, "sorties": True}
     mission = Mission.from_result(res, dep, scenario=scenario, speed_mps=options.speed_mps,
                                   data_bits=options.data_bits, ensure_a1=options.ensure_a1,

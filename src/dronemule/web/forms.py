@@ -146,6 +146,9 @@ FIELDS: dict[str, tuple[Field, ...]] = {
            metavar="S"),
         _o("objective", "choice", "when the plan needs sorties: least sorties then energy, or "
            "least makespan", choices=("energy", "time")),
+        _o("margin_m", "float", "position margin in metres: every upload at least this far "
+           "inside its sensor's range (GNSS error, waypoint radius; default 5)", metavar="M",
+           aliases=("--margin",)),
     ),
     "range": (
         *_deployment_fields(False),

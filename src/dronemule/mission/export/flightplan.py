@@ -124,6 +124,10 @@ class FlightPlan:
         the exports keep their A1 form).
     windows : mapping, optional
         Sensor id to its upload window ``(t_start_s, t_end_s, channel)``.
+    accept_radius_m : float
+        Waypoint acceptance radius of the mission items (``NAV_WAYPOINT`` param2, metres;
+        0: the autopilot's default). A plan with a position margin carries the margin, so the
+        autopilot never counts a waypoint reached farther off than the plan allows.
     """
 
     x: np.ndarray
@@ -143,6 +147,7 @@ class FlightPlan:
     vehicle_type: int = 2
     holds_s: Any = None
     windows: Mapping[str, tuple[float, float, int]] = field(default_factory=dict)
+    accept_radius_m: float = 0.0
     _served_by: Mapping[str, int] = field(default_factory=dict, init=False, repr=False,
                                           compare=False)
 
@@ -222,6 +227,11 @@ class FlightPlan:
         object.__setattr__(self, "closed", closed)
         object.__setattr__(self, "altitude_m", alt)
         object.__setattr__(self, "home_amsl_m", _finite(self.home_amsl_m, "home_amsl_m"))
+        acc = _finite(self.accept_radius_m, "accept_radius_m")
+        if acc < 0:
+            raise InputError(f"acceptance radius must be >= 0, got {acc}",
+                             field="accept_radius_m")
+        object.__setattr__(self, "accept_radius_m", acc)
         object.__setattr__(self, "cruise_speed_mps", speed)
         object.__setattr__(self, "firmware_type", int(self.firmware_type))
         object.__setattr__(self, "vehicle_type", int(self.vehicle_type))
@@ -418,7 +428,8 @@ class FlightPlan:
                    crs=str(getattr(projection, "crs", "")),
                    name=name or f"dronemule {plan.get('method', 'mission')}",
                    method=str(plan.get("method", "")), firmware_type=firmware_type,
-                   vehicle_type=vehicle_type, holds_s=holds, windows=windows)
+                   vehicle_type=vehicle_type, holds_s=holds, windows=windows,
+                   accept_radius_m=float(params.get("margin_m") or 0.0))
 
 
 def nearer_end(path: np.ndarray, k: int, centre: np.ndarray) -> int:

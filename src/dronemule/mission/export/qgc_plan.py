@@ -74,7 +74,8 @@ def items(m: FlightPlan) -> list[dict[str, Any]]:
                       [SPEED_TYPE_GROUND, _num(m.cruise_speed_mps, 3), -1, 0, 0, 0, 0]))
     for _role, i, hold in m.mission_points()[1:-1]:
         p1: float | int = float(hold) if hold > 0 else 0
-        out.append(_positioned(CMD_WAYPOINT, len(out) + 1, [p1, 0, 0, None], m.lat[i], m.lon[i],
+        out.append(_positioned(CMD_WAYPOINT, len(out) + 1,
+                               [p1, _num(m.accept_radius_m, 3), 0, None], m.lat[i], m.lon[i],
                                alt))
     if m.closed:
         out.append(_plain(CMD_RTL, len(out) + 1, [0, 0, 0, 0, 0, 0, 0]))

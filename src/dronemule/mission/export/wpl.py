@@ -60,8 +60,8 @@ def rows(m: FlightPlan) -> list[str]:
                     (SPEED_TYPE_GROUND, m.cruise_speed_mps, -1, 0), 0.0, 0.0, 0.0))
     for _, i, hold in m.mission_points()[1:-1]:
         p1 = math.ceil(hold * 1e6) / 1e6 if hold > 0 else 0.0
-        out.append(_row(len(out), 0, rel, CMD_WAYPOINT, (p1, 0, 0, 0), m.lat[i], m.lon[i],
-                        m.altitude_m))
+        out.append(_row(len(out), 0, rel, CMD_WAYPOINT, (p1, m.accept_radius_m, 0, 0), m.lat[i],
+                        m.lon[i], m.altitude_m))
     if m.closed:
         out.append(_row(len(out), 0, FRAME_MISSION, CMD_RTL, (0, 0, 0, 0), 0.0, 0.0, 0.0))
     else:
