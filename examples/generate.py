@@ -7,13 +7,14 @@ The files are committed; this script only documents how they were made. Needs nu
 * ``sensors.csv``: 40 sensors uniform in the paper's 20 x 20 km square (metric ``id,x,y``).
   From each of the bases (5000,5000) and (15000,15000), every sensor at a 2 km range is
   within one sortie of the default battery (the first seed that gives such a draw).
-* ``field.csv``: 15 sensors in a 10 x 6 km strip (y from 2 to 8 km), every fifth with its own ``range_m`` (1.5 km).
+* ``field.csv``: 15 sensors in a 10 x 6 km strip (y from 2 to 8 km), every fifth with its
+  own ``range_m`` (1.5 km).
 * ``paper8.csv``: 8 sensors in the paper's 20 x 20 km square (its Fig. 2 setting, N = 8).
 * ``clustered.csv``: 3 clusters of 8 sensors within 100 m and 8 scattered sensors along a
   10 km corridor (the collection-schedule example).
 * ``uniform60.csv``: 60 sensors uniform in 10 x 10 km (the fleet example), with
   ``bases.csv``, its two bases.
-* ``farm.geojson``: LoRa soil-moisture probes on the farms of the Barrabool Hills, west of
+* ``farm.geojson``: LoRa soil-moisture probes on four farms west of
   Geelong (Victoria, Australia), GeoJSON ``[lon, lat]``; the creek gauges have a longer range
   (``range_m``) and the weather stations upload more (``data_bits``).
 * ``scenario.toml``: radio and UAV parameters (a ``--scenario`` file).
