@@ -11,23 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-
-
-def parse_point(text: str | None, name: str) -> tuple[float, float] | None:
-    """``"X,Y"`` (or ``"LAT,LON"``) to a pair of finite floats; None stays None."""
-    if text is None:
-        return None
-    parts = [t.strip() for t in str(text).split(",")]
-    if len(parts) != 2:
-        raise InputError(f"--{name}: expected two numbers 'A,B', got {text!r}", field=name)
-    try:
-        a, b = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise InputError(f"--{name}: expected two numbers 'A,B', got {text!r}",
-                         field=name) from None
-    if not (math.isfinite(a) and math.isfinite(b)):
-        raise InputError(f"--{name}: coordinates must be finite, got {text!r}", field=name)
-    return a, b
+from ..io.bases import parse_point
 
 
 def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) -> None:

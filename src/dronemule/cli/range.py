@@ -84,14 +84,10 @@ def _scenario(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``optimize-range``; returns the exit code (3 when no range is feasible)."""
-    import dataclasses
 
-    import numpy as np
 
-    from ..energy.rangeopt import optimize_range, range_planner, write_range_curve_csv
-    from ..io.atomic import atomic_write, atomic_write_json
-    from ..mission.mission import Mission
-    from ..plotting.range_figure import plot_range
+    from ..energy.rangeopt import optimize_range, range_planner
+    from ..mission.range_mission import write_range_curve, write_range_mission
     from .common import load_from_args, positive, prepare_output_dir, warn
 
     positive("iterations", args.iterations)
@@ -110,23 +106,11 @@ def run(args: argparse.Namespace) -> int:
         rr = optimize_range(planner, base.n, scenario=scenario, n_grid=args.grid,
                             r_min_m=base.altitude, params_extra=extra)
     except InfeasibleError as exc:
-        res = getattr(exc, "result", None)
-        if res is not None:
-            atomic_write_json(out / "range.json", res.to_dict())
-            atomic_write(out / "range_curve.csv", lambda p: write_range_curve_csv(res, p))
-            plot_range(res, out / "range.png")
+        if getattr(exc, "result", None) is not None:
+            write_range_curve(exc.result, out)
         raise
-    atomic_write_json(out / "range.json", rr.to_dict())
-    atomic_write(out / "range_curve.csv", lambda p: write_range_curve_csv(rr, p))
-    plot_range(rr, out / "range.png")
-    # the plan at r* (the solution kept by the running minimum is feasible at r*)
-    problem = base.with_ranges(np.full(base.n, max(rr.r_star_m, base.altitude)))
-    at_star = dataclasses.replace(dep, problem=problem, given_ranges=problem.ranges)
-    mission = Mission.from_result(rr.solution, at_star, scenario=scenario,
-                                  parameters={**extra, "range_m": rr.r_star_m},
-                                  check_geodesic=False)
-    mission.write(out, title=f"plan at r* = {rr.r_star_m:,.0f} m: {mission.length_m:,.0f} m",
-                  html_title=f"plan at r* = {rr.r_star_m:,.0f} m")
+    mission = write_range_mission(rr, dep, out, scenario=scenario, parameters=extra)
+    problem = mission.problem
     if mission.a1_flagged:
         warn(f"assumption A1: {mission.a1_flagged} of {problem.n} sensors are in range for "
              f"less than {mission.upload.need_m:.1f} m at r* (see 'a1' in plan.json)")

@@ -10,10 +10,28 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["parse_point_list", "read_bases_csv", "looks_like_point_list"]
+__all__ = ["parse_point", "parse_point_list", "read_bases_csv", "looks_like_point_list"]
 
 _NUM = r"\s*[-+0-9.eE]+\s*"
 _PAIR = re.compile(rf"^{_NUM},{_NUM}(;{_NUM},{_NUM})*;?\s*$")
+
+
+def parse_point(text: str | None, name: str) -> tuple[float, float] | None:
+    """``"A,B"`` (``X,Y`` metres or ``LAT,LON``) to a pair of finite floats; None stays None.
+    Errors name the option ``--name``."""
+    if text is None:
+        return None
+    parts = [t.strip() for t in str(text).split(",")]
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        a, b = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise InputError(f"--{name}: expected two numbers 'A,B', got {text!r}",
+                         field=name) from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise InputError(f"--{name}: coordinates must be finite, got {text!r}", field=name)
+    return a, b
 
 
 def looks_like_point_list(text: str) -> bool:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..io.bases import parse_point
 from ..mission.planner import PlanOptions
 from .spec import deployment_of, options_of, options_spec, public_message, scenario_of
 
@@ -248,19 +249,8 @@ def convert(command: str, fields: Mapping[str, str]) -> dict[str, Any]:
 
 def _point(text: str | None, name: str) -> list[float] | None:
     """``"A,B"`` to two finite numbers, with the command line's messages."""
-    if text is None:
-        return None
-    parts = [t.strip() for t in str(text).split(",")]
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        a, b = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise InputError(f"--{name}: expected two numbers 'A,B', got {text!r}",
-                         field=name) from None
-    if not (math.isfinite(a) and math.isfinite(b)):
-        raise InputError(f"--{name}: coordinates must be finite, got {text!r}", field=name)
-    return [a, b]
+    pt = parse_point(text, name)
+    return None if pt is None else [pt[0], pt[1]]
 
 
 def _positive(name: str, value: float | None) -> None:

@@ -95,14 +95,10 @@ def run_plan(spec: Mapping[str, Any], events: Events, t0: float) -> None:
 def run_range(spec: Mapping[str, Any], events: Events) -> None:
     """Sweep the range, write ``range.json``, its curve and the plan at r* of a ``range``
     job (the curve also when no range is feasible)."""
-    import dataclasses
 
-    import numpy as np
 
-    from ..energy.rangeopt import optimize_range, range_planner, write_range_curve_csv
-    from ..io.atomic import atomic_write, atomic_write_json
-    from ..mission.mission import Mission
-    from ..plotting.range_figure import plot_range
+    from ..energy.rangeopt import optimize_range, range_planner
+    from ..mission.range_mission import write_range_curve, write_range_mission
 
     scenario = scenario_of(spec.get("scenario", {}))
     dep = deployment_of(spec)
@@ -117,30 +113,15 @@ def run_range(spec: Mapping[str, Any], events: Events) -> None:
              "candidates": candidates, "seed": seed, "altitude_m": base.altitude,
              "start": dep.inputs.get("start"), "end": dep.inputs.get("end")}
 
-    def write_curve(rr: Any) -> None:
-        atomic_write_json(out / "range.json", rr.to_dict())
-        def curve(p: Path) -> None:
-            write_range_curve_csv(rr, p)
-
-        atomic_write(out / "range_curve.csv", curve)
-        plot_range(rr, out / "range.png")
-
     try:
         rr = optimize_range(planner, base.n, scenario=scenario, n_grid=int(spec["grid"]),
                             r_min_m=base.altitude, params_extra=extra)
     except InfeasibleError as exc:
         if getattr(exc, "result", None) is not None:
-            write_curve(exc.result)  # type: ignore[attr-defined]
+            write_range_curve(exc.result, out)
         raise
-    write_curve(rr)
-    # the plan at r* (the solution kept by the running minimum is feasible at r*)
-    problem = base.with_ranges(np.full(base.n, max(rr.r_star_m, base.altitude)))
-    at_star = dataclasses.replace(dep, problem=problem, given_ranges=problem.ranges)
-    mission = Mission.from_result(rr.solution, at_star, scenario=scenario,
-                                  parameters={**extra, "range_m": rr.r_star_m},
-                                  check_geodesic=False)
-    mission.write(out, title=f"plan at r* = {rr.r_star_m:,.0f} m: {mission.length_m:,.0f} m",
-                  html_title=f"plan at r* = {rr.r_star_m:,.0f} m")
+    mission = write_range_mission(rr, dep, out, scenario=scenario, parameters=extra)
+    problem = mission.problem
     if mission.a1_flagged:
         events.emit("warning", f"assumption A1: {mission.a1_flagged} of {problem.n} sensors "
                                f"are in range for less than {mission.upload.need_m:.1f} m at "
