@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Fresh-install check (issue 10, "Done when"): a plain `pip install REPO` (no extras, no
-# constraints: what a user gets) into a new venv, then
+# Fresh-install check: a plain `pip install REPO` (no extras, no lock: what a user gets) into a
+# new venv, then
+#   0. every runtime dependency imports (pyvrp included: the sortie planner's VRP start);
 #   1. `dronemule plan` of a GeoJSON deployment with `--export all` writes plan.json, plan.png,
 #      plan.html (its vendored map assets are package data) and every export (QGC .plan,
-#      .waypoints, .kml, .geojson, .csv), all readable;
+#      .waypoints, .kml, .geojson, .csv), all readable; the first plan says once on stderr that
+#      it compiles the numba kernels, a second plan (warm cache) does not;
 #   2. `dronemule reproduce --quick --dask tcp://127.0.0.1:1` is one `error:` line naming
 #      `pip install 'dronemule[dask]'`, exit 2 (Dask is an optional extra).
 # Slow (an install and the first numba compile: several minutes), so a script, not a test;
@@ -28,6 +30,9 @@ for mod in lxml shapely distributed dask fastkml pytest; do
         echo "   note: $mod is importable (pulled in by a default dependency)"
     fi
 done
+"$PY" -c "import numpy, scipy, numba, ortools, pyvrp, matplotlib, pyproj, tqdm, starlette, \
+uvicorn, python_multipart" || fail "a runtime dependency does not import after a plain install"
+echo "   runtime dependencies import (pyvrp $("$PY" -c "import pyvrp; print(pyvrp.__version__)"))"
 
 echo "== dronemule plan farm.geojson --export all"
 cd "$work"
@@ -42,9 +47,17 @@ open("farm.geojson", "w").write(json.dumps({"type": "FeatureCollection", "featur
 EOF
 start=$(date +%s)
 "$work/venv/bin/dronemule" plan farm.geojson --range 600 --altitude 60 \
-    --start -38.15,144.30 --end -38.10,144.42 --export all --output out \
-    || fail "dronemule plan exited $?"
+    --start -38.15,144.30 --end -38.10,144.42 --export all --output out 2> plan1.err \
+    || { cat plan1.err >&2; fail "dronemule plan exited $?"; }
 echo "   planned in $(( $(date +%s) - start )) s (first run compiles the numba kernels)"
+note="note: compiling the numba kernels once"
+[ "$(grep -c "^$note" plan1.err)" = 1 ] || { cat plan1.err >&2; fail "no single cold-cache note"; }
+echo "   stderr: $(grep "^$note" plan1.err)"
+"$work/venv/bin/dronemule" plan farm.geojson --range 600 --altitude 60 \
+    --start -38.15,144.30 --end -38.10,144.42 --output out2 2> plan2.err \
+    || { cat plan2.err >&2; fail "second dronemule plan exited $?"; }
+! grep -q "^$note" plan2.err || fail "the note again with a warm cache"
+echo "   second plan (warm cache): no note"
 for f in plan.json plan.png plan.html plan.plan plan.waypoints plan.kml plan.geojson plan.csv; do
     [ -s "out/$f" ] || fail "out/$f missing or empty"
     echo "   out/$f: $(wc -c < "out/$f") bytes"

@@ -18,7 +18,7 @@ from ..errors import DronemuleError
 #: process start, so that time limits can count the whole process
 T_PROCESS = time.perf_counter()
 
-_COMMANDS = ("plan", "demo", "cetsp", "range", "reproduce", "serve")
+_COMMANDS = ("plan", "demo", "cetsp", "range", "reproduce", "serve", "warmup")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -86,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         if not getattr(args, "func", None):
             parser.print_help(sys.stderr)
             return 2
+        importlib.import_module("..warmup", __name__).note_if_cold(args)  # once, cold cache
         return int(args.func(args) or 0)
     except DronemuleError as exc:
         msg = " ".join(str(exc).split())
