@@ -32,7 +32,7 @@ for mod in lxml shapely distributed dask fastkml pytest; do
 done
 "$PY" -c "import numpy, scipy, numba, ortools, pyvrp, matplotlib, pyproj, tqdm, starlette, \
 uvicorn, python_multipart" || fail "a runtime dependency does not import after a plain install"
-echo "   runtime dependencies import (pyvrp $("$PY" -c "import pyvrp; print(pyvrp.__version__)"))"
+echo "   runtime dependencies import (pyvrp $("$PY" -c "from importlib.metadata import version; print(version('pyvrp'))"))"
 
 echo "== dronemule plan farm.geojson --export all"
 cd "$work"
