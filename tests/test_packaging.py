@@ -413,9 +413,16 @@ def test_note_follows_numba_cache_dir(fake_package, tmp_path, monkeypatch):
     assert _note("plan") == (False, "")
 
 
-def test_warmup_is_a_sub_command():
-    from dronemule.cli import build_parser
+@pytest.mark.timeout(600)
+def test_warmup_sub_command_caches_the_kernels(capsys):
+    from dronemule import warmup
+    from dronemule.cli import build_parser, main
     from dronemule.cli import warmup as warmup_cli
 
     args = build_parser().parse_args(["warmup"])
     assert args.command == "warmup" and args.func is warmup_cli.run
+    assert main(["warmup"]) == 0              # seconds once cached (make setup ran it)
+    out, err = capsys.readouterr()
+    assert out.startswith("dronemule: numba kernels compiled and cached in "), out
+    assert warmup.NOTE not in err and "compiling" in err
+    assert warmup.cache_is_warm()

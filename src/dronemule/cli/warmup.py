@@ -24,11 +24,8 @@ def run(args: argparse.Namespace) -> int:
     """Run ``warmup``; returns the exit code."""
     from .. import warmup
 
-    warm = warmup.cache_is_warm()
-    sys.stderr.write("dronemule: loading the cached numba kernels\n" if warm else
-                     "dronemule: compiling the numba kernels once (about a minute)\n")
+    sys.stderr.write("dronemule: compiling and caching the numba kernels (about a minute "
+                     "once; seconds when they are cached already)\n")
     sys.stderr.flush()
-    seconds = warmup.warm_up()
-    print(f"dronemule: numba kernels {'loaded' if warm else 'compiled and cached'} in "
-          f"{seconds:.1f} s")
+    print(f"dronemule: numba kernels compiled and cached in {warmup.warm_up():.1f} s")
     return 0
