@@ -395,7 +395,7 @@ def test_no_note_when_a_kernel_is_cached(fake_package, monkeypatch):
 
 def test_note_follows_numba_cache_dir(fake_package, tmp_path, monkeypatch):
     """With NUMBA_CACHE_DIR numba caches there only, in a sub-folder named as numba names it."""
-    from numba.core.caching import _CacheLocator
+    from numba.core.caching import UserProvidedCacheLocator
 
     from dronemule import warmup
 
@@ -405,7 +405,7 @@ def test_note_follows_numba_cache_dir(fake_package, tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
     assert not warmup.cache_is_warm()            # the in-tree index no longer counts
     folder = fake_package / "planning"
-    sub = _CacheLocator.get_suitable_cache_subpath(str(folder / "geometry.py"))
+    sub = UserProvidedCacheLocator.get_suitable_cache_subpath(str(folder / "geometry.py"))
     assert warmup.cache_locations()[1] == cache / sub
     (cache / sub).mkdir(parents=True)
     (cache / sub / "geometry.dist-7.py311.nbi").write_bytes(b"")
