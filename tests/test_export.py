@@ -10,6 +10,7 @@ of the items and coordinates within 1e-7 degrees of the mission.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -579,3 +580,28 @@ def test_mission_validation():
     # a closed single-point mission still makes a valid plan: take off, RTL
     items = qgc_plan.items(closed)
     assert [it["command"] for it in items] == [22, 178, 20]
+
+
+def test_csv_escapes_formula_cells():
+    """Ids a spreadsheet would run as a formula get a leading quote; numbers stay numbers."""
+    plan, proj = _plan(False)
+    bad = ['=HYPERLINK("x")', "@SUM(A1)", "+1", "-2", "\tx", "\rx", "a=b", "'q"]
+    for s, sid in zip(plan["sensors"], bad):
+        s["id"] = sid
+    m = FlightPlan.from_plan(plan, proj, home_amsl_m=HOME_AMSL)
+    text = FORMATS["csv"].render(m).decode("utf-8")
+    rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    assert len(rows) == m.n  # a CR in an id is quoted, it does not split the row
+    served = [r["sensors"] for r in rows if r["sensors"]]
+    assert served[:len(bad)] == ['\'=HYPERLINK("x")', "'@SUM(A1)", "'+1", "'-2", "'\tx",
+                                 "'\rx", "a=b", "'q"]
+    for r in rows:
+        assert not r["sensors"].startswith(("=", "+", "-", "@", "\t", "\r"))
+        # coordinates are plain numbers, negative latitudes included (no quote in front)
+        assert r["lat"].startswith("-38.") and float(r["lat"]) < 0
+        for k in ("lon", "x", "y", "cum_dist_m", "alt_rel_home_m"):
+            float(r[k])
+    from dronemule.mission.export import csv_writer
+
+    assert csv_writer.text_cell("=1+1") == "'=1+1" and csv_writer.text_cell("s1") == "s1"
+    assert csv_writer.text_cell("") == ""

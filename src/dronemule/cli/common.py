@@ -49,13 +49,17 @@ def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) 
 
 
 def load_from_args(args: argparse.Namespace, range_m: float | None = None) -> Any:
-    """Build the :class:`~dronemule.mission.deployment.Deployment` the options describe."""
+    """Build the :class:`~dronemule.mission.deployment.Deployment` the options describe (its
+    ``warnings`` are printed as ``warning:`` lines)."""
     from ..mission.deployment import load_deployment
 
     r = getattr(args, "range", None) if range_m is None else range_m
-    return load_deployment(args.sensors, range_m=r, altitude=args.altitude,
-                           start=parse_point(args.start, "start"),
-                           end=parse_point(args.end, "end"), closed=args.closed, crs=args.crs)
+    dep = load_deployment(args.sensors, range_m=r, altitude=args.altitude,
+                          start=parse_point(args.start, "start"),
+                          end=parse_point(args.end, "end"), closed=args.closed, crs=args.crs)
+    for line in getattr(dep, "warnings", ()):
+        warn(line)
+    return dep
 
 
 def positive(name: str, value: float | int | None, *, allow_zero: bool = False) -> None:

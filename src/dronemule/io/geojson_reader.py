@@ -5,16 +5,23 @@ Both readers return a :class:`GeoSensors`. Every problem in the file is an
 in ``features``) or row (CSV, 1-based data row, the header being row 0) and the field;
 nothing else escapes.
 
-GeoJSON: a ``FeatureCollection`` of ``Point`` features ``[lon, lat(, alt)]`` (the optional
-third value, height above the ellipsoid, is ignored). Properties, all optional:
+GeoJSON: a ``FeatureCollection`` of ``Point`` features ``[lon, lat(, elevation)]``. The
+optional third value, the sensor's elevation in metres (height above the ellipsoid, as RFC 7946
+says), is kept in ``elevation_m``; planning does not use it yet. Properties, all optional:
 ``id`` (string or integer; else the Feature's own ``id`` member; else the feature index),
-``range_m`` (communication range in metres, >= 0) and ``data_bits`` (>= 0). Other properties
-are kept in ``extra``. A ``crs`` member is accepted only if it names CRS84/WGS84 (RFC 7946
-removed it; anything else would mean the coordinates are not longitude/latitude).
+``range_m`` (communication range in metres, >= 0), ``data_bits`` (>= 0) and ``elevation_m``
+(metres; a Point's third coordinate gives the same, and both may be given only if they agree).
+Other properties are kept in ``extra``. A ``crs`` member is accepted only if it names
+CRS84/WGS84 (RFC 7946 removed it; anything else would mean the coordinates are not
+longitude/latitude).
 
-CSV: a header with ``lat`` and ``lon`` (also ``latitude``, ``longitude``, ``lng``), optional
-``id``, ``range_m``, ``data_bits``, case-insensitive; other columns go to ``extra`` as
-strings. Empty ``range_m``/``data_bits`` cells mean "absent" (NaN).
+CSV: a header with ``lat`` and ``lon`` (also ``latitude``, ``longitude``, ``lng``, ``long``),
+optional id, range, ``data_bits`` and ``elevation_m`` columns, case-insensitive (the column
+names both CSV readers accept are :data:`CSV_COLUMNS`; the id column is ``id``, else
+``sensor_id``, else ``name``; the range column ``range_m`` or ``range``); other columns go to
+``extra`` as strings. Without an id column the sensors are numbered from 0 in file order.
+Empty ``range_m``/``data_bits``/``elevation_m`` cells mean "absent" (NaN). A header with both
+``lat,lon`` and ``x,y`` columns is refused (which pair is meant cannot be told).
 """
 
 from __future__ import annotations
@@ -54,8 +61,10 @@ def _frozen(a: Any) -> np.ndarray:
 class GeoSensors:
     """Sensors in WGS84 degrees, in file order.
 
-    ``range_m`` and ``data_bits`` hold NaN where the file gives none; ``extra`` has one
-    read-only mapping of the remaining properties (or CSV columns) per sensor.
+    ``range_m``, ``data_bits`` and ``elevation_m`` (metres, the GeoJSON Point's third
+    coordinate or the ``elevation_m`` property / column) hold NaN where the file gives none;
+    ``extra`` has one read-only mapping of the remaining properties (or CSV columns) per
+    sensor.
     """
 
     ids: tuple[str, ...]
@@ -65,10 +74,13 @@ class GeoSensors:
     data_bits: np.ndarray
     extra: tuple[Mapping[str, Any], ...]
     source: str = ""
+    elevation_m: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.ids)
-        for name in ("lat", "lon", "range_m", "data_bits"):
+        if self.elevation_m is None:
+            object.__setattr__(self, "elevation_m", np.full(n, np.nan))
+        for name in ("lat", "lon", "range_m", "data_bits", "elevation_m"):
             arr = _frozen(getattr(self, name))
             if arr.shape != (n,):
                 raise InputError(f"{name} has shape {arr.shape}, expected ({n},)", field=name)
@@ -237,7 +249,7 @@ def read_geojson(path: str | PathLike[str]) -> GeoSensors:
         raise InputError("the FeatureCollection has no features (no sensors)", file=name,
                          field="features")
     ids: list[str] = []
-    lat, lon, rng, bits = [], [], [], []
+    lat, lon, rng, bits, elev = [], [], [], [], []
     extra: list[dict[str, Any]] = []
     for i, f in enumerate(feats):
         if not isinstance(f, dict) or f.get("type") != "Feature":
@@ -255,10 +267,11 @@ def read_geojson(path: str | PathLike[str]) -> GeoSensors:
         if not isinstance(c, list) or not 2 <= len(c) <= 3:
             raise _err("Point coordinates must be [lon, lat] or [lon, lat, alt]", name, i,
                        "coordinates")
-        for k, v in enumerate(c[:2]):
+        for k, v in enumerate(c):
             if not _is_number(v) or not math.isfinite(_as_float(v)):
-                raise _err(f"coordinate {k} ({'lon' if k == 0 else 'lat'}) must be a finite "
-                           f"number, got {_short(v, 30)}", name, i, "coordinates")
+                what = ("lon", "lat", "elevation")[k]
+                raise _err(f"coordinate {k} ({what}) must be a finite number, got "
+                           f"{_short(v, 30)}", name, i, "coordinates")
         x, y = _as_float(c[0]), _as_float(c[1])
         _check_lat_lon(y, x, name, i, "feature")
         props = f.get("properties")
@@ -277,17 +290,80 @@ def read_geojson(path: str | PathLike[str]) -> GeoSensors:
         lon.append(x)
         rng.append(_number(props.get("range_m"), name, i, "range_m", minimum=0.0))
         bits.append(_number(props.get("data_bits"), name, i, "data_bits", minimum=0.0))
-        extra.append({k: v for k, v in props.items() if k not in ("id", "range_m", "data_bits")})
+        z = _as_float(c[2]) if len(c) == 3 else math.nan
+        pz = _number(props.get("elevation_m"), name, i, "elevation_m")
+        if not math.isnan(z) and not math.isnan(pz) and z != pz:
+            raise _err(f"two different elevations: coordinate z {z:g} and property "
+                       f"elevation_m {pz:g}", name, i, "elevation_m")
+        elev.append(pz if math.isnan(z) else z)
+        extra.append({k: v for k, v in props.items()
+                      if k not in ("id", "range_m", "data_bits", "elevation_m")})
     _check_unique(ids, name, "feature")
     return GeoSensors(tuple(ids), np.asarray(lat, float), np.asarray(lon, float),
-                      np.asarray(rng, float), np.asarray(bits, float), tuple(extra), source=name)
+                      np.asarray(rng, float), np.asarray(bits, float), tuple(extra), source=name,
+                      elevation_m=np.asarray(elev, float))
 
 
-_ALIASES = {
+#: the column names (case-insensitive, surrounding blanks ignored) both CSV readers know, and
+#: the field each gives; any other column is kept in ``extra``
+CSV_COLUMNS: Mapping[str, str] = MappingProxyType({
+    "id": "id", "sensor_id": "id", "name": "id",
+    "x": "x", "y": "y",
     "lat": "lat", "latitude": "lat",
     "lon": "lon", "lng": "lon", "long": "lon", "longitude": "lon",
-    "id": "id", "range_m": "range_m", "data_bits": "data_bits",
-}
+    "range_m": "range_m", "range": "range_m",
+    "data_bits": "data_bits", "elevation_m": "elevation_m",
+})
+
+#: the columns that may give the sensor ids, by precedence: the first one present is used and
+#: the others are kept in ``extra``
+ID_COLUMNS = ("id", "sensor_id", "name")
+
+_BOTH_PAIRS = "has both lat,lon and x,y columns: keep one pair"
+
+
+def _csv_fields(header: list[str]) -> set[str]:
+    """The fields of :data:`CSV_COLUMNS` that a header's columns give."""
+    return {CSV_COLUMNS[h.strip().lower()] for h in header if h.strip().lower() in CSV_COLUMNS}
+
+
+def _csv_header(raw: list[str], name: str, used: tuple[str, ...]) -> dict[str, int]:
+    """Field -> column index, for the fields in ``used`` (a reader's own fields).
+
+    The id column is the first of :data:`ID_COLUMNS` present. Two columns for one field
+    (``range`` and ``range_m``, ``lat`` and ``latitude``, ...), a header with both ``lat,lon``
+    and ``x,y`` columns, and a header without any id column when ``used`` has ``id`` first
+    (required) are :class:`InputError` s.
+    """
+    header = [h.strip().lower() for h in raw]
+    fields = _csv_fields(raw)
+    if {"x", "y"} <= fields and {"lat", "lon"} <= fields:
+        raise InputError(_BOTH_PAIRS, file=name)
+    cols: dict[str, int] = {}
+    id_cols: dict[str, int] = {}
+    for j, h in enumerate(header):
+        key = CSV_COLUMNS.get(h)
+        if key is None or key not in used:
+            continue
+        if key == "id":
+            if h in id_cols:
+                raise _err(f"two '{h}' columns", name, 0, "id", "row")
+            id_cols[h] = j
+            continue
+        if key in cols:
+            raise _err(f"two columns for '{key}' ('{raw[cols[key]].strip()}' and "
+                       f"'{raw[j].strip()}'): keep one", name, 0, key, "row")
+        cols[key] = j
+    for h in ID_COLUMNS:
+        if h in id_cols:
+            cols["id"] = id_cols[h]
+            break
+    return cols
+
+
+def _missing_id(raw: list[str], name: str) -> InputError:
+    return _err(f"no id column in the header {raw}: expected 'id', 'sensor_id' or 'name'",
+                name, 0, "id", "row")
 
 
 def _csv_number(cell: str, name: str, row: int, field: str, *, required: bool,
@@ -309,18 +385,16 @@ def _csv_number(cell: str, name: str, row: int, field: str, *, required: bool,
 
 
 def read_latlon_csv(path: str | PathLike[str]) -> GeoSensors:
-    """Read a CSV with ``lat``, ``lon`` and optional ``id``, ``range_m``, ``data_bits``."""
+    """Read a CSV with ``lat``, ``lon`` and optional id, range, ``data_bits``, ``elevation_m``.
+
+    The id column is ``id``, else ``sensor_id``, else ``name`` (the others present are kept in
+    ``extra``); without any, the sensors are numbered from 0. The range column is ``range_m``
+    or ``range`` (metres; both at once is an error). See the module docstring.
+    """
     name, rows = _csv_rows(path, "lat and lon")
     header = [h.strip().lower() for h in rows[0]]
-    cols: dict[str, int] = {}
-    for j, h in enumerate(header):
-        key = _ALIASES.get(h)
-        if key is None:
-            continue
-        if key in cols:
-            raise _err(f"two columns for '{key}' ('{rows[0][cols[key]].strip()}' and "
-                       f"'{rows[0][j].strip()}')", name, 0, key, "row")
-        cols[key] = j
+    cols = _csv_header(rows[0], name,
+                       ("id", "lat", "lon", "range_m", "data_bits", "elevation_m"))
     for need in ("lat", "lon"):
         if need not in cols:
             raise _err(f"no '{need}' column in the header {rows[0]}", name, 0, need, "row")
@@ -329,7 +403,7 @@ def read_latlon_csv(path: str | PathLike[str]) -> GeoSensors:
     if not data:
         raise InputError("no data rows (no sensors)", file=name)
     ids: list[str] = []
-    lat, lon, rng, bits = [], [], [], []
+    lat, lon, rng, bits, elev = [], [], [], [], []
     extra: list[dict[str, Any]] = []
     for r, cells in enumerate(data, start=1):
         if len(cells) != len(header):
@@ -351,10 +425,13 @@ def read_latlon_csv(path: str | PathLike[str]) -> GeoSensors:
                                minimum=0.0) if "range_m" in cols else float("nan"))
         bits.append(_csv_number(cells[cols["data_bits"]], name, r, "data_bits", required=False,
                                 minimum=0.0) if "data_bits" in cols else float("nan"))
+        elev.append(_csv_number(cells[cols["elevation_m"]], name, r, "elevation_m",
+                                required=False) if "elevation_m" in cols else float("nan"))
         extra.append({h: cells[j] for j, h in others})
     _check_unique(ids, name, "row", offset=1)
     return GeoSensors(tuple(ids), np.asarray(lat, float), np.asarray(lon, float),
-                      np.asarray(rng, float), np.asarray(bits, float), tuple(extra), source=name)
+                      np.asarray(rng, float), np.asarray(bits, float), tuple(extra), source=name,
+                      elevation_m=np.asarray(elev, float))
 
 
 def read_sensors(path: str | PathLike[str]) -> GeoSensors:

@@ -2,7 +2,9 @@
 :class:`~dronemule.planning.core.problem.Problem`.
 
 Formats: metric CSV (``id,x,y[,range_m]``), geographic CSV (``id,lat,lon``), GeoJSON
-FeatureCollection of Points, and Mennell ``.cetsp`` (its depot is start and end). With
+FeatureCollection of Points, and Mennell ``.cetsp`` (its depot is start and end). A CSV is
+metric or geographic by its header (``x,y`` or ``lat,lon`` columns, under the readers' names,
+:data:`~dronemule.io.geojson_reader.CSV_COLUMNS`; both pairs is an error). With
 geographic input the points are projected to a local metric CRS and the projection is kept
 so that the plan can be transformed back; the :class:`Deployment` also records how it was
 loaded (``inputs``), which ``plan.json`` reports.
@@ -49,6 +51,13 @@ class Deployment:
     data_bits : array (N,) or None
         Per-sensor ``data_bits`` as read (CSV column, GeoJSON property; NaN where a sensor
         gives none, None for formats without it), for the upload timeline.
+    elevation_m : array (N,) or None
+        Per-sensor elevation in metres as read (GeoJSON Point's third coordinate or
+        ``elevation_m`` property, CSV ``elevation_m`` column; NaN where a sensor gives none,
+        None for formats without it). Not used in planning yet.
+    warnings : tuple of str
+        Things about the input the user should know that are not errors, one line each
+        without the ``warning:`` prefix (the CLI prints them).
     """
 
     problem: Problem
@@ -60,6 +69,8 @@ class Deployment:
     given_ranges: np.ndarray | None = None
     inputs: Mapping[str, Any] = field(default_factory=dict)
     data_bits: np.ndarray | None = None
+    elevation_m: np.ndarray | None = None
+    warnings: tuple[str, ...] = ()
 
     def bits(self, default: float) -> np.ndarray:
         """Bits per sensor: its own ``data_bits`` where given, else ``default``."""
@@ -114,7 +125,15 @@ def _check_extent(centers: np.ndarray, ranges: np.ndarray, ids: Sequence[str], s
                          f"{MAX_METRES:g} m", field="altitude")
 
 
+def _elevation_warnings(elevation: np.ndarray, src: str) -> tuple[str, ...]:
+    """The warning that the file's sensor elevations are not used (none if it has none)."""
+    if np.isnan(np.asarray(elevation, float)).all():
+        return ()
+    return (f"{src}: sensor elevations (z) are read but not used in planning yet",)
+
+
 def _file_kind(path: Path) -> str:
+    """``cetsp``, ``geojson``, ``metric`` or ``geo`` (lat/lon CSV), by suffix and CSV header."""
     suf = path.suffix.lower()
     if suf == ".cetsp":
         return "cetsp"
@@ -190,8 +209,10 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         s = np.asarray(start, float)
         prob = Problem(ms.xy, r, s, s if is_closed else np.asarray(end, float), closed=is_closed,
                        altitude=altitude, ids=ms.ids)
+        elev = np.asarray(ms.elevation_m, float)
         return Deployment(prob, source=str(p), given_ranges=r, inputs=inputs,
-                          data_bits=np.asarray(ms.data_bits, float))
+                          data_bits=np.asarray(ms.data_bits, float), elevation_m=elev,
+                          warnings=_elevation_warnings(elev, str(p)))
     from ..io.geojson_reader import read_geojson, read_latlon_csv
     from .projection import LocalProjection
 
@@ -218,8 +239,10 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
     r_plan = np.asarray(proj.planar_slant_range(r, altitude), float)
     prob = Problem(np.column_stack([x, y]), r_plan, np.array([sx, sy], float), e,
                    closed=is_closed, altitude=altitude, ids=gs.ids)
+    elev = np.asarray(gs.elevation_m, float)
     return Deployment(prob, projection=proj, lat=lat, lon=lon, source=str(p), geographic=True,
-                      given_ranges=r, inputs=inputs, data_bits=np.asarray(gs.data_bits, float))
+                      given_ranges=r, inputs=inputs, data_bits=np.asarray(gs.data_bits, float),
+                      elevation_m=elev, warnings=_elevation_warnings(elev, str(p)))
 
 
 def _check_altitude(r: np.ndarray, h: float, ids: Sequence[str], src: str) -> None:
