@@ -23,8 +23,17 @@ import numpy as np
 import pytest
 
 from dronemule.errors import InputError
-from dronemule.mission.export import FORMATS, FlightPlan, FlightPlanSensor, export_all, parse_export_list
-from dronemule.mission.export import geojson_writer, kml, qgc_plan, wpl
+from dronemule.mission.export import (
+    FORMATS,
+    FlightPlan,
+    FlightPlanSensor,
+    export_all,
+    geojson_writer,
+    kml,
+    parse_export_list,
+    qgc_plan,
+    wpl,
+)
 from dronemule.mission.projection import LocalProjection, geodesic_distance_to_path
 
 DEG_TOL = 1e-7
@@ -194,7 +203,8 @@ def test_qgc_plan_structure(tmp_path, mission):
             assert "AMSLAltAboveTerrain" in it
     assert items[1]["params"][:3] == [1, SPEED, -1]
     # home is not an item (MAVSDK adds it for ArduPilot)
-    assert items[0]["command"] == 22 and all(it["command"] != 16 or it["frame"] == 3 for it in items)
+    assert items[0]["command"] == 22
+    assert all(it["command"] != 16 or it["frame"] == 3 for it in items)
     assert "NaN" not in p.read_text()
 
 
@@ -313,7 +323,7 @@ def _check_raw(items, m, *, with_home_row):
         exp = [(16, 0, m.lat[0], m.lon[0], HOME_AMSL)] + exp
     assert [(it["command"], it["frame"]) for it in items] == [(c, f) for c, f, *_ in exp]
     assert [it["seq"] for it in items] == list(range(len(items)))
-    for it, (cmd, frame, la, lo, alt) in zip(items, exp):
+    for it, (_cmd, _frame, la, lo, alt) in zip(items, exp):
         assert it["autocontinue"] == 1
         if la is not None:
             assert abs(it["x"] * 1e-7 - la) <= DEG_TOL and abs(it["y"] * 1e-7 - lo) <= DEG_TOL

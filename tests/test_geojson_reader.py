@@ -28,10 +28,12 @@ def _write(tmp_path, doc, name="sensors.geojson"):
 
 
 def test_reads_points_ids_ranges_and_extras(tmp_path):
-    doc = _fc(_pt(144.36, -38.15, {"id": "gate", "range_m": 120, "data_bits": 8e6, "crop": "wheat"}),
+    doc = _fc(_pt(144.36, -38.15, {"id": "gate", "range_m": 120, "data_bits": 8e6,
+                                   "crop": "wheat"}),
               _pt(144.37, -38.16, None, id=42),           # Feature-level id, null properties
               _pt(144.38, -38.17, {"range_m": None}),      # default id = index
-              {"type": "Feature", "geometry": {"type": "Point", "coordinates": [144.39, -38.18, 12.0]},
+              {"type": "Feature",
+               "geometry": {"type": "Point", "coordinates": [144.39, -38.18, 12.0]},
                "properties": {"id": 7}})
     p = _write(tmp_path, doc)
     s = read_geojson(p)
@@ -42,6 +44,7 @@ def test_reads_points_ids_ranges_and_extras(tmp_path):
     assert s.range_m[0] == 120 and np.isnan(s.range_m[1:]).all()
     assert s.data_bits[0] == 8e6 and np.isnan(s.data_bits[1])
     assert dict(s.extra[0]) == {"crop": "wheat"} and dict(s.extra[1]) == {}
+    assert np.isnan(s.elevation_m[:3]).all() and s.elevation_m[3] == 12.0  # Point's z
     with pytest.raises(ValueError):
         s.lat[0] = 0.0  # read-only
     with pytest.raises(AttributeError):
@@ -55,7 +58,40 @@ def test_crs84_member_accepted(tmp_path):
     assert read_geojson(_write(tmp_path, doc)).n == 1
 
 
+def test_elevation_from_z_or_property(tmp_path):
+    def pt(coords, props):
+        return {"type": "Feature", "geometry": {"type": "Point", "coordinates": coords},
+                "properties": props}
+
+    doc = _fc(pt([144.36, -38.15, 120.5], {"id": "z"}),
+              pt([144.37, -38.16], {"id": "prop", "elevation_m": -12}),
+              pt([144.38, -38.17, 40], {"id": "both", "elevation_m": 40.0}),
+              pt([144.39, -38.18], {"id": "none", "elevation_m": None}),
+              pt([144.40, -38.19, 0], {"id": "zero"}))
+    s = read_geojson(_write(tmp_path, doc))
+    np.testing.assert_array_equal(s.elevation_m[[0, 1, 2, 4]], [120.5, -12.0, 40.0, 0.0])
+    assert math.isnan(s.elevation_m[3])
+    assert all("elevation_m" not in e for e in s.extra)
+    with pytest.raises(ValueError):
+        s.elevation_m[0] = 1.0  # read-only like the other arrays
+    # a GeoSensors built without elevations has NaN ones
+    g = GeoSensors(("a",), [1.0], [2.0], [np.nan], [np.nan], ())
+    assert g.elevation_m.shape == (1,) and np.isnan(g.elevation_m).all()
+
+
 BAD_GEOJSON = [
+    (_fc({"type": "Feature", "geometry": {"type": "Point", "coordinates": [144.3, -38.1, "high"]},
+          "properties": {}}), "feature 0: coordinate 2 \\(elevation\\) must be a finite number",
+     "coordinates"),
+    ('{"type": "FeatureCollection", "features": [{"type": "Feature", "geometry": '
+     '{"type": "Point", "coordinates": [1, 2, Infinity]}, "properties": {}}]}',
+     "coordinate 2 \\(elevation\\) must be a finite number, got Infinity", "coordinates"),
+    (_fc(_pt(144.3, -38.1, {"elevation_m": "10 m"})), "feature 0: must be a number",
+     "elevation_m"),
+    (_fc({"type": "Feature", "geometry": {"type": "Point", "coordinates": [144.3, -38.1, 10]},
+          "properties": {"elevation_m": 12}}),
+     "feature 0: two different elevations: coordinate z 10 and property elevation_m 12",
+     "elevation_m"),
     ("{not json", "invalid JSON at line 1", None),
     ('{"type": "FeatureCollection", "features": [{"type": "Feature", "geometry": '
      '{"type": "Point", "coordinates": [NaN, 1]}, "properties": {}}]}',
@@ -67,15 +103,20 @@ BAD_GEOJSON = [
     ({"type": "Feature", "geometry": None, "properties": {}}, "FeatureCollection", "type"),
     ({"type": "FeatureCollection"}, "'features' must be a list", "features"),
     (_fc(), "no features", "features"),
-    (_fc(_pt(144.3, -38.1), {"type": "Feature", "geometry": {"type": "LineString", "coordinates": [[0, 0], [1, 1]]},
-                              "properties": {}}), "feature 1: geometry type \"LineString\" is not Point", "geometry"),
-    (_fc({"type": "Feature", "geometry": None, "properties": {}}), "feature 0: geometry is null", "geometry"),
+    (_fc(_pt(144.3, -38.1), {"type": "Feature", "properties": {}, "geometry": {
+        "type": "LineString", "coordinates": [[0, 0], [1, 1]]}}),
+     "feature 1: geometry type \"LineString\" is not Point", "geometry"),
+    (_fc({"type": "Feature", "geometry": None, "properties": {}}),
+     "feature 0: geometry is null", "geometry"),
     (_fc({"type": "Feature", "properties": {}}), "feature 0: missing 'geometry'", "geometry"),
-    (_fc({"type": "Feature", "geometry": {"type": "Point"}, "properties": {}}), "feature 0: Point coordinates",
+    (_fc({"type": "Feature", "geometry": {"type": "Point"}, "properties": {}}),
+     "feature 0: Point coordinates",
      "coordinates"),
-    (_fc({"type": "Feature", "geometry": {"type": "Point", "coordinates": [144.3]}, "properties": {}}),
+    (_fc({"type": "Feature", "geometry": {"type": "Point", "coordinates": [144.3]},
+          "properties": {}}),
      "Point coordinates", "coordinates"),
-    (_fc(_pt(144.3, -38.1), _pt("144.3", -38.1)), "feature 1: coordinate 0 \\(lon\\)", "coordinates"),
+    (_fc(_pt(144.3, -38.1), _pt("144.3", -38.1)), "feature 1: coordinate 0 \\(lon\\)",
+     "coordinates"),
     (_fc(_pt(144.3, None)), "coordinate 1 \\(lat\\)", "coordinates"),
     (_fc(_pt(144.3, True)), "coordinate 1", "coordinates"),
     ('{"type": "FeatureCollection", "features": [{"type": "Feature", "geometry": '
@@ -86,13 +127,15 @@ BAD_GEOJSON = [
     (_fc(_pt(144.3, -38.1, {"range_m": -5})), "feature 0: must be >= 0", "range_m"),
     (_fc(_pt(144.3, -38.1, {"range_m": "far"})), "must be a number", "range_m"),
     (_fc(_pt(144.3, -38.1, {"data_bits": -1})), "must be >= 0", "data_bits"),
-    (_fc(_pt(144.3, -38.1, {"id": "a"}), _pt(144.4, -38.1, {"id": "a"})), "feature 1: duplicate id 'a'", "id"),
+    (_fc(_pt(144.3, -38.1, {"id": "a"}), _pt(144.4, -38.1, {"id": "a"})),
+     "feature 1: duplicate id 'a'", "id"),
     (_fc(_pt(144.3, -38.1, {"id": "1"}), _pt(144.4, -38.1)), "duplicate id '1'", "id"),
     (_fc(_pt(144.3, -38.1, {"id": 1.5})), "string or an integer", "id"),
     (_fc(_pt(144.3, -38.1, {"id": "  "})), "empty id", "id"),
     (_fc(_pt(144.3, -38.1, [1, 2])), "properties must be an object", "properties"),
     (_fc([1, 2]), "feature 0: not a GeoJSON Feature", "type"),
-    (_fc(_pt(144.3, -38.1), crs={"type": "name", "properties": {"name": "EPSG:28355"}}), "unsupported 'crs'",
+    (_fc(_pt(144.3, -38.1), crs={"type": "name", "properties": {"name": "EPSG:28355"}}),
+     "unsupported 'crs'",
      "crs"),
 ]
 
@@ -154,7 +197,8 @@ BAD_CSV = [
     ("id,lat,lon\na,-95,144.3\n", "latitude -95 outside", "lat", 1),
     ("id,lat,lon\na,-38.1,200\n", "longitude 200 outside", "lon", 1),
     ("id,lat,lon,range_m\na,-38.1,144.3,-1\n", "must be >= 0", "range_m", 1),
-    ("id,lat,lon\na,-38.1,144.3\na,-38.2,144.3\n", "row 2: duplicate id 'a' \\(also row 1\\)", "id", 2),
+    ("id,lat,lon\na,-38.1,144.3\na,-38.2,144.3\n", "row 2: duplicate id 'a' \\(also row 1\\)",
+     "id", 2),
     ("id,lat,lon\n,-38.1,144.3\n", "empty id", "id", 1),
 ]
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from browser import (
     chromium,
     circle_centre,
@@ -22,7 +23,6 @@ from browser import (
     polyline_points,
     wait_for,
 )
-
 from dronemule.cli import main
 
 pytestmark = pytest.mark.timeout(240)
@@ -76,7 +76,10 @@ def test_demo_plan_html_offline(tmp_path, capsys):
         sy, *_ = np.linalg.lstsq(np.column_stack([-xy[:, 1], np.ones(len(xy))]), px[:, 1],
                                  rcond=None)
         assert sx[0] > 0 and sx[0] == pytest.approx(sy[0], rel=1e-3)
-        to_px = lambda p: (sx[0] * p[0] + sx[1], sy[0] * -p[1] + sy[1])
+
+        def to_px(p):
+            return (sx[0] * p[0] + sx[1], sy[0] * -p[1] + sy[1])
+
         np.testing.assert_allclose(px, [to_px(p) for p in xy], atol=1.0)
         np.testing.assert_allclose([circle_centre(w) for w in waypoints],
                                    [to_px(p) for p in xy[1:-1]], atol=1.0)
@@ -128,6 +131,63 @@ def test_tooltips_and_hostile_ids_render_as_text(tmp_path, capsys):
         assert d.execute_script("return window.__pwned === undefined")
         with pytest.raises(NoAlertPresentException):
             d.switch_to.alert.text  # noqa: B018 - raises when no alert is open
+        assert console_errors(d) == []
+
+
+def _tooltip_box(driver) -> dict:
+    """Bounding box of the open tooltip, and the viewport's size."""
+    return driver.execute_script(
+        "var t = document.querySelector('.leaflet-tooltip-pane .leaflet-tooltip');"
+        "if (!t) { return null; }"
+        "var r = t.getBoundingClientRect();"
+        "return {left: r.left, top: r.top, right: r.right, bottom: r.bottom, width: r.width,"
+        " height: r.height, vw: document.documentElement.clientWidth,"
+        " vh: document.documentElement.clientHeight, text: t.textContent};")
+
+
+def test_sensor_tooltip_is_a_readable_box(tmp_path, capsys):
+    """A sensor's tooltip is a box wider than tall, on screen, whatever the id's length (Leaflet
+    puts it in a pane of zero width: without a width of its own it shrank to one character)."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    long_id = "gateway-" * 8 + "end"
+    f = tmp_path / "s.csv"
+    f.write_text("sensor_id,x,y,range\n" + "".join(
+        f"{i},{x},{y},800\n" for i, (x, y) in zip(["a", "b", long_id],
+                                                  [(2000, 3000), (6000, 500), (9000, 2500)])))
+    out = tmp_path / "o"
+    _run(["plan", f, "--start", "0,0", "--end", "10000,0", "--method", "exact", "--output", out],
+         capsys)
+    with chromium() as d:
+        _open(d, out / "plan.html")
+        markers = d.find_elements("css selector", ".leaflet-overlay-pane path.dm-sensor")
+        assert len(markers) == 3
+        boxes = []
+        for k, m in enumerate(markers):
+            ActionChains(d).move_to_element(m).perform()
+            boxes.append(wait_for(lambda: _tooltip_box(d), 10, "a tooltip"))
+            d.save_screenshot(str(tmp_path / f"tooltip-{k}.png"))
+            ActionChains(d).move_by_offset(0, 80).perform()
+            wait_for(lambda: _tooltip_box(d) is None, 10, "the tooltip closed")
+        for b in boxes:
+            assert b["text"].startswith("sensor "), b
+            assert b["width"] >= 150 and b["height"] <= 200, b
+            assert b["width"] <= 400, b  # a long id wraps inside a bounded box
+            assert b["left"] >= 0 and b["top"] >= 0, b
+            assert b["right"] <= b["vw"] and b["bottom"] <= b["vh"], b
+        # the label/value rows are on one line each: label and value side by side
+        assert any(long_id in b["text"] for b in boxes)
+        rows = d.execute_script(
+            "return Array.from(document.querySelectorAll('.dm-tip-k')).length")
+        assert rows == 0  # closed
+        ActionChains(d).move_to_element(markers[0]).perform()
+        wait_for(lambda: _tooltip_box(d), 10, "a tooltip")
+        tops = d.execute_script(
+            "return Array.from(document.querySelectorAll('.leaflet-tooltip .dm-tip-row'))"
+            ".map(r => [r.children[0].getBoundingClientRect().top,"
+            " r.children[1].getBoundingClientRect().top,"
+            " r.getBoundingClientRect().height]);")
+        assert tops and all(abs(k - v) < 2 and h < 40 for k, v, h in tops), tops
         assert console_errors(d) == []
 
 

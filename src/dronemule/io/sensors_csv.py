@@ -52,7 +52,7 @@ class MetricSensors:
 def read_metric_csv(path: str | PathLike[str]) -> MetricSensors:
     """Read ``id,x,y[,range_m][,data_bits][,elevation_m]`` (column names case-insensitive).
 
-    The id column is ``id``; else ``sensor_id``; else ``name`` (when several are present the
+    The id column is ``id``, else ``sensor_id``, else ``name`` (when several are present the
     first of these is used and the others are kept in ``extra``); a header with none of them is
     an error. The range column is ``range_m`` or ``range`` (metres; both is an error). A header
     that also has ``lat,lon`` columns is an error.
