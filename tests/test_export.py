@@ -10,6 +10,7 @@ of the items and coordinates within 1e-7 degrees of the mission.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -22,8 +23,17 @@ import numpy as np
 import pytest
 
 from dronemule.errors import InputError
-from dronemule.mission.export import FORMATS, FlightPlan, FlightPlanSensor, export_all, parse_export_list
-from dronemule.mission.export import geojson_writer, kml, qgc_plan, wpl
+from dronemule.mission.export import (
+    FORMATS,
+    FlightPlan,
+    FlightPlanSensor,
+    export_all,
+    geojson_writer,
+    kml,
+    parse_export_list,
+    qgc_plan,
+    wpl,
+)
 from dronemule.mission.projection import LocalProjection, geodesic_distance_to_path
 
 DEG_TOL = 1e-7
@@ -193,7 +203,8 @@ def test_qgc_plan_structure(tmp_path, mission):
             assert "AMSLAltAboveTerrain" in it
     assert items[1]["params"][:3] == [1, SPEED, -1]
     # home is not an item (MAVSDK adds it for ArduPilot)
-    assert items[0]["command"] == 22 and all(it["command"] != 16 or it["frame"] == 3 for it in items)
+    assert items[0]["command"] == 22
+    assert all(it["command"] != 16 or it["frame"] == 3 for it in items)
     assert "NaN" not in p.read_text()
 
 
@@ -312,7 +323,7 @@ def _check_raw(items, m, *, with_home_row):
         exp = [(16, 0, m.lat[0], m.lon[0], HOME_AMSL)] + exp
     assert [(it["command"], it["frame"]) for it in items] == [(c, f) for c, f, *_ in exp]
     assert [it["seq"] for it in items] == list(range(len(items)))
-    for it, (cmd, frame, la, lo, alt) in zip(items, exp):
+    for it, (_cmd, _frame, la, lo, alt) in zip(items, exp):
         assert it["autocontinue"] == 1
         if la is not None:
             assert abs(it["x"] * 1e-7 - la) <= DEG_TOL and abs(it["y"] * 1e-7 - lo) <= DEG_TOL
@@ -579,3 +590,28 @@ def test_mission_validation():
     # a closed single-point mission still makes a valid plan: take off, RTL
     items = qgc_plan.items(closed)
     assert [it["command"] for it in items] == [22, 178, 20]
+
+
+def test_csv_escapes_formula_cells():
+    """Ids a spreadsheet would run as a formula get a leading quote; numbers stay numbers."""
+    plan, proj = _plan(False)
+    bad = ['=HYPERLINK("x")', "@SUM(A1)", "+1", "-2", "\tx", "\rx", "a=b", "'q"]
+    for s, sid in zip(plan["sensors"], bad):
+        s["id"] = sid
+    m = FlightPlan.from_plan(plan, proj, home_amsl_m=HOME_AMSL)
+    text = FORMATS["csv"].render(m).decode("utf-8")
+    rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    assert len(rows) == m.n  # a CR in an id is quoted, it does not split the row
+    served = [r["sensors"] for r in rows if r["sensors"]]
+    assert served[:len(bad)] == ['\'=HYPERLINK("x")', "'@SUM(A1)", "'+1", "'-2", "'\tx",
+                                 "'\rx", "a=b", "'q"]
+    for r in rows:
+        assert not r["sensors"].startswith(("=", "+", "-", "@", "\t", "\r"))
+        # coordinates are plain numbers, negative latitudes included (no quote in front)
+        assert r["lat"].startswith("-38.") and float(r["lat"]) < 0
+        for k in ("lon", "x", "y", "cum_dist_m", "alt_rel_home_m"):
+            float(r[k])
+    from dronemule.mission.export import csv_writer
+
+    assert csv_writer.text_cell("=1+1") == "'=1+1" and csv_writer.text_cell("s1") == "s1"
+    assert csv_writer.text_cell("") == ""
