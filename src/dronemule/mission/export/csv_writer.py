@@ -24,7 +24,8 @@ from pathlib import Path
 from ...io.atomic import atomic_write_bytes
 from .flightplan import FlightPlan
 
-__all__ = ["SUFFIX", "COLUMNS", "TIMED_COLUMNS", "render", "text_cell", "write"]
+__all__ = ["SUFFIX", "COLUMNS", "TIMED_COLUMNS", "header", "line", "render", "rows", "text_cell",
+           "write"]
 
 SUFFIX = ".csv"
 COLUMNS = ("seq", "role", "lat", "lon", "alt_rel_home_m", "x", "y", "sensors", "cum_dist_m")
@@ -40,7 +41,7 @@ def text_cell(text: str) -> str:
     return "'" + text if text.startswith(FORMULA_START) else text
 
 
-def _line(cells: Sequence[object]) -> str:
+def line(cells: Sequence[object]) -> str:
     """One CSV line (LF): a cell with ``,``, ``"``, LF or CR in double quotes (Python's
     ``csv.writer`` with an LF line end leaves a lone CR unquoted, which splits the row)."""
     out = []
@@ -50,22 +51,32 @@ def _line(cells: Sequence[object]) -> str:
     return ",".join(out) + "\n"
 
 
-def render(m: FlightPlan) -> bytes:
-    """The CSV file as bytes: one row per path point (UTF-8, LF)."""
-    lines = [_line(COLUMNS + (TIMED_COLUMNS if m.timed else ()))]
+def header(m: FlightPlan) -> tuple[str, ...]:
+    """The column names of ``m``'s rows."""
+    return COLUMNS + (TIMED_COLUMNS if m.timed else ())
+
+
+def rows(m: FlightPlan) -> list[list[object]]:
+    """The cells of every row (text cells already escaped), one row per path point."""
+    out: list[list[object]] = []
     cum = m.cumulative_distance_m()
     roles = m.roles
     arrive = m.arrival_s() if m.timed else None
     for i in range(m.n):
-        row = [i, text_cell(roles[i]), f"{m.lat[i]:.8f}", f"{m.lon[i]:.8f}",
-               f"{m.altitude_m:g}", f"{m.x[i]:.3f}", f"{m.y[i]:.3f}",
-               text_cell(";".join(m.serves[i])), f"{cum[i]:.3f}"]
+        row: list[object] = [i, text_cell(roles[i]), f"{m.lat[i]:.8f}", f"{m.lon[i]:.8f}",
+                             f"{m.altitude_m:g}", f"{m.x[i]:.3f}", f"{m.y[i]:.3f}",
+                             text_cell(";".join(m.serves[i])), f"{cum[i]:.3f}"]
         if arrive is not None:
             win = [m.windows.get(sid) for sid in m.serves[i]]
             row += [repr(float(m.holds[i])), f"{arrive[i]:.3f}",
                     ";".join("" if x is None else f"{x[0]!r}-{x[1]!r}" for x in win)]
-        lines.append(_line(row))
-    return "".join(lines).encode("utf-8")
+        out.append(row)
+    return out
+
+
+def render(m: FlightPlan) -> bytes:
+    """The CSV file as bytes: one row per path point (UTF-8, LF)."""
+    return "".join(line(r) for r in [list(header(m)), *rows(m)]).encode("utf-8")
 
 
 def write(m: FlightPlan, path: str | Path) -> Path:

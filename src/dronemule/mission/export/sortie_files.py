@@ -11,8 +11,6 @@ each file is written atomically.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 import xml.etree.ElementTree as ET
@@ -87,18 +85,14 @@ def render_geojson(fps: Sorties) -> bytes:
 
 
 def render_csv(fps: Sorties) -> bytes:
-    """One CSV: ``uav``, ``sortie``, then the single-flight columns of each sortie's rows."""
-    buf = io.StringIO(newline="")
-    w = csv.writer(buf, lineterminator="\n")
-    head_done = False
+    """One CSV: ``uav``, ``sortie``, then the single-flight columns of each sortie's rows
+    (cells escaped and quoted as in the single-flight CSV)."""
+    if not fps:
+        return b""
+    lines = [csv_writer.line(["uav", "sortie", *csv_writer.header(fps[0][2])])]
     for u, k, fp in fps:
-        rows = list(csv.reader(io.StringIO(csv_writer.render(fp).decode("utf-8"))))
-        if not head_done:
-            w.writerow(["uav", "sortie"] + rows[0])
-            head_done = True
-        for r in rows[1:]:
-            w.writerow([u, k] + r)
-    return buf.getvalue().encode("utf-8")
+        lines += [csv_writer.line([int(u), int(k), *r]) for r in csv_writer.rows(fp)]
+    return "".join(lines).encode("utf-8")
 
 
 _COMBINED = {"kml": (kml.SUFFIX, render_kml), "geojson": (geojson_writer.SUFFIX, render_geojson),
