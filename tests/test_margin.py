@@ -55,9 +55,10 @@ def depths(doc, pts, rho):
     flights = doc.get("sorties") or [doc]
     out = {}
     for f in flights:
+        t0 = f.get("t_takeoff_s", 0.0)     # a sortie's windows are on its UAV's clock
         for w in f["schedule"]:
-            out[w["id"]] = window_depth(f["path"], f["holds_s"], v, w["t_start_s"],
-                                        w["t_end_s"], pos[w["id"]], rho)
+            out[w["id"]] = window_depth(f["path"], f["holds_s"], v, w["t_start_s"] - t0,
+                                        w["t_end_s"] - t0, pos[w["id"]], rho)
     return out
 
 

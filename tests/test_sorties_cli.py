@@ -86,9 +86,9 @@ def check_sorties(doc, pts, bases, budget, ids=None):
         arr, dep = flight_clock(path, holds, v)
         assert s["duration_s"] == pytest.approx(dep[-1], rel=1e-9)
         wins = []
-        for w in s["schedule"]:
-            a, b = w["t_start_s"], w["t_end_s"]
-            assert 0 <= a and b <= dep[-1] + 1e-9 and b - a >= T_UP * (1 - 1e-9)
+        for w in s["schedule"]:     # on the UAV's mission clock: back to the sortie's own
+            a, b = w["t_start_s"] - s["t_takeoff_s"], w["t_end_s"] - s["t_takeoff_s"]
+            assert 0 <= a + 1e-9 and b <= dep[-1] + 1e-9 and b - a >= T_UP * (1 - 1e-9)
             c = pos[w["id"]]
             times = np.concatenate([np.linspace(a, b, 41), arr[(arr >= a) & (arr <= b)],
                                     dep[(dep >= a) & (dep <= b)]])

@@ -152,6 +152,13 @@ def stop_of(args: argparse.Namespace, n: int) -> Any:
     return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
 
 
+def _base(b: dict[str, list[float]]) -> str:
+    """A base as the summary prints it (lat, lon for geographic input)."""
+    if "latlon" in b:
+        return f"({b['latlon'][0]:.5f}, {b['latlon'][1]:.5f})"
+    return f"({b['xy'][0]:,.0f}, {b['xy'][1]:,.0f})"
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``plan``; returns the exit code."""
     from ..energy.model import Scenario, load_scenario
@@ -197,6 +204,12 @@ def run(args: argparse.Namespace) -> int:
             f"{sp.uavs} UAV(s); energy {e:,.0f} J in all, makespan {sp.makespan_s:,.1f} s; "
             f"budget {fleet.budget_j:,.0f} J per sortie (battery {fleet.battery_j:,.0f} J), "
             f"largest sortie {max(s.energy_j['total'] for s in sp.sorties):,.0f} J\n")
+        for u in mission.itinerary():
+            legs = "; ".join(
+                f"s{s['index']} {_base(s['base_start'])}->{_base(s['base_end'])} "
+                f"{s['t_takeoff_s']:,.0f}-{s['t_land_s']:,.0f} s, {s['energy_j'] / 1e3:,.1f} kJ "
+                f"({100 * s['battery_share']:.0f}%)" for s in u["sorties"])
+            sys.stderr.write(f"  UAV {u['uav']} from {_base(u['base_start'])}: {legs}\n")
     elif mission.schedule is not None:
         tl, en = mission.schedule, mission.energy_j()
         sys.stderr.write(

@@ -318,8 +318,38 @@ class Mission:
 
     @property
     def duration_s(self) -> float:
-        """Flight time ``length / V + sum(holds)`` (s)."""
+        """Flight time ``length / V + sum(holds)`` (s); with sorties the makespan, when the
+        last UAV lands."""
+        if self.sorties:
+            return max(s.t_land_s for s in self.sorties)
         return self.length_m / self.upload.speed_mps + float(np.sum(self.holds_s))
+
+    def itinerary(self) -> list[dict[str, Any]]:
+        """Per UAV of a split mission: the base it departs from, its sorties in order with
+        their bases, take-off and landing times, energy and share of the battery (empty for
+        a single flight)."""
+        battery = float(self.sortie_totals.get("battery_j") or self.scenario.uav.e_max_j)
+        proj = self.deployment.projection if self.deployment.geographic else None
+
+        def base(xy: np.ndarray) -> dict[str, list[float]]:
+            d = {"xy": [float(v) for v in xy]}
+            if proj is not None:
+                a, b = proj.to_latlon(float(xy[0]), float(xy[1]))
+                d["latlon"] = [float(a), float(b)]
+            return d
+
+        out: dict[int, dict[str, Any]] = {}
+        for s in sorted(self.sorties, key=lambda s: (s.uav, s.t_takeoff_s)):
+            u = out.setdefault(s.uav, {"uav": s.uav, "base_start": base(s.base_start),
+                                       "sorties": []})
+            u["sorties"].append({
+                "index": s.index, "base_start": base(s.base_start),
+                "base_end": base(s.base_end),
+                "t_takeoff_s": float(s.t_takeoff_s), "t_land_s": float(s.t_land_s),
+                "sensors": len(s.sensors), "energy_j": float(s.energy_j["total"]),
+                "battery_share": float(s.energy_j["total"]) / battery})
+            u["t_land_s"] = float(s.t_land_s)
+        return list(out.values())
 
     def energy_j(self) -> dict[str, float]:
         """Flight, hover and total energy (J): the UAV model for the length at the cruise speed
@@ -393,11 +423,12 @@ class Mission:
         if self.schedule is None:
             return
         pr = self.problem
-        if self.sorties:
+        if self.sorties:   # each sortie on its own path and clock; the top level only joins
             from .sortie_check import check_sorties_or_raise
 
             check_sorties_or_raise(d, pr.centers, pr.radii, self.schedule.upload_s,
                                    list(pr.ids), **dict(self.sortie_check))
+            return
         probs = check_plan_dict(dict(d), pr.centers, pr.radii, self.schedule.upload_s,
                                 list(pr.ids))
         if probs:
@@ -451,6 +482,8 @@ class Mission:
             doc["energy_j"] = self.energy_j()
         if self.sorties:
             doc.update(self.sortie_totals)
+            doc["duration_s"] = self.duration_s    # the makespan, not the flights' sum
+            doc["itinerary"] = self.itinerary()
             doc["sorties"] = [s.to_dict() for s in self.sorties]
         return doc
 

@@ -3,7 +3,8 @@
 Every sortie must start and end at one of the plan's bases, stay within the battery budget by
 its own energy recomputed from its path and holds (``c D - c0 + P_hover sum(holds)``, the
 reference note ``shared/reference/mission-timeline.md``), and carry a valid upload schedule
-for its sensors (re-simulated by :func:`dronemule.planning.uploads.timeline_check.check_plan_dict`);
+for its sensors (its windows are on the UAV's mission clock: ``t_takeoff_s`` plus the time in
+the sortie) (re-simulated by :func:`dronemule.planning.uploads.timeline_check.check_plan_dict`);
 every sensor is collected by exactly one sortie. A failure is a bug (exit 1, nothing written).
 """
 
@@ -81,9 +82,11 @@ def check_sorties(doc: Mapping[str, Any], centers: Any, radii: Any, upload_s: An
             probs.append(f"{who}: its schedule and its sensors differ")
         seen.update(names)
         k = np.array([where[x] for x in names], np.int64)
+        t0 = float(s.get("t_takeoff_s", 0.0))   # windows are on the UAV's mission clock
+        own = [{**w, "t_start_s": float(w["t_start_s"]) - t0,
+                "t_end_s": float(w["t_end_s"]) - t0} for w in s["schedule"]]
         sub = {"path": s["path"], "holds_s": s["holds_s"], "speed_mps": doc["speed_mps"],
-               "channels": doc["channels"], "schedule": s["schedule"],
-               "duration_s": s["duration_s"]}
+               "channels": doc["channels"], "schedule": own, "duration_s": s["duration_s"]}
         probs += [f"{who}: {m}" for m in check_plan_dict(sub, c[k], r[k], t[k], names)]
     for i in ids:
         if seen[str(i)] != 1:

@@ -45,7 +45,8 @@ class MissionSortie:
     sensors : tuple of str
         Ids of the sensors collected, in the order of their windows.
     windows : array (n, 2)
-        Upload window of each sensor (s from this sortie's take-off).
+        Upload window of each sensor (s from this sortie's take-off; ``plan.json`` gives them
+        on the UAV's mission clock, ``t_takeoff_s`` later).
     channel : array (n,) of int
         Receiver channel of each window.
     length_m, duration_s, t_takeoff_s : float
@@ -105,13 +106,15 @@ class MissionSortie:
             "base_end": [float(v) for v in self.base_end],
             "path": [[float(x), float(y)] for x, y in self.path],
             "holds_s": [float(h) for h in self.holds_s],
-            "schedule": [{"id": i, "t_start_s": float(w[0]), "t_end_s": float(w[1]),
-                          "channel": int(c)}
+            # the windows on its UAV's mission clock (take-off + the sortie's own time)
+            "schedule": [{"id": i, "t_start_s": self.t_takeoff_s + float(w[0]),
+                          "t_end_s": self.t_takeoff_s + float(w[1]), "channel": int(c)}
                          for i, w, c in zip(self.sensors, self.windows, self.channel)],
             "sensors": list(self.sensors),
             "length_m": float(self.length_m), "duration_s": float(self.duration_s),
             "energy_j": {k: float(v) for k, v in self.energy_j.items()},
             "t_takeoff_s": float(self.t_takeoff_s),
+            "t_land_s": float(self.t_land_s),
         }
         if self.projection is not None:
             lat, lon = self.projection.to_latlon(self.path[:, 0], self.path[:, 1])
@@ -124,27 +127,21 @@ class MissionSortie:
 
 
 def joined_timeline(plan: Any, upload_s: np.ndarray, speed_mps: float, channels: int) -> Any:
-    """The :class:`~dronemule.planning.uploads.timeline.Timeline` of the sorties joined in
-    order (the top-level ``path``/``holds_s``/``schedule`` of ``plan.json``)."""
+    """The :class:`~dronemule.planning.uploads.timeline.Timeline` of the sorties: their paths
+    and holds one after the other (the top-level ``path``/``holds_s`` of ``plan.json``, for
+    drawing), every window on its UAV's mission clock (take-off + its time in the sortie)."""
     from ..planning.uploads.timeline import Timeline
 
     n = len(upload_s)
     paths, holds, wins = [], [], np.zeros((n, 2))
     ch = np.zeros(n, np.int64)
-    t = 0.0
-    prev = None
     for s in plan.sorties:
-        p = np.asarray(s.path, float)
-        if prev is not None:
-            t += float(np.hypot(*(p[0] - prev))) / speed_mps
         for j, w, c in zip(np.asarray(s.sensors, np.int64), np.asarray(s.windows, float),
                            np.asarray(s.channel, np.int64)):
-            wins[j] = (t + w[0], t + w[1])
+            wins[j] = (s.t_takeoff_s + w[0], s.t_takeoff_s + w[1])
             ch[j] = c
-        paths.append(p)
+        paths.append(np.asarray(s.path, float))
         holds.append(np.asarray(s.holds_s, float))
-        t += float(np.hypot(*np.diff(p, axis=0).T).sum()) / speed_mps + float(np.sum(s.holds_s))
-        prev = p[-1]
     path = np.vstack(paths)
     h = np.concatenate(holds)
     return Timeline(path, h, wins, ch, float(speed_mps), int(channels),

@@ -327,6 +327,22 @@ def _title(doc: Mapping[str, Any]) -> str:
     return f"dronemule plan: {n} sensors" + (f", method {method}" if method else "")
 
 
+def _clock(s: float) -> str:
+    """Mission time as ``h:mm:ss``."""
+    h, rem = divmod(int(round(s)), 3600)
+    return f"{h}:{rem // 60:02d}:{rem % 60:02d}"
+
+
+def _fmt_base(b: Any) -> str:
+    """A base of the itinerary: lat, lon when known, else x, y metres."""
+    if isinstance(b, Mapping):
+        if isinstance(b.get("latlon"), list):
+            return f"{float(b['latlon'][0]):.5f}, {float(b['latlon'][1]):.5f}"
+        if isinstance(b.get("xy"), list):
+            return f"{float(b['xy'][0]):,.0f}, {float(b['xy'][1]):,.0f} m"
+    return "?"
+
+
 def _summary(doc: Mapping[str, Any], sensors: list[Mapping[str, Any]],
              tracks: list[dict[str, Any]]) -> list[list[str]]:
     rows: list[list[str]] = []
@@ -339,11 +355,16 @@ def _summary(doc: Mapping[str, Any], sensors: list[Mapping[str, Any]],
     add("method", doc.get("method"))
     if _num(doc.get("length_m")) is not None:
         add("length", _fmt_m(float(doc["length_m"])))
-    dur = _num(doc.get("duration_s"))
-    if dur is None and len(tracks) > 1 and all(t["duration_s"] is not None for t in tracks):
-        dur = max(t["duration_s"] for t in tracks)  # sorties: the last landing
-    if dur is not None:
-        add("duration", _fmt_s(dur))
+    itinerary = doc.get("itinerary")
+    if isinstance(itinerary, list) and _num(doc.get("makespan_s")) is not None:
+        add("makespan", _fmt_s(float(doc["makespan_s"])))   # when the last UAV lands
+    else:
+        dur = _num(doc.get("duration_s"))
+        if dur is None and len(tracks) > 1 and all(t["duration_s"] is not None
+                                                   for t in tracks):
+            dur = max(t["duration_s"] for t in tracks)  # sorties: the last landing
+        if dur is not None:
+            add("duration", _fmt_s(dur))
     add("energy", _fmt_energy(doc.get("energy_j")))
     share = _num(doc.get("battery_share"))
     if share is None:
@@ -360,12 +381,19 @@ def _summary(doc: Mapping[str, Any], sensors: list[Mapping[str, Any]],
     if len(tracks) > 1 or doc.get("sorties"):
         add("sorties", len(tracks))
         add("UAVs", len({t["uav"] for t in tracks}))
+    for u in itinerary if isinstance(itinerary, list) else []:
+        legs = ", ".join(f"s{s['index']} {_clock(float(s['t_takeoff_s']))}-"
+                         f"{_clock(float(s['t_land_s']))} "
+                         f"({100 * float(s['battery_share']):.0f}% battery)"
+                         for s in u.get("sorties", []) if isinstance(s, Mapping))
+        add(f"UAV {u.get('uav')}", f"from {_fmt_base(u.get('base_start'))}: {legs}")
     n = len(sensors)
     got = sum(1 for s in sensors if _is_served(s))
     add("sensors collected", f"{got} of {n}")
     nwp = sum(max(len(t["xy"]) - 2, 0) for t in tracks)
     add("waypoints", nwp)
-    if _num(doc.get("a1_flagged")) is not None and doc["a1_flagged"]:
+    if _num(doc.get("a1_flagged")) is not None and doc["a1_flagged"] and \
+            not params.get("upload_aware"):   # the A1 report is the ideal-upload plan's
         add("A1 short", f"{int(doc['a1_flagged'])} sensors")
     if _num(params.get("altitude_m")):
         add("altitude", f"{float(params['altitude_m']):g} m")
