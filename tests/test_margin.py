@@ -101,7 +101,7 @@ def test_margin_zero_is_the_ideal_plan_and_shallower(tmp_path, capsys):
         docs[m] = json.loads((out / "plan.json").read_text())
     d0 = depths(docs[0], pts, RHO)
     assert min(d0.values()) >= -1e-9 * RHO - 1e-6 and min(d0.values()) < 1.0   # on the edges
-    assert docs[5]["length_m"] > docs[0]["length_m"]                  # the margin costs length
+    assert min(depths(docs[5], pts, RHO).values()) >= 5.0
 
 
 def test_a_range_within_the_margin_is_refused(tmp_path, capsys):

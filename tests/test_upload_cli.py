@@ -320,10 +320,10 @@ def test_scenario_sets_speed_bits_and_hover_power(tmp_path, capsys):
     sc.write_text("[radio]\nbits = 5e6\n[uav]\nspeed_kmh = 36\np_hover_w = 250\n")
     out = tmp_path / "o"
     code, _, err = run(["plan", f, *BASE, "--method", "exact", "--scenario", sc,
-                        "--output", out], capsys)
+                        "--battery-j", "1e9", "--output", out], capsys)   # one flight
     assert code == 0, err
     doc = json.loads((out / "plan.json").read_text())
-    assert doc["speed_mps"] == pytest.approx(10.0)
+    assert doc["speed_mps"] == pytest.approx(10.0) and "sorties" not in doc
     ids = [s["id"] for s in doc["sensors"]]
     independent_check(doc, {i: 5e6 for i in ids}, {i: 250.0 for i in ids})
     assert sum(doc["holds_s"]) > 0

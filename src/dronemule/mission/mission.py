@@ -381,7 +381,7 @@ class Mission:
         less the largest UAV-sensor distance during its window (re-simulated from the path,
         holds, speed and windows; each sortie on its own clock), or less the closest approach
         for a plan without a schedule."""
-        from .margin_check import path_depths, window_depths
+        from .uploads import path_depths, window_depths
 
         pr = self.problem
         windows = getattr(self.schedule, "windows", None)
@@ -436,15 +436,40 @@ class Mission:
             raise TimelineCheckError(f"internal error: the plan's upload schedule fails its "
                                      f"independent check: {probs[0]}{more}")
 
-    def serves(self) -> tuple[tuple[str, ...], ...]:
-        """Sensor ids served at each path point: the nearer end of each sensor's first leg
-        in range (the attribution of the exports)."""
+    def served_at(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per sensor, where its upload happens and the path vertex it is attributed to:
+        the UAV's position in the middle of its window (the hold vertex when it uploads
+        while holding); without a schedule, the first point in range and the nearer end of
+        that leg. For a split mission the vertex is on the sensor's own sortie's path."""
         from .export.flightplan import nearer_end
+        from .uploads import upload_points
 
-        path, pr = self.result.path, self.problem
-        out: list[list[str]] = [[] for _ in range(len(path))]
-        for i, k in enumerate(self.result.segment):
-            out[nearer_end(path, int(k), pr.centers[i])].append(pr.ids[i])
+        res, pr = self.result, self.problem
+        windows = getattr(self.schedule, "windows", None)
+        if windows is None:
+            path = np.asarray(res.path, float)
+            vertex = np.array([nearer_end(path, int(k), pr.centers[i])
+                               for i, k in enumerate(res.segment)], np.int64)
+            return np.asarray(res.served_at, float).reshape(-1, 2), vertex
+        if not self.sorties:
+            return upload_points(res.path, self.holds_s, self.upload.speed_mps,
+                                 np.asarray(windows, float))
+        where = {str(i): k for k, i in enumerate(pr.ids)}
+        pts, vertex = np.zeros((pr.n, 2)), np.zeros(pr.n, np.int64)
+        for s in self.sorties:
+            idx = np.array([where[i] for i in s.sensors], np.int64)
+            if idx.size:
+                pts[idx], vertex[idx] = upload_points(s.path, s.holds_s,
+                                                      self.upload.speed_mps, s.windows)
+        return pts, vertex
+
+    def serves(self) -> tuple[tuple[str, ...], ...]:
+        """Sensor ids served at each path point (a single flight): where each upload happens
+        (:meth:`served_at`), the attribution of the exports."""
+        _, vertex = self.served_at()
+        out: list[list[str]] = [[] for _ in range(len(self.result.path))]
+        for i, v in enumerate(vertex):
+            out[int(v)].append(self.problem.ids[i])
         return tuple(tuple(v) for v in out)
 
     # ------------------------------------------------------------------ plan.json
@@ -453,6 +478,14 @@ class Mission:
         res, dep = self.result, self.deployment
         doc = res.to_dict()
         doc["parameters"].update(self.parameters)
+        at, vertex = self.served_at()
+        own = {i: (s.uav, s.index) for s in self.sorties for i in s.sensors}
+        for s, a, v in zip(doc["sensors"], at, vertex):   # where the upload happens
+            if s["served_at"] is not None:
+                s["served_at"] = [float(a[0]), float(a[1])]
+                s["waypoint"] = int(v)         # of the sortie's path with sorties
+                if str(s["id"]) in own:
+                    s["sortie"] = {"uav": own[str(s["id"])][0], "index": own[str(s["id"])][1]}
         if dep.geographic:
             proj = dep.projection
             doc["crs"] = proj.crs
@@ -496,12 +529,12 @@ class Mission:
                 "upload_start_s": np.asarray(self.schedule.windows, float)[:, 0]}
 
     def _flight_plan(self, path: np.ndarray, holds: np.ndarray | None, idx: np.ndarray,
-                     segment: np.ndarray, windows: Mapping[str, tuple[float, float, int]],
+                     vertex: np.ndarray, windows: Mapping[str, tuple[float, float, int]],
                      closed: bool) -> FlightPlan:
         """The :class:`~dronemule.mission.export.flightplan.FlightPlan` of one flight: ``path``
-        with its ``holds``, the sensors ``idx`` (deployment indices) served on the legs
-        ``segment`` (a sensor is attributed to the nearer end of its leg), their windows."""
-        from .export.flightplan import FlightPlan, FlightPlanSensor, nearer_end
+        with its ``holds``, the sensors ``idx`` (deployment indices) served at the path
+        vertices ``vertex`` (where their uploads happen), their windows."""
+        from .export.flightplan import FlightPlan, FlightPlanSensor
 
         check_exportable(self.deployment, ["export"])
         dep, pr = self.deployment, self.problem
@@ -514,9 +547,8 @@ class Mission:
                                          float(dep.given_ranges[i]))  # type: ignore[index]
                         for i in idx)
         serves: list[list[str]] = [[] for _ in range(len(path))]
-        for i, k in zip(idx, segment):
-            if k >= 0:
-                serves[nearer_end(path, int(k), c[i])].append(str(pr.ids[i]))
+        for i, v in zip(idx, vertex):
+            serves[int(v)].append(str(pr.ids[i]))
         method = str(self.result.method)
         return FlightPlan(path[:, 0], path[:, 1], np.atleast_1d(np.asarray(lat, float)),
                           np.atleast_1d(np.asarray(lon, float)),
@@ -539,26 +571,22 @@ class Mission:
             w, ch = np.asarray(self.schedule.windows, float), self.schedule.channel
             windows = {str(pr.ids[i]): (float(w[i, 0]), float(w[i, 1]), int(ch[i]))
                        for i in range(pr.n)}
-        return self._flight_plan(res.path, holds, np.arange(pr.n), np.asarray(res.segment),
-                                 windows, bool(pr.closed))
+        _, vertex = self.served_at()
+        return self._flight_plan(res.path, holds, np.arange(pr.n), vertex, windows,
+                                 bool(pr.closed))
 
     def sortie_flight_plans(self) -> list[tuple[int, int, FlightPlan]]:
         """``(uav, index, FlightPlan)`` of every sortie (1-based), each base to base with its
-        own sensors served on its own path."""
-        from ..planning.core.served import first_service
-
+        own sensors served where their uploads happen on its own path."""
         pr = self.problem
         where = {str(i): k for k, i in enumerate(pr.ids)}
+        _, vertex = self.served_at()
         out = []
         for s in self.sorties:
             idx = np.array([where[i] for i in s.sensors], np.int64)
-            seg = np.zeros(0, np.int64)
-            if idx.size:
-                rho = pr.radii[idx]
-                seg, _ = first_service(s.path, pr.centers[idx], rho * (1 + 1e-9) + 1e-9)
             windows = {i: (float(w[0]), float(w[1]), int(c))
                        for i, w, c in zip(s.sensors, s.windows, s.channel)}
-            out.append((s.uav, s.index, self._flight_plan(s.path, s.holds_s, idx, seg,
+            out.append((s.uav, s.index, self._flight_plan(s.path, s.holds_s, idx, vertex[idx],
                                                           windows, s.closed)))
         return out
 

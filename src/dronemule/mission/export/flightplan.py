@@ -418,6 +418,14 @@ class FlightPlan:
             r = s.get("range_m")
             rng = _finite(r, f"sensors[{j}].range_m") if r is not None else 0.0
             sensors.append(FlightPlanSensor(sid, sx, sy, slat, slon, rng))
+            wp = s.get("waypoint")
+            if wp is not None and not plan.get("sorties"):   # where its upload happens
+                if isinstance(wp, bool) or not isinstance(wp, (int, np.integer)) or \
+                        not 0 <= int(wp) + shift < n:
+                    raise InputError(f"sensor {sid}: waypoint must be a path index, got {wp!r}",
+                                     field=f"sensors[{j}].waypoint")
+                serves[int(wp) + shift].append(sid)
+                continue
             k = _leg(s, j, path, shift, np.array([sx, sy]))
             if k is None:
                 continue

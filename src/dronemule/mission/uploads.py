@@ -1,5 +1,9 @@
-"""How deep inside its range each sensor's upload happens: the position margin of a plan,
-re-simulated from the path, the holds, the speed and the windows alone.
+"""Where and how deep inside its range each sensor's upload happens, re-simulated from the
+path, the holds, the speed and the windows alone.
+
+The serving point of a sensor is where the UAV is in the middle of its upload window (the
+hold vertex when it uploads while holding); reports and exports name that point, not the
+first point of the path in range.
 
 The depth of a window is the sensor's horizontal range minus the largest distance between the
 UAV and the sensor during the window. A plan whose every depth is at least ``M`` collects every
@@ -15,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["window_depths", "path_depths"]
+__all__ = ["window_depths", "path_depths", "upload_points"]
 
 
 def _clock(path: np.ndarray, holds: np.ndarray, speed_mps: float
@@ -66,3 +70,25 @@ def path_depths(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.
     c = np.asarray(centers, float).reshape(-1, 2)
     return np.array([float(r) - float(np.min(point_segment_distances(q, p[:-1], p[1:])))
                      for q, r in zip(c, radii)])
+
+
+def upload_points(path: np.ndarray, holds_s: np.ndarray, speed_mps: float,
+                  windows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per window, the UAV's position in its middle and the path vertex it is attributed to:
+    the vertex it holds at then, else the nearer end of the leg it flies (ties: the later)."""
+    p = np.asarray(path, float).reshape(-1, 2)
+    arrive, leave = _clock(p, np.asarray(holds_s, float), float(speed_mps))
+    w = np.asarray(windows, float).reshape(-1, 2)
+    pts = np.empty((len(w), 2))
+    vertex = np.empty(len(w), np.int64)
+    for k, (t0, t1) in enumerate(w):
+        t = 0.5 * (t0 + t1)
+        i = max(int(np.searchsorted(arrive, t, side="right")) - 1, 0)
+        pts[k] = _where(t, p, arrive, leave)
+        if t <= leave[i] or i == len(p) - 1:
+            vertex[k] = i
+        else:
+            da = float(np.hypot(*(pts[k] - p[i])))
+            db = float(np.hypot(*(pts[k] - p[i + 1])))
+            vertex[k] = i if da < db else i + 1
+    return pts, vertex
