@@ -243,7 +243,8 @@ def test_ensure_a1_gives_every_sensor_its_upload_distance(tmp_path, capsys):
 
 @pytest.mark.timeout(180)
 def test_ctrl_c_keeps_the_best_plan(tmp_path):
-    """SIGINT during the search: the best plan so far is written, exit 0, a warning line."""
+    """SIGINT during the search: the best plan so far is written, marked interrupted, exit
+    130 (128 + SIGINT), a warning line."""
     import signal
     import time as _time
 
@@ -264,10 +265,10 @@ def test_ctrl_c_keeps_the_best_plan(tmp_path):
             break
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)
-    assert p.returncode == 0, stderr
+    assert p.returncode == 130, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     doc = json.loads((out / "plan.json").read_text())
-    assert doc["stats"]["interrupted"] is True
+    assert doc["stats"]["interrupted"] is True and doc["interrupted"] is True
     check_plan(doc, lambda s: s["range_m"])
 
 

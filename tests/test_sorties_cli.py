@@ -431,12 +431,12 @@ def test_ctrl_c_during_the_split_writes_the_plain_split(tmp_path, capsys, monkey
     f, pts = deployment(tmp_path)
     code, _, err = run(["plan", f, "--start", "4000,4000", "--scenario", scenario(tmp_path),
                         *BASE, "--output", tmp_path / "o"], capsys)
-    assert code == 0, err
+    assert code == 130, err                 # interrupted, the best plan written
     assert calls == [True, False]           # the search, then the plain split
     assert "interrupted" in err
     doc = json.loads((tmp_path / "o" / "plan.json").read_text())
     check_sorties(doc, pts, [[4000, 4000]], BATTERY * (1 - RESERVE))
-    assert doc["stats"]["interrupted"] is True
+    assert doc["stats"]["interrupted"] is True and doc["interrupted"] is True
 
 
 def test_sorties_reoptimised_on_a_dask_scheduler(tmp_path, capsys):

@@ -1,10 +1,19 @@
-"""Progress printer for long searches: a current-best line on stderr, at most once a second."""
+"""Progress printer for long searches: a current-best line on stderr, at most once a second,
+and one line when a planning phase starts (the single-flight search, the upload candidates,
+the sorties)."""
 
 from __future__ import annotations
 
 import sys
 import time
-from typing import TextIO
+from typing import Any, TextIO
+
+
+def announce(progress: Any, phase: str, detail: str) -> None:
+    """Tell ``progress`` that a planning phase starts, if it listens (a ``phase`` method)."""
+    hook = getattr(progress, "phase", None)
+    if callable(hook):
+        hook(phase, detail)
 
 
 class ProgressPrinter:
@@ -34,6 +43,16 @@ class ProgressPrinter:
             self.stream.write(line + "\n")
         self.stream.flush()
         self._printed = True
+
+    def phase(self, name: str, detail: str) -> None:
+        """A new phase: one line now, and its name labels the current-best lines after it."""
+        if self.tty and self._printed:
+            self.stream.write("\n")
+        self.stream.write(f"{name}: {detail}\n")
+        self.stream.flush()
+        self.label = name
+        self._printed = False
+        self._last = -float("inf")
 
     def close(self) -> None:
         """End the in-place line on a terminal."""

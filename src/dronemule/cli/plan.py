@@ -230,5 +230,11 @@ def run(args: argparse.Namespace) -> int:
         msg += ", " + ", ".join(str(w) for w in exports)
     print(msg)
     if res.interrupted:
-        warn("interrupted: wrote the best plan found so far")
+        warn("interrupted: wrote the best plan found so far (\"interrupted\": true in "
+             "plan.json; exit 130)")
+        return INTERRUPTED_EXIT
     return 0
+
+
+#: exit status of a run stopped by Ctrl-C after writing its best plan (128 + SIGINT)
+INTERRUPTED_EXIT = 130

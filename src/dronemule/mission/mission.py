@@ -508,6 +508,7 @@ class Mission:
             s["a1"] = chk.to_dict()
             s["depth_m"] = float(dm)
         doc["a1_flagged"] = int(self.a1_flagged)
+        doc["interrupted"] = bool(res.interrupted)   # Ctrl-C: the best plan found so far
         if self.geodesic is not None:
             doc["geodesic_check"] = self.geodesic.to_dict()
         if self.schedule is not None:

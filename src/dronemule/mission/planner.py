@@ -30,6 +30,7 @@ import numpy as np
 
 from ..energy.model import Scenario, UavParams
 from ..errors import InputError
+from ..progress import announce
 from ..planning.core.costs import flight_energy
 from ..planning.core.problem import Problem
 from ..planning.core.result import Result
@@ -307,6 +308,10 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
         left = min(left if left is not None else INTERRUPTED_SPLIT_S, INTERRUPTED_SPLIT_S)
     from .sortie_mission import plan_split_mission
 
+    announce(progress, "sorties", f"{dep.problem.n} sensors over a {fleet.budget_j:,.0f} J "
+             f"budget per sortie: splitting into sorties from "
+             f"{'the start/end' if fleet.bases is None else f'{len(fleet.bases)} base(s)'}"
+             f" for {options.uavs} UAV(s)")
     return plan_split_mission(dep, planned, options, sc, fleet, giant,
                               criterion_of(left, None if giant.interrupted
                                            else budget.iterations))
@@ -373,6 +378,8 @@ def _plan_flight(dep: Deployment, problem: Problem, o: PlanOptions, sc: Scenario
             while more > 2 and left / more < 2.0 * overhead[0]:
                 more -= 1
             calls = 1 + more
+        announce(progress, "candidates", f"up to {more} more plans with holds and shrunk "
+                 f"regions for the least energy")
         plan = plan_upload_aware(problem, solve_fn, tt, v, channels=k, uav=uav,
                                  hover_power_w=sc.uav.hover_power_w,
                                  max_solves=1 + more, ideal=first)
