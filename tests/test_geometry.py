@@ -382,3 +382,35 @@ def test_point_segment_distances_against_dense_sampling():
     ref = np.array([np.min(np.hypot(*(ai + t[:, None] * (bi - ai) - p).T)) for ai, bi in zip(a, b)])
     got = point_segment_distances(p, a, b)
     assert np.all(got <= ref + 1e-12) and np.all(ref - got <= 1e-3)
+
+
+# ------------------------------------------------------------------ lengths, spatial query
+@pytest.mark.parametrize("seed", range(6))
+def test_the_numpy_lengths_agree_with_the_numba_one_exactly(seed):
+    rng = np.random.default_rng(seed)
+    p = rng.normal(size=(int(rng.integers(2, 200)), 2)) * 10.0 ** rng.uniform(-3, 6)
+    cum = g.cumulative_length(p)
+    assert cum[0] == 0.0 and np.all(np.diff(cum) >= 0)
+    assert cum[-1] == g.polyline_length(p) == g.path_length(np.ascontiguousarray(p), len(p) - 2)
+    assert np.allclose(np.diff(cum), g.segment_lengths(p), rtol=1e-9, atol=1e-12 * cum[-1])
+    assert g.polyline_length(p[:1]) == 0.0 and g.cumulative_length(p[:1]).tolist() == [0.0]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_segment_disk_candidates_hold_every_reaching_pair(seed):
+    from dronemule.planning.core.spatial import segment_disk_candidates
+
+    rng = np.random.default_rng(seed)
+    n, k = int(rng.integers(1, 120)), int(rng.integers(1, 40))
+    c = rng.uniform(-50, 50, (n, 2))
+    r = rng.uniform(0, 8, n) * (rng.random(n) < 0.9)
+    a = rng.uniform(-60, 60, (k, 2))
+    b = a + rng.normal(size=(k, 2)) * rng.choice([0.0, 1.0, 40.0], size=(k, 1))
+    seg, disk = segment_disk_candidates(a, b, c, r)
+    got = set(zip(seg.tolist(), disk.tolist()))
+    assert len(got) == seg.size  # no duplicates
+    assert np.all(np.diff(seg * n + disk) > 0)  # sorted by segment, then disk
+    for i in range(k):
+        for j in range(n):
+            if g.seg_dist(*a[i], *b[i], *c[j]) <= r[j]:
+                assert (i, j) in got

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from checks import polyline_length, reaches_all
+from dronemule.planning.core.spatial import disk_grid
 from dronemule.planning.search import localsearch as ls
 from dronemule.planning.search.construct import knn_lists
-from dronemule.planning.search.coverage import build_grid
 
 BOX = 10.0
 #: a brute-force move counts as improving when it gains more than this (the operators work
@@ -66,7 +66,7 @@ def _kernels(ce: np.ndarray, re: np.ndarray, path: np.ndarray, seq: np.ndarray, 
     sol = ls.Route(P, s, pos, np.ones(K + 1, np.int64))
     dk = ls.Disks(np.ascontiguousarray(ce), np.ascontiguousarray(re), knn_lists(ce, k),
                   1e-10 * BOX, 1e-6 * BOX)
-    g = build_grid(ce, re)
+    g = disk_grid(ce, re)
     cov = ls.Cover(g.x0, g.y0, g.cs, g.nx, g.ny, g.start, g.items, np.zeros(K, np.int64),
                    np.zeros(1, np.int64))
     return sol, dk, cov

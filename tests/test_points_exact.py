@@ -14,7 +14,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dronemule.errors import InputError
-from dronemule.planning.flight.points_exact import path_length, reflection_point, reflection_points, solve_points
+from dronemule.planning.core.geometry import polyline_length
+from dronemule.planning.flight.points_exact import reflection_point, reflection_points, solve_points
+
+
+def path_length(a, b, points):
+    """Length of a -> points -> b."""
+    return polyline_length(np.vstack([np.reshape(a, (1, 2)), np.reshape(points, (-1, 2)),
+                                      np.reshape(b, (1, 2))]))
+
 
 cp = pytest.importorskip("cvxpy")
 

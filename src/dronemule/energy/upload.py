@@ -7,9 +7,9 @@ disk and compares it with ``V T_c``.
 
 The in-range length is exact (the core's segment-disk intersection,
 :func:`dronemule.planning.core.geometry.segment_disk_interval`, summed over all segments, so
-separate passes through the same disk add up). A k-d tree on sub-segment midpoints
-restricts the exact test to nearby segments, so large inputs cost about
-``O((N + P) log P)`` instead of ``O(N P)``.
+separate passes through the same disk add up:
+:func:`dronemule.planning.core.served.in_range_lengths`); the core's spatial query restricts
+the exact test to nearby segments, so large inputs cost about ``O((N + P) log P)``.
 """
 
 from __future__ import annotations
@@ -19,45 +19,13 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..planning.core.geometry import segment_disk_intervals
+from ..planning.core.geometry import segment_disk_length
+from ..planning.core.served import in_range_lengths
 from .model import RadioParams, spectral_eff
 
 __all__ = ["a1_check", "segment_disk_length", "upload_times"]
-
-_BLOCK = 4096
-
-
-def segment_disk_length(a: ArrayLike, b: ArrayLike, centers: ArrayLike,
-                        radii: ArrayLike) -> np.ndarray:
-    """Length of each segment ``a_i b_i`` inside the closed disk ``(centers_i, radii_i)``.
-
-    Vectorised over the leading axis (all arguments broadcast).
-
-    Parameters
-    ----------
-    a, b : array_like (..., 2)
-        Segment end points.
-    centers : array_like (..., 2)
-        Disk centres.
-    radii : array_like (...)
-        Disk radii (>= 0).
-
-    Returns
-    -------
-    ndarray (...)
-        Intersection lengths, 0 for disjoint or tangent segments.
-    """
-    a, b, c = (np.asarray(v, dtype=np.float64) for v in (a, b, centers))
-    rr = np.asarray(radii, dtype=np.float64)
-    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1], c.shape[:-1], rr.shape)
-    a, b, c = (np.broadcast_to(v, shape + (2,)).reshape(-1, 2) for v in (a, b, c))
-    t0, t1 = segment_disk_intervals(a, b, c, np.broadcast_to(rr, shape).reshape(-1))
-    length = np.maximum(t1 - t0, 0.0) * np.hypot(*(b - a).T)
-    return length.reshape(shape)
-
 
 def a1_check(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, speed_mps: float,
              t_c_s: float) -> list[dict[str, Any]]:
@@ -113,40 +81,7 @@ def a1_check(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, speed_mps: f
         raise InputError(f"speed_mps and t_c_s must be finite and >= 0, got {speed_mps}, {t_c_s}")
     needed = v * tc
 
-    inside = np.zeros(n)
-    if n and pts.shape[0] >= 2:
-        a, b = pts[:-1], pts[1:]
-        seg_len = np.hypot(*(b - a).T)
-        keep = seg_len > 0
-        a, b, seg_len = a[keep], b[keep], seg_len[keep]
-        if seg_len.size:
-            # split long segments into pieces of length <= L0 (index only: the pieces partition
-            # the segments, so the exact lengths add up); a sensor then only meets the pieces
-            # whose midpoints lie within radius + L0/2. L0 ~ the typical radius keeps that
-            # candidate set tight, bounded below so there are at most ~P + 8 (P + N) pieces.
-            total = float(seg_len.sum())
-            piece = max(float(np.median(rad)), total / (8.0 * (seg_len.size + n)))
-            k = np.maximum(1, np.ceil(seg_len / piece - 1e-9)).astype(np.int64)
-            seg = np.repeat(np.arange(seg_len.size), k)
-            j = np.arange(seg.size) - np.repeat(np.cumsum(k) - k, k)
-            d = (b - a)[seg]
-            pa = a[seg] + (j / k[seg])[:, None] * d
-            pb = a[seg] + ((j + 1) / k[seg])[:, None] * d
-            half = 0.5 * float(np.max(np.hypot(*(pb - pa).T)))
-            scale = max(1.0, float(np.max(np.abs(pts))), float(np.max(np.abs(ctr))))
-            tree = cKDTree(0.5 * (pa + pb))
-            for lo in range(0, n, _BLOCK):       # blocks of sensors bound the memory
-                hi = min(n, lo + _BLOCK)
-                near = tree.query_ball_point(ctr[lo:hi], rad[lo:hi] + half + 1e-9 * scale)
-                counts = np.fromiter((len(x) for x in near), dtype=np.int64, count=hi - lo)
-                total_pairs = int(counts.sum())
-                if not total_pairs:
-                    continue
-                sens = np.repeat(np.arange(lo, hi), counts)
-                pieces = np.fromiter((q for x in near for q in x), dtype=np.int64,
-                                     count=total_pairs)
-                lengths = segment_disk_length(pa[pieces], pb[pieces], ctr[sens], rad[sens])
-                inside[lo:hi] = np.bincount(sens - lo, weights=lengths, minlength=hi - lo)
+    inside = in_range_lengths(pts, ctr, rad)
     tol = 1e-9 * max(1.0, needed)
     return [{"in_range_m": float(x), "needed_m": needed, "ok": bool(x + tol >= needed)}
             for x in inside]

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..planning.core.geometry import polyline_length
 from ..planning.uploads.timeline_check import check_plan_dict, raise_problems
 
 __all__ = ["BASE_TOL_M", "ENERGY_REL", "check_sorties", "check_sorties_or_raise"]
@@ -64,7 +65,7 @@ def check_sorties(doc: Mapping[str, Any], centers: Any, radii: Any, upload_s: An
         if np.hypot(*(p[0] - np.asarray(s["base_start"], float))) > BASE_TOL_M or \
                 np.hypot(*(p[-1] - np.asarray(s["base_end"], float))) > BASE_TOL_M:
             probs.append(f"{who}: path ends differ from base_start / base_end")
-        length = float(np.hypot(*np.diff(p, axis=0).T).sum())
+        length = polyline_length(p)
         e = c_j_per_m * length - c0_j + hover_power_w * float(np.sum(h))
         if e > budget_j * (1 + ENERGY_REL):
             probs.append(f"{who} needs {e:.1f} J, more than the budget of {budget_j:.1f} J")

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ..planning.core.geometry import polyline_length
 from ..planning.core.problem import Problem
 from ..planning.core.result import Result
 
@@ -67,7 +68,7 @@ def joined_timeline(plan: Any, upload_s: np.ndarray, speed_mps: float, channels:
             ch[j] = c
         paths.append(p)
         holds.append(np.asarray(s.holds_s, float))
-        t += float(np.hypot(*np.diff(p, axis=0).T).sum()) / speed_mps + float(np.sum(s.holds_s))
+        t += polyline_length(p) / speed_mps + float(np.sum(s.holds_s))
         prev = p[-1]
     path = np.vstack(paths)
     h = np.concatenate(holds)
@@ -118,7 +119,7 @@ def sortie_docs(doc: dict[str, Any], problem: Problem
         if sens:
             k = np.array([where[str(i)] for i in s["sensors"]], np.int64)
             rho = problem.radii[k]
-            seg, at = first_service(p, problem.centers[k], rho * (1 + 1e-9) + 1e-9)
+            seg, at = first_service(p, problem.centers[k], rho)
             for e, k, a in zip(sens, seg, at):
                 e["segment"] = int(k)
                 e["served_at"] = None if k < 0 else [float(a[0]), float(a[1])]

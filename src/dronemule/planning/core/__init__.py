@@ -1,1 +1,2 @@
-"""The geometry core of planning: the problem, disks and segments, the coverage predicate, results and stopping criteria."""
+"""The geometry core of planning: the problem, disks and segments, the coverage predicate,
+the spatial queries, results and stopping criteria."""

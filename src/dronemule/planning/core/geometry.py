@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
 
 #: The coverage tolerance: a disk of radius ``r`` counts as served at distance
 #: ``r (1 + COVER_TOL)`` (plus the rounding term of :func:`cover_slack`).
@@ -36,8 +37,9 @@ ROUND_REL = 64.0 * 2.0 ** -52
 #: The planners' stricter margin, relative to ``r`` (see the module docstring for why).
 SEARCH_TOL = 0.1 * COVER_TOL
 
-#: Deprecated alias (squared form of :data:`SEARCH_TOL`) for code not yet using seg_covers.
-COVER_EPS2 = 2.0 * SEARCH_TOL
+#: Relative margin of the spatial pre-filters (k-d tree balls, grid reaches): they may only
+#: return too many candidates, never too few, so their radii grow by this much.
+QUERY_REL = 1e-12
 
 
 @njit(cache=True, nogil=True)
@@ -48,6 +50,13 @@ def cover_slack(r: float, scale: float) -> float:
     rounding error of a distance grows with it, not with ``r``. Works on arrays too.
     """
     return COVER_TOL * r + ROUND_REL * scale
+
+
+def service_reach(radii: np.ndarray, scale: float) -> np.ndarray:
+    """Each radius plus the largest slack :func:`serves` grants at coordinates of magnitude
+    up to ``scale`` (:func:`cover_slack` on arrays): the radii of superset queries."""
+    r = np.asarray(radii, dtype=np.float64)
+    return r + (COVER_TOL * r + ROUND_REL * scale)
 
 
 @njit(cache=True, nogil=True)
@@ -225,6 +234,35 @@ def segment_disk_intervals(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
     return t0, t1
 
 
+def segment_disk_length(a: ArrayLike, b: ArrayLike, centers: ArrayLike,
+                        radii: ArrayLike) -> np.ndarray:
+    """Length of each segment ``a_i b_i`` inside the closed disk ``(centers_i, radii_i)``.
+
+    Vectorised over the leading axis (all arguments broadcast).
+
+    Parameters
+    ----------
+    a, b : array_like (..., 2)
+        Segment end points.
+    centers : array_like (..., 2)
+        Disk centres.
+    radii : array_like (...)
+        Disk radii (>= 0).
+
+    Returns
+    -------
+    ndarray (...)
+        Intersection lengths, 0 for disjoint or tangent segments.
+    """
+    a, b, c = (np.asarray(v, dtype=np.float64) for v in (a, b, centers))
+    rr = np.asarray(radii, dtype=np.float64)
+    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1], c.shape[:-1], rr.shape)
+    a, b, c = (np.broadcast_to(v, shape + (2,)).reshape(-1, 2) for v in (a, b, c))
+    t0, t1 = segment_disk_intervals(a, b, c, np.broadcast_to(rr, shape).reshape(-1))
+    length = np.maximum(t1 - t0, 0.0) * segment_lengths(a, b)
+    return length.reshape(shape)
+
+
 @njit(cache=True, nogil=True)
 def circle_crossings(x1: float, y1: float, r1: float, x2: float, y2: float, r2: float
                      ) -> tuple[int, float, float, float, float]:
@@ -325,7 +363,7 @@ def reflection_point(px: float, py: float, qx: float, qy: float, cx: float, cy: 
         wy = -zx
     alpha = 0.5 * math.atan2(abs(ua_x * ub_y - ua_y * ub_x), ua_x * ub_x + ua_y * ub_y)
     phi = 0.0
-    for it in range(50):
+    for _ in range(50):
         cphi = math.cos(phi)
         sphi = math.sin(phi)
         ox = r * (cphi * zx + sphi * wx)
@@ -373,16 +411,33 @@ def reflection_point_in_disk(px: float, py: float, qx: float, qy: float, cx: flo
 
 @njit(cache=True, nogil=True)
 def path_length(P: np.ndarray, m: int) -> float:
-    """Length of the polyline P[0] .. P[m + 1] (the search's route arrays)."""
+    """Length of the polyline P[0] .. P[m + 1] (the search's route arrays; numba callers)."""
     s = 0.0
     for i in range(m + 1):
         s += dist(P[i, 0], P[i, 1], P[i + 1, 0], P[i + 1, 1])
     return s
 
 
+def segment_lengths(points: np.ndarray, ends: np.ndarray | None = None) -> np.ndarray:
+    """Lengths of the segments of a polyline (K, 2), as (K - 1,) (empty below two points);
+    with ``ends``, of the segments ``points[i] ends[i]`` instead.
+
+    The same arithmetic as :func:`dist`, so the sums agree with :func:`path_length` exactly.
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    d = p[1:] - p[:-1] if ends is None else np.asarray(ends, dtype=np.float64).reshape(-1, 2) - p
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+
+
+def cumulative_length(points: np.ndarray) -> np.ndarray:
+    """Arc length of a polyline (K, 2) at each of its points, as (K,) from 0 (the numpy
+    twin of :func:`path_length`: the last entry is :func:`polyline_length`)."""
+    seg = segment_lengths(points)
+    out = np.zeros(seg.shape[0] + 1)
+    np.cumsum(seg, out=out[1:])
+    return out
+
+
 def polyline_length(points: np.ndarray) -> float:
     """Euclidean length of a polyline (K, 2); 0 for fewer than two points."""
-    p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
-    if p.shape[0] < 2:
-        return 0.0
-    return float(path_length(p, p.shape[0] - 2))
+    return float(cumulative_length(points)[-1])

@@ -5,8 +5,8 @@ A :class:`Problem` is immutable; every solver reads it and none changes it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -64,7 +64,8 @@ class Problem:
         if r.shape != (n,):
             raise InputError(f"ranges must have shape ({n},), got {r.shape}")
         s = np.asarray(self.start, dtype=np.float64).reshape(-1)
-        e = s if self.closed or self.end is None else np.asarray(self.end, dtype=np.float64).reshape(-1)
+        e = s if self.closed or self.end is None \
+            else np.asarray(self.end, dtype=np.float64).reshape(-1)
         if s.shape != (2,) or e.shape != (2,):
             raise InputError("start and end must be points (x, y)")
         h = float(self.altitude)
@@ -101,13 +102,15 @@ class Problem:
                     ranges: float | Sequence[float] | np.ndarray,
                     start: Sequence[float], end: Sequence[float] | None = None, *,
                     closed: bool | None = None, altitude: float = 0.0,
-                    ids: Sequence[str] = ()) -> "Problem":
-        """Build a problem; ``closed`` defaults to True when ``end`` is omitted or equals ``start``."""
+                    ids: Sequence[str] = ()) -> Problem:
+        """Build a problem; ``closed`` defaults to True when ``end`` is omitted or equals
+        ``start``."""
         c = np.asarray(centers, dtype=np.float64).reshape(-1, 2)
         if closed is None:
-            closed = end is None or bool(np.allclose(np.asarray(end, float), np.asarray(start, float)))
+            closed = end is None or bool(np.allclose(np.asarray(end, float),
+                                                     np.asarray(start, float)))
         return cls(c, np.broadcast_to(np.asarray(ranges, float), (c.shape[0],)).copy(),
-                   np.asarray(start, float), None if end is None else np.asarray(end, float),
+                   np.asarray(start, float), np.asarray(start if end is None else end, float),
                    closed=closed, altitude=altitude, ids=tuple(ids))
 
     @property
@@ -120,7 +123,7 @@ class Problem:
         """Horizontal radii ``sqrt(r_n^2 - h^2)`` of the communication disks."""
         return self._radii  # type: ignore[attr-defined]
 
-    def with_ranges(self, ranges: float | np.ndarray) -> "Problem":
+    def with_ranges(self, ranges: float | np.ndarray) -> Problem:
         """The same deployment with other communication ranges (used by the range sweep)."""
         r = np.broadcast_to(np.asarray(ranges, float), (self.n,)).copy()
         return Problem(self.centers, r, self.start, self.end, closed=self.closed,

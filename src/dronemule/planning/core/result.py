@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .geometry import polyline_length as path_length
+from .geometry import polyline_length
 from .problem import Problem
 from .served import first_service
 
@@ -80,6 +80,11 @@ class SolveStats:
         return d
 
 
+def _stat(name: str, doc: str) -> Any:
+    """A read-only property of a :class:`Result` forwarding ``stats.<name>``."""
+    return property(lambda self: getattr(self.stats, name), doc=doc)
+
+
 @dataclass(frozen=True, eq=False)
 class Result:
     """A planned flight and how it was found.
@@ -116,7 +121,7 @@ class Result:
     @classmethod
     def from_path(cls, method: str, problem: Problem, path: np.ndarray, order: np.ndarray, *,
                   stats: SolveStats | None = None,
-                  parameters: dict[str, Any] | None = None) -> "Result":
+                  parameters: dict[str, Any] | None = None) -> Result:
         """Build a result, computing the service of every sensor from the path itself."""
         p = np.asarray(path, float).reshape(-1, 2).copy()
         p.setflags(write=False)
@@ -124,7 +129,7 @@ class Result:
         return cls(method, problem, p, np.asarray(order, dtype=np.int64), seg, at,
                    SolveStats() if stats is None else stats, dict(parameters or {}))
 
-    def for_problem(self, problem: Problem) -> "Result":
+    def for_problem(self, problem: Problem) -> Result:
         """The same flight judged against another problem on the same sensors.
 
         Used when a plan was made for modified ranges (``--ensure-a1`` shrinks them, the range
@@ -136,36 +141,22 @@ class Result:
         return Result.from_path(self.method, problem, self.path, self.order, stats=self.stats,
                                 parameters=self.parameters)
 
-    def with_path(self, path: np.ndarray, order: np.ndarray, **stats: Any) -> "Result":
+    def with_path(self, path: np.ndarray, order: np.ndarray, **stats: Any) -> Result:
         """Another flight for the same problem, with the statistics updated by ``stats``."""
         return Result.from_path(self.method, self.problem, path, order,
                                 stats=dataclasses.replace(self.stats, **stats),
                                 parameters=self.parameters)
 
-    @property
-    def seconds(self) -> float:
-        """Wall-clock time of the ``solve`` call (``stats.seconds``)."""
-        return self.stats.seconds
-
-    @property
-    def iterations(self) -> int:
-        """Route-search iterations (``stats.iterations``)."""
-        return self.stats.iterations
-
-    @property
-    def flops(self) -> int:
-        """FLOPs of the paper's DP (``stats.flops``)."""
-        return self.stats.flops
-
-    @property
-    def interrupted(self) -> bool:
-        """Whether Ctrl-C stopped the search (``stats.interrupted``)."""
-        return self.stats.interrupted
+    seconds = _stat("seconds", "Wall-clock time of the ``solve`` call (``stats.seconds``).")
+    iterations = _stat("iterations", "Route-search iterations (``stats.iterations``).")
+    flops = _stat("flops", "FLOPs of the paper's DP (``stats.flops``).")
+    interrupted = _stat("interrupted",
+                        "Whether Ctrl-C stopped the search (``stats.interrupted``).")
 
     @property
     def length(self) -> float:
         """Length of the path in metres, recomputed."""
-        return path_length(self.path)
+        return polyline_length(self.path)
 
     @property
     def feasible(self) -> bool:

@@ -4,50 +4,40 @@
 it and the first point within range (the plan's ``segment`` and ``served_at``, and so
 ``Result.feasible``); :func:`prune_waypoints` drops waypoints the path does not need and
 :func:`simplify_path` collinear ones. All decide with the core predicate
-:func:`dronemule.planning.core.geometry.serves` (one tolerance, ``COVER_TOL``); a k-d tree of the
-sensors keeps them at O((N + P) log N) for 10^5 sensors.
+:func:`dronemule.planning.core.geometry.serves` (one tolerance, ``COVER_TOL``); the core's
+spatial query (:func:`dronemule.planning.core.spatial.segment_disk_candidates`) keeps them at
+O((N + P) log N) for 10^5 sensors. :func:`in_range_lengths` measures the path inside each disk.
 """
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 from numba import njit
-from scipy.spatial import cKDTree
 
-from .geometry import (cover_slack, polyline_length, seg_dist, segment_disk_interval,
-                       serve_radius, serves)
-
-#: Deprecated alias of :func:`dronemule.planning.core.geometry.polyline_length` (result.py, solve.py).
-path_length = polyline_length
+from .geometry import (
+    seg_dist,
+    segment_disk_interval,
+    segment_disk_length,
+    serve_radius,
+    serves,
+    service_reach,
+)
+from .spatial import segment_disk_candidates
 
 
 def _reach(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """Radii with the largest slack :func:`serves` can grant here (for superset queries)."""
     scale = max(float(np.abs(path).max(initial=0.0)), float(np.abs(centers).max(initial=0.0)))
-    return np.ascontiguousarray(radii + cover_slack(radii, scale), dtype=np.float64)
+    return np.ascontiguousarray(service_reach(radii, scale))
 
 
-def _segment_candidates(p: np.ndarray, c: np.ndarray, rr: np.ndarray, tree: cKDTree,
-                        chunk: int = 4096):
-    """Yield ``(k0, indptr, indices)``: for segments ``k0 .. k0 + len(indptr) - 2`` the sensors
-    whose region may reach them (a ball query around each segment; a superset). Chunks keep
-    the memory at O(chunk x neighbours), never O(N P)."""
-    rmax = float(rr.max())
-    a_all, b_all = p[:-1], p[1:]
-    mids = 0.5 * (a_all + b_all)
-    half = 0.5 * np.linalg.norm(b_all - a_all, axis=1)
-    for k0 in range(0, len(a_all), chunk):
-        k1 = min(len(a_all), k0 + chunk)
-        lists = tree.query_ball_point(mids[k0:k1], (half[k0:k1] + rmax) * (1 + 1e-12),
-                                      return_sorted=False)
-        lens = np.fromiter((len(x) for x in lists), np.int64, k1 - k0)
-        indptr = np.zeros(k1 - k0 + 1, dtype=np.int64)
-        np.cumsum(lens, out=indptr[1:])
-        indices = np.fromiter(itertools.chain.from_iterable(lists), np.int64, int(indptr[-1]))
-        del lists
-        yield k0, indptr, indices
+def _segment_candidates(p: np.ndarray, c: np.ndarray, rr: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """CSR ``(indptr, indices)``: for each segment of the path ``p`` the sensors whose region
+    (radii ``rr``) may reach it, a superset (:func:`..spatial.segment_disk_candidates`)."""
+    seg, disk = segment_disk_candidates(p[:-1], p[1:], c, rr)
+    indptr = np.searchsorted(seg, np.arange(len(p))).astype(np.int64)
+    return indptr, disk
 
 
 @njit(cache=True, nogil=True)
@@ -93,10 +83,22 @@ def first_service(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
     if len(p) == 1:
         p = np.vstack([p, p])
     rt = np.ascontiguousarray(r, dtype=np.float64)
-    tree = cKDTree(c)
-    for k0, indptr, indices in _segment_candidates(p, c, _reach(p, c, r), tree):
-        _first_service_chunk(p, c, rt, k0, indptr, indices, seg, at)
+    indptr, indices = _segment_candidates(p, c, _reach(p, c, r))
+    _first_service_chunk(p, c, rt, 0, indptr, indices, seg, at)
     return seg, at
+
+
+def in_range_lengths(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """Length of the polyline ``path`` inside each closed disk (N,), summed over its segments
+    (exact chords, :func:`..geometry.segment_disk_length`: separate passes add up)."""
+    p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+    c = np.asarray(centers, dtype=np.float64).reshape(-1, 2)
+    r = np.broadcast_to(np.asarray(radii, dtype=np.float64), (len(c),))
+    if len(c) == 0 or len(p) < 2:
+        return np.zeros(len(c))
+    k, j = segment_disk_candidates(p[:-1], p[1:], c, r)
+    lengths = segment_disk_length(p[k], p[k + 1], c[j], r[j])
+    return np.bincount(j, weights=lengths, minlength=len(c))
 
 
 @njit(cache=True, nogil=True)
@@ -231,14 +233,7 @@ def prune_waypoints(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) ->
     if len(p) <= 2 or len(c) == 0:
         return p.copy()
     rt = np.ascontiguousarray(r, dtype=np.float64)
-    tree = cKDTree(c)
-    parts, counts = [], []
-    for k0, indptr, indices in _segment_candidates(p, c, _reach(p, c, r), tree):
-        idx, cnt = _near_filter(p, c, rt, k0, indptr, indices)
-        parts.append(idx)
-        counts.append(cnt)
-    cnt = np.concatenate(counts)
+    indices, cnt = _near_filter(p, c, rt, 0, *_segment_candidates(p, c, _reach(p, c, r)))
     indptr = np.zeros(len(cnt) + 1, dtype=np.int64)
     np.cumsum(cnt, out=indptr[1:])
-    indices = np.concatenate(parts).astype(np.int64)
     return p[_prune_kernel(p, c, rt, indptr, indices)]

@@ -199,7 +199,7 @@ class Budget:
     extra: tuple[StoppingCriterion, ...] = ()
 
     @classmethod
-    def of(cls, stop: StoppingCriterion | None) -> "Budget":
+    def of(cls, stop: StoppingCriterion | None) -> Budget:
         """Read ``stop`` (default :func:`default_stop`); its clock starts now."""
         stop = default_stop() if stop is None else stop
         if not isinstance(stop, StoppingCriterion):

@@ -92,7 +92,7 @@ def intersection_boundary(centers: np.ndarray, radii: np.ndarray) -> list[Arc]:
     k = len(r)
     arcs: list[Arc] = []
     # identical disks would each contribute the same arcs: keep the first of equal ones
-    keep = []
+    keep: list[int] = []
     for i in range(k):
         if not any(np.allclose(c[i], c[j]) and np.isclose(r[i], r[j]) for j in keep):
             keep.append(i)

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.spatial import cKDTree
 
 from ..core.geometry import circle_crossings, seg_covers
+from ..core.spatial import segment_disk_candidates
 
 #: largest cluster considered (the exact emptiness test is O(k^3) in the cluster size)
 MAX_CLUSTER = 24
@@ -100,38 +100,29 @@ def _cluster_kernel(cx: np.ndarray, cy: np.ndarray, r: np.ndarray, order: np.nda
     return flat[:k], starts[: nc + 1]
 
 
-def _overlap_lists(c: np.ndarray, r: np.ndarray, tree: cKDTree, near: int,
-                   chunk: int = 8192) -> tuple[np.ndarray, np.ndarray]:
-    """For each sensor, the (up to ``near`` nearest) others whose disks overlap its own, sorted
-    by (distance, index); CSR arrays. Memory O(N near) per chunk, never O(N^2)."""
+def _overlap_lists(c: np.ndarray, r: np.ndarray, near: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each sensor, the others whose disks overlap its own among its ``near`` nearest,
+    sorted by (distance, index); CSR arrays. The neighbours within ``r + r_max`` (every
+    overlapping disk is) come from the core's spatial query, nearest first, as a k-nearest
+    query bounded by ``r + r_max`` would give them."""
     n = len(r)
     k = min(near + 1, n)
-    rmax = float(r.max())
-    counts = np.zeros(n, dtype=np.int64)
-    parts = []
-    for lo in range(0, n, chunk):
-        hi = min(n, lo + chunk)
-        bound = float(r[lo:hi].max()) + rmax
-        dist, nb = tree.query(c[lo:hi], k=k, distance_upper_bound=bound * (1 + 1e-12) + 1e-300)
-        dist = np.asarray(dist).reshape(hi - lo, k)
-        nb = np.asarray(nb).reshape(hi - lo, k)
-        rows = np.repeat(np.arange(lo, hi), k)
-        j = nb.reshape(-1)
-        ok = j < n
-        rows, j = rows[ok], j[ok]
-        ok = rows != j
-        rows, j = rows[ok], j[ok]
-        d = np.hypot(c[j, 0] - c[rows, 0], c[j, 1] - c[rows, 1])
-        ok = d <= r[rows] + r[j]
-        rows, j, d = rows[ok], j[ok], d[ok]
-        o = np.lexsort((j, d, rows))
-        rows, j = rows[o], j[o]
-        counts += np.bincount(rows, minlength=n)
-        parts.append(j)
+    reach = r + float(r.max())
+    # the points j within reach[i] of disk i's centre (the distance is symmetric)
+    j, rows = segment_disk_candidates(c, c, c, reach)
+    d = np.hypot(c[j, 0] - c[rows, 0], c[j, 1] - c[rows, 1])
+    ok = d <= reach[rows]
+    rows, j, d = rows[ok], j[ok], d[ok]
+    o = np.lexsort((j, d, rows))
+    rows, j, d = rows[o], j[o], d[o]
+    rank = np.arange(rows.size) - np.searchsorted(rows, rows)
+    ok = (rank < k) & (rows != j)
+    rows, j, d = rows[ok], j[ok], d[ok]
+    ok = d <= r[rows] + r[j]
+    rows, j = rows[ok], j[ok]
     indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(counts, out=indptr[1:])
-    indices = np.concatenate(parts).astype(np.int64) if parts else np.empty(0, np.int64)
-    return indptr, indices
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return indptr, j.astype(np.int64)
 
 
 def cluster_in_order(centers: np.ndarray, radii: np.ndarray, order: np.ndarray) -> list[Cluster]:
@@ -148,8 +139,7 @@ def cluster_in_order(centers: np.ndarray, radii: np.ndarray, order: np.ndarray) 
     n = len(r)
     if n == 0:
         return []
-    tree = cKDTree(c)
-    indptr, indices = _overlap_lists(c, r, tree, NEAR_CANDIDATES)
+    indptr, indices = _overlap_lists(c, r, NEAR_CANDIDATES)
     flat, starts = _cluster_kernel(np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
                                    r, np.asarray(order, dtype=np.int64), indptr, indices,
                                    MAX_CLUSTER)

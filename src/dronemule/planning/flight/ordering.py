@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..core.geometry import polyline_length
+
 #: above this many points OR-Tools is replaced by the scalable backend: OR-Tools' local search
 #: took 30 s at 800 points on the 2-core machine, the scalable backend 0.01 s for an order
 #: within 1% of it (tests/test_scale_small.py, docs/bench/scale.md)
@@ -19,7 +21,8 @@ ORTOOLS_MAX_N = 300
 
 
 def tsp_order(points: np.ndarray, start: np.ndarray, end: np.ndarray, closed: bool, *,
-              backend: str = "auto", solution_limit: int | None = None, seed: int = 0) -> np.ndarray:
+              backend: str = "auto", solution_limit: int | None = None,
+              seed: int = 0) -> np.ndarray:
     """Order (indices into ``points``) of a short path start -> points -> end.
 
     Parameters
@@ -225,5 +228,4 @@ def _improve_cycle(allp: np.ndarray, tour: np.ndarray) -> np.ndarray:
 def path_length_of_order(pts: np.ndarray, order: np.ndarray, start: np.ndarray,
                          end: np.ndarray) -> float:
     """Length of start -> pts[order] -> end."""
-    seq = np.vstack([start[None, :], pts[order], end[None, :]])
-    return float(np.linalg.norm(np.diff(seq, axis=0), axis=1).sum())
+    return polyline_length(np.vstack([start[None, :], pts[order], end[None, :]]))

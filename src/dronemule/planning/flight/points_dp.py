@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .clusters import Cluster
+from ..core.geometry import polyline_length
 from .boundaries import boundary_candidates
+from .clusters import Cluster
 
 #: floating-point operations of one candidate-pair evaluation in the DP: the distance
 #: (2 subtractions, 2 multiplications, 1 addition, 1 square root), adding it to the
@@ -66,5 +67,5 @@ def layered_dp(start: np.ndarray, end: np.ndarray, layers: list[np.ndarray]) -> 
     choice.reverse()
     pts = np.vstack([layers[i][choice[i]] for i in range(len(layers))])
     seq = np.vstack([start[None, :], pts, end[None, :]])
-    length = float(np.linalg.norm(np.diff(seq, axis=0), axis=1).sum())
+    length = polyline_length(seq)
     return DPResult(pts, length, int(flops), tuple(len(x) for x in layers))

@@ -21,16 +21,13 @@ import dataclasses
 import math
 import time
 import warnings
-from typing import TYPE_CHECKING, Any, Callable
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ...errors import InputError
-from .clusters import cluster_in_order, expand
-from ..core.geometry import polyline_length as path_length
-from .ordering import tsp_order
-from .points_dp import cluster_candidates, layered_dp
-from .points_exact import solve_points
+from ..core.geometry import polyline_length
 from ..core.problem import Problem
 from ..core.result import Result, SolveStats
 from ..core.served import first_service, prune_waypoints, simplify_path
@@ -42,6 +39,10 @@ from ..core.stop import (
     StoppingCriterion,
     criterion_of,
 )
+from .clusters import cluster_in_order, expand
+from .ordering import tsp_order
+from .points_dp import cluster_candidates, layered_dp
+from .points_exact import solve_points
 
 if TYPE_CHECKING:  # the search (numba kernels) is imported only when ``best`` runs
     from ..search import SearchParams
@@ -143,7 +144,7 @@ def _accept_warm(res: Result, warm: Result | None) -> Result:
     wp = np.asarray(warm.path)
     if not (np.allclose(wp[0], res.problem.start) and np.allclose(wp[-1], res.problem.end)):
         return res
-    if path_length(wp) >= res.length:
+    if polyline_length(wp) >= res.length:
         return res
     seg, _ = first_service(wp, res.problem.centers, res.problem.radii)
     if np.any(seg < 0):

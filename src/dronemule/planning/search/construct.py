@@ -15,7 +15,8 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from ..core.geometry import in_disks
+from ..core.geometry import QUERY_REL, in_disks
+from ..core.spatial import cell, cell_id, point_grid
 from ..flight.ordering import hilbert_keys
 
 
@@ -41,33 +42,13 @@ def essential_disks(centers: np.ndarray, radii: np.ndarray, start: np.ndarray,
     return idx[~dominated].astype(np.int64)
 
 
-def centre_grid(c: np.ndarray, min_cell: float
-                ) -> tuple[float, float, float, int, int, np.ndarray, np.ndarray]:
-    """A uniform grid of the points c: cells of at least ``min_cell`` (at most about 4n of
-    them); returns (x0, y0, cell size, nx, ny, start, items), the points of cell
-    ``i * ny + j`` being ``items[start[q]:start[q + 1]]``."""
-    n = c.shape[0]
-    x0 = float(c[:, 0].min())
-    y0 = float(c[:, 1].min())
-    wx = float(c[:, 0].max()) - x0
-    wy = float(c[:, 1].max()) - y0
-    cs = max(min_cell, math.sqrt(wx * wy / (4.0 * n)), max(wx, wy) / (4.0 * n), 1e-300)
-    nx = int(wx / cs) + 1
-    ny = int(wy / cs) + 1
-    cell = (np.minimum(((c[:, 0] - x0) / cs).astype(np.int64), nx - 1) * ny
-            + np.minimum(((c[:, 1] - y0) / cs).astype(np.int64), ny - 1))
-    items = np.argsort(cell, kind="stable").astype(np.int64)
-    start = np.searchsorted(cell[items], np.arange(nx * ny + 1)).astype(np.int64)
-    return x0, y0, cs, nx, ny, start, items
-
-
 def _dominated(c: np.ndarray, r: np.ndarray) -> np.ndarray:
     """For each disk, does it contain another disk (the first of identical disks is kept)?
 
     A uniform grid of the centres (cells of the largest radius, at most ~4 n cells): a disk
     only contains disks whose centres lie within its radius, so O(n x disks per cell)."""
-    x0, y0, cs, nx, ny, start, items = centre_grid(c, float(r.max()))
-    return _dominated_kernel(c, r, x0, y0, cs, nx, ny, start, items)
+    g = point_grid(c, float(r.max()))
+    return _dominated_kernel(c, r, g.x0, g.y0, g.cs, g.nx, g.ny, g.start, g.items)
 
 
 @njit(cache=True)
@@ -78,11 +59,11 @@ def _dominated_kernel(c, r, x0, y0, cs, nx, ny, start, items):
     out = np.zeros(n, np.bool_)
     for a in range(n):
         ra = r[a]
-        reach = ra * (1.0 + 1e-12) + 1e-300
-        i0 = max(0, int((c[a, 0] - reach - x0) / cs))
-        i1 = min(nx - 1, int((c[a, 0] + reach - x0) / cs))
-        j0 = max(0, int((c[a, 1] - reach - y0) / cs))
-        j1 = min(ny - 1, int((c[a, 1] + reach - y0) / cs))
+        reach = ra * (1.0 + QUERY_REL) + 1e-300
+        i0 = cell(c[a, 0] - reach, x0, cs, nx)
+        i1 = cell(c[a, 0] + reach, x0, cs, nx)
+        j0 = cell(c[a, 1] - reach, y0, cs, ny)
+        j1 = cell(c[a, 1] + reach, y0, cs, ny)
         found = False
         for i in range(i0, i1 + 1):
             if found:
@@ -90,7 +71,7 @@ def _dominated_kernel(c, r, x0, y0, cs, nx, ny, start, items):
             for j in range(j0, j1 + 1):
                 if found:
                     break
-                q = i * ny + j
+                q = cell_id(i, j, nx)
                 for t in range(start[q], start[q + 1]):
                     b = items[t]
                     if b == a:

@@ -33,26 +33,27 @@ Outline
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
-import dataclasses
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import numpy as np
 
+from ..core.geometry import COVER_TOL, SEARCH_TOL, path_length, polyline_length, reflection_point
+from ..core.problem import Problem
+from ..core.spatial import disk_grid
+from ..core.stop import StoppingCriterion
 from ..flight.ordering import improve_order, path_length_of_order
 from ..flight.points_exact import solve_points
-from ..core.problem import Problem
-from ..core.stop import StoppingCriterion
 from . import crossover as xo
 from . import localsearch as ls
 from .construct import essential_disks, hilbert_order, knn_lists
-from .coverage import build_grid, uncovered_disks
+from .coverage import uncovered_disks
 from .reduce import Reduction, overlap_degree, reduce_disks, unfold
 from .sweep import best_sweep, turning_only
 from .windows import window_search
-from ..core.geometry import SEARCH_TOL, path_length, polyline_length, reflection_point
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,8 @@ class SearchParams:
     final_sweeps: int = 2000      # sweeps of the final point re-optimisation
     full_moves_max: int = 150     # 2-opt / Or-opt try all position pairs up to this many waypoints
     dlb_above: int = 300          # don't-look bits in the local search above this many waypoints
-    free_ls_prob: float = 0.25    # share of iterations whose local search may drop disks (repaired after)
+    # share of iterations whose local search may drop disks (repaired after)
+    free_ls_prob: float = 0.25
     safe_moves: bool = True       # local-search moves must keep every disk served
     point_tol: float = 1e-6       # Gauss-Seidel stops when no point moves more (x scale)
     reduce: bool = True           # search a proxy reduction first (:mod:`.reduce`) when gated:
@@ -125,7 +127,7 @@ class _State:
         # the same arrays as the kernels take them (the arrays are only ever written into)
         self.route = ls.Route(self.P, self.seq, self.pos, self.act)
 
-    def copy_from(self, o: "_State") -> None:
+    def copy_from(self, o: _State) -> None:
         """Make self a copy of o (in place: the route's arrays stay the same objects)."""
         m = o.m
         self.P[: m + 2] = o.P[: m + 2]
@@ -142,7 +144,7 @@ class _State:
 class _Member:
     """One trajectory of the pool: current solution, its late-acceptance list, its best."""
 
-    def __init__(self, st: "_State", length: float, params: "SearchParams"):
+    def __init__(self, st: _State, length: float, params: SearchParams):
         """A trajectory starting (and best) at st, its history filled with its length."""
         k = st.pos.shape[0]
         self.cur = st
@@ -169,10 +171,11 @@ class _Ctx:
         self.ce = np.ascontiguousarray(self.all_c[self.E])
         self.re = np.ascontiguousarray(self.all_r[self.E])
         self.K = int(self.E.size)
-        self.grid = build_grid(self.ce, self.re)
+        self.grid = disk_grid(self.ce, self.re)
         self.knn = knn_lists(self.ce, params.neighbours) if self.K else np.zeros((0, 0), np.int64)
         self.flags = np.zeros(self.K + 2, np.bool_)
-        pts = np.vstack([self.ce, self.start[None], self.end[None]]) if self.K else np.vstack([self.start, self.end])
+        pts = np.vstack([self.ce, self.start[None], self.end[None]]) if self.K \
+            else np.vstack([self.start, self.end])
         scale = float(np.ptp(pts, axis=0).max()) if pts.shape[0] > 1 else 1.0
         self.scale = max(scale, float(self.re.max()) if self.K else 0.0, 1e-12)
         self.tol = params.point_tol * self.scale
@@ -251,7 +254,7 @@ class _Ctx:
         s.m = int(ls.drop_collinear(s.route, s.m, self.dk))
 
 
-def _random_construct(ctx: "_Ctx", s: "_State") -> None:
+def _random_construct(ctx: _Ctx, s: _State) -> None:
     """Cheapest insertion of the disks in random order from the empty path, then local search."""
     s.m = 0
     s.P[0] = ctx.start
@@ -310,7 +313,8 @@ def _solved_points(ctx: _Ctx, s: _State) -> np.ndarray | None:
     """The exact points of s's sequence from its current points (None if the solve fails)."""
     seq = s.seq[1: s.m + 1]
     try:
-        pts, _ = solve_points(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq], x0=s.P[1: s.m + 1].copy())
+        pts, _ = solve_points(ctx.start, ctx.end, ctx.ce[seq], ctx.re[seq],
+                              x0=s.P[1: s.m + 1].copy())
     except Exception:
         return None
     pts = np.asarray(pts, float).reshape(-1, 2)
@@ -353,7 +357,7 @@ def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray,
                 f = np.where(nv[out] > 0, r[o][out] / np.where(nv[out] > 0, nv[out], 1.0), 0.0)
                 w[out] = c[o][out] + v[out] * (f * (1 - 1e-12))[:, None]
         path = np.vstack([problem.start[None], w, problem.end[None]])
-        miss = uncovered_disks(path, c, r, rel=1e-9)
+        miss = uncovered_disks(path, c, r)
         if miss.size == 0:
             return w, o
         if miss.size > _FINALISE_MAX_MISSES:
@@ -361,10 +365,10 @@ def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray,
         # insert each missed disk at its best segment (exact reflection point, slightly inside)
         for d in miss:
             path = np.vstack([problem.start[None], w, problem.end[None]])
-            best = (math.inf, 0, None)
+            best: tuple[float, int, tuple[float, float] | None] = (math.inf, 0, None)
             for j in range(path.shape[0] - 1):
                 x, y = reflection_point(path[j, 0], path[j, 1], path[j + 1, 0], path[j + 1, 1],
-                                        c[d, 0], c[d, 1], r[d] * (1 - 1e-9))
+                                        c[d, 0], c[d, 1], r[d] * (1 - COVER_TOL))
                 cost = (math.hypot(x - path[j, 0], y - path[j, 1])
                         + math.hypot(path[j + 1, 0] - x, path[j + 1, 1] - y))
                 cost -= math.hypot(*(path[j + 1] - path[j]))
@@ -378,7 +382,8 @@ def _finalise(problem: Problem, ctx: _Ctx, waypoints: np.ndarray,
     return c.copy(), o
 
 
-def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_order: Sequence[int] | None = None,
+def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
+           initial_order: Sequence[int] | np.ndarray | None = None,
            progress: Callable[[float, float, int], None] | None = None,
            params: SearchParams = SearchParams()) -> SearchResult:
     """Shortest path start -> ... -> end that comes within radii[n] of every centre n.
@@ -461,9 +466,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
         pop: list[_Member] = []
         last_prog = time.perf_counter()
         if K > 0:
-            first = _State(K, K, ctx.start, ctx.end)
-            first.copy_from(best)
-            pop.append(_Member(first, best_len, params))
+            lead = _State(K, K, ctx.start, ctx.end)
+            lead.copy_from(best)
+            pop.append(_Member(lead, best_len, params))
         t_left = stop.remaining()
         # time kept for the final polish (it grows with the number of disks)
         reserve = min(0.05 * t_left, 0.01 * t_left + 1e-4 * K) if math.isfinite(t_left) else 0.0
@@ -548,11 +553,11 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0, initial_ord
                     # the leading trajectory stalled: kick its best hard
                     mb.cur.copy_from(mb.best)
                     mb.cur_len = mb.best_len
-                    big = max(2, int(params.kick_fraction * mb.cur.m) + 1)
+                    kick = max(2, int(params.kick_fraction * mb.cur.m) + 1)
                     for _ in range(params.kick_steps):
                         cand.copy_from(mb.cur)
                         ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)),
-                                         int(rng.randint(0, 3)), big, int(rng.randint(0, 2)))
+                                         int(rng.randint(0, 3)), kick, int(rng.randint(0, 2)))
                         if ok:
                             mb.cur.copy_from(cand)
                             mb.cur_len = L
@@ -702,7 +707,8 @@ def _sweep_start(ctx: _Ctx, s: _State, stop: StoppingCriterion, params: SearchPa
     left = stop.remaining()
     if math.isfinite(left):  # (the tail of a long tour's search is kept out of the share)
         left = max(0.0, left - _TAIL_S * ctx.all_r.size)
-    deadline = time.perf_counter() + (params.reduce_share * left if math.isfinite(left) else math.inf)
+    deadline = time.perf_counter() + (params.reduce_share * left if math.isfinite(left)
+                                      else math.inf)
     def report(length: float) -> None:
         if progress is not None:
             progress(time.perf_counter() - (t0 or 0.0), length, 0)
@@ -752,7 +758,8 @@ def _load_unfolded(ctx: _Ctx, s: _State, red: Reduction, sub: SearchResult) -> b
 
 
 def _initial_from_order(problem: Problem, ctx: _Ctx,
-                        initial_order: Sequence[int]) -> tuple[np.ndarray, np.ndarray, float]:
+                        initial_order: Sequence[int] | np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, float]:
     """Exact points for the caller's order through all its disks (a guaranteed incumbent)."""
     o = np.asarray(list(initial_order), dtype=np.int64)
     c = ctx.all_c[o]

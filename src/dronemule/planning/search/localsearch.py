@@ -18,8 +18,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .coverage import collect_segment, find_uncovered
 from ..core.geometry import dist, path_length, reflection_point, seg_covers
+from .coverage import collect_segment, find_uncovered
 
 #: capacity of the list of disks served by the segments a safe move removes (more: no move)
 _BUF = 4096
@@ -292,7 +292,8 @@ def reopt(sol: Route, m: int, dk: Disks, lo: int, hi: int, tol: float, max_sweep
 @njit(cache=True)
 def _ins_bound(P: np.ndarray, j: int, cx: float, cy: float, r: float) -> float:
     """Lower bound of the insertion cost of disk (c, r) into segment j (prunes the scan)."""
-    return (max(0.0, dist(P[j, 0], P[j, 1], cx, cy) - r) + max(0.0, dist(P[j + 1, 0], P[j + 1, 1], cx, cy) - r)
+    return (max(0.0, dist(P[j, 0], P[j, 1], cx, cy) - r)
+            + max(0.0, dist(P[j + 1, 0], P[j + 1, 1], cx, cy) - r)
             - dist(P[j, 0], P[j, 1], P[j + 1, 0], P[j + 1, 1]))
 
 
@@ -381,7 +382,7 @@ def repair(sol: Route, m: int, dk: Disks, cov: Cover, prm: Params, order_mode: i
     """
     P, seq, pos, act = sol
     ce, re = dk.ce, dk.re
-    for rnd in range(max_rounds):
+    for _rnd in range(max_rounds):
         unc = uncovered(P, m, dk, cov)
         nu = unc.shape[0]
         if nu == 0:
@@ -413,7 +414,8 @@ def repair(sol: Route, m: int, dk: Disks, cov: Cover, prm: Params, order_mode: i
             for k2 in range(k + 1, nu):
                 if alive[k2]:
                     dd = unc[k2]
-                    if (seg_covers(P[j, 0], P[j, 1], P[j + 1, 0], P[j + 1, 1], ce[dd, 0], ce[dd, 1], re[dd])
+                    if (seg_covers(P[j, 0], P[j, 1], P[j + 1, 0], P[j + 1, 1],
+                                   ce[dd, 0], ce[dd, 1], re[dd])
                             or seg_covers(P[j + 1, 0], P[j + 1, 1], P[j + 2, 0], P[j + 2, 1],
                                           ce[dd, 0], ce[dd, 1], re[dd])):
                         alive[k2] = False
@@ -458,7 +460,7 @@ def _collect(P: np.ndarray, segs: np.ndarray, nseg: int, dk: Disks, cov: Cover,
 
 
 @njit(cache=True)
-def _served_by(P: np.ndarray, j0: int, j1: int, skip_lo: int, skip_hi: int, cx: float,
+def segments_serve(P: np.ndarray, j0: int, j1: int, skip_lo: int, skip_hi: int, cx: float,
                cy: float, r: float) -> bool:
     """Does one of the segments j0..j1 outside skip_lo..skip_hi serve disk (c, r)?"""
     for j in range(j0, j1 + 1):
@@ -477,8 +479,8 @@ def _served(P: np.ndarray, m: int, d: int, dk: Disks, lo: int, hi: int) -> bool:
     r = dk.re[d]
     lo = max(0, lo)
     hi = min(m, hi)
-    return (_served_by(P, lo, hi, -1, -1, cx, cy, r)
-            or _served_by(P, 0, m, lo, hi, cx, cy, r))
+    return (segments_serve(P, lo, hi, -1, -1, cx, cy, r)
+            or segments_serve(P, 0, m, lo, hi, cx, cy, r))
 
 
 @njit(cache=True)
@@ -746,7 +748,7 @@ def _drop_keeps_coverage(P: np.ndarray, m: int, i: int, dk: Disks, cov: Cover,
         r = dk.re[d]
         if seg_covers(P[i - 1, 0], P[i - 1, 1], P[i + 1, 0], P[i + 1, 1], cx, cy, r):
             continue
-        if not _served_by(P, 0, m, i - 1, i, cx, cy, r):
+        if not segments_serve(P, 0, m, i - 1, i, cx, cy, r):
             return False
     return True
 
@@ -813,7 +815,7 @@ def perturb(sol: Route, m: int, knn: np.ndarray, mode: int, strength: int,
     if mode == 2:
         # random scattered waypoints
         want = 1 + np.random.randint(0, max(1, strength))
-        for k in range(want):
+        for _k in range(want):
             flags[1 + np.random.randint(0, m)] = True
         return remove_flagged(sol, m, flags)
     # mode 3: segment reversal between a waypoint and a spatial neighbour (random 2-opt)
@@ -840,7 +842,7 @@ def improve(sol: Route, m: int, dk: Disks, cov: Cover, prm: Params, order_mode: 
     act = sol.act
     L = path_length(sol.P, m)
     ok = False
-    for rnd in range(max_rounds):
+    for _rnd in range(max_rounds):
         if not dlb:
             _touch_all(act)
         two_opt(sol, m, dk, cov, 50 * (m + 10), safe, prm.full_nb)

@@ -23,10 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.spatial import cKDTree
 
 from ..core.geometry import in_disks
-from .construct import centre_grid
+from ..core.spatial import cell, cell_id, point_grid, segment_disk_candidates
 
 #: relative shrink of every proxy radius: a path within the search's tolerance of a proxy
 #: is then strictly inside each member (the tolerance is 1e-10 relative, this 1e-8)
@@ -72,16 +71,12 @@ def overlap_degree(centers: np.ndarray, radii: np.ndarray, sample: int = 2000) -
     if n < 2:
         return 0.0
     idx = np.unique(np.linspace(0, n - 1, min(n, sample)).astype(np.int64))
-    tree = cKDTree(c)
-    near = tree.query_ball_point(c[idx], float(r.max()))
-    tot = 0
-    for a, cand in zip(idx, near):
-        cand = np.asarray(cand, np.int64)
-        cand = cand[cand != a]
-        if cand.size:
-            d = np.hypot(c[cand, 0] - c[a, 0], c[cand, 1] - c[a, 1])
-            tot += int(np.count_nonzero(d < r[cand]))
-    return tot / idx.size
+    k, j = segment_disk_candidates(c[idx], c[idx], c, r)
+    a = idx[k]
+    other = j != a
+    a, j = a[other], j[other]
+    d = np.hypot(c[j, 0] - c[a, 0], c[j, 1] - c[a, 1])
+    return int(np.count_nonzero(d < r[j])) / idx.size
 
 
 @njit(cache=True)
@@ -114,15 +109,15 @@ def _push_pairs(a, px, py, pr, parent, version, seen, x0, y0, cs, nx, ny, start,
     """Push the candidate merges of cluster a with every cluster its proxy may meet (a proxy
     lies inside its members, so they have a member within pr[a] + rmax of a's centre)."""
     reach = pr[a] + rmax
-    i0 = max(0, int((px[a] - reach - x0) / cs))
-    i1 = min(nx - 1, int((px[a] + reach - x0) / cs))
-    j0 = max(0, int((py[a] - reach - y0) / cs))
-    j1 = min(ny - 1, int((py[a] + reach - y0) / cs))
+    i0 = cell(px[a] - reach, x0, cs, nx)
+    i1 = cell(px[a] + reach, x0, cs, nx)
+    j0 = cell(py[a] - reach, y0, cs, ny)
+    j1 = cell(py[a] + reach, y0, cs, ny)
     seen[seen.shape[0] - 1] += 1  # the last slot is the push counter: a fresh stamp per call
     stamp = seen[seen.shape[0] - 1]
     for i in range(i0, i1 + 1):
         for j in range(j0, j1 + 1):
-            q = i * ny + j
+            q = cell_id(i, j, nx)
             for t in range(start[q], start[q + 1]):
                 b = _find(parent, items[t])
                 if b == a or seen[b] == stamp:
@@ -156,13 +151,13 @@ def _merge(c, r, min_ratio, x0, y0, cs, nx, ny, start, items):
     for a in range(n):
         # pairs of input disks once (b > a), then every merge pushes its proxy's pairs
         reach = r[a] + rmax
-        i0 = max(0, int((px[a] - reach - x0) / cs))
-        i1 = min(nx - 1, int((px[a] + reach - x0) / cs))
-        j0 = max(0, int((py[a] - reach - y0) / cs))
-        j1 = min(ny - 1, int((py[a] + reach - y0) / cs))
+        i0 = cell(px[a] - reach, x0, cs, nx)
+        i1 = cell(px[a] + reach, x0, cs, nx)
+        j0 = cell(py[a] - reach, y0, cs, ny)
+        j1 = cell(py[a] + reach, y0, cs, ny)
         for i in range(i0, i1 + 1):
             for j in range(j0, j1 + 1):
-                q = i * ny + j
+                q = cell_id(i, j, nx)
                 for t in range(start[q], start[q + 1]):
                     b = items[t]
                     if b <= a:
@@ -213,10 +208,12 @@ def reduce_disks(centers: np.ndarray, radii: np.ndarray, min_ratio: float = 0.5)
     r = np.asarray(radii, float).reshape(-1)
     n = r.size
     if n == 0:
-        return Reduction(np.zeros((0, 2)), np.zeros(0), np.zeros(1, np.int64), np.zeros(0, np.int64))
+        return Reduction(np.zeros((0, 2)), np.zeros(0), np.zeros(1, np.int64),
+                         np.zeros(0, np.int64))
     # cells of at least 2 r_max (neighbours in adjacent cells)
-    x0, y0, cs, nx, ny, start, items = centre_grid(c, 2.0 * float(r.max()))
-    pc, pr, alive, nxt = _merge(c, r, float(min_ratio), x0, y0, cs, nx, ny, start, items)
+    g = point_grid(c, 2.0 * float(r.max()))
+    pc, pr, alive, nxt = _merge(c, r, float(min_ratio), g.x0, g.y0, g.cs, g.nx, g.ny, g.start,
+                                g.items)
     roots = np.flatnonzero(alive)
     indptr = np.zeros(roots.size + 1, np.int64)
     members = np.empty(n, np.int64)
@@ -257,7 +254,8 @@ def _checked(red: Reduction, c: np.ndarray, r: np.ndarray) -> Reduction:
     indptr = np.zeros(len(parts) + 1, np.int64)
     indptr[1:] = np.cumsum([m.size for m in parts])
     return Reduction(np.asarray(pcs, float).reshape(-1, 2), np.asarray(prs, float),
-                     indptr, np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64))
+                     indptr,
+                     np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64))
 
 
 def gate(centers: np.ndarray, radii: np.ndarray, min_disks: int, min_overlap: float) -> bool:

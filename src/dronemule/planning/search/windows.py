@@ -18,9 +18,10 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
+from ..core.geometry import polyline_length
 from ..core.problem import Problem
 from .coverage import collect_segment
-from .localsearch import _served_by as segments_serve
+from .localsearch import segments_serve
 
 
 @njit(cache=True)
@@ -81,7 +82,7 @@ def window_pass(ctx, s, out_of_time: Callable[[], bool], solve_window: Callable,
                    cov.start, cov.items, mark, stamp, out[:0])
         own = cand[mark[cand] != stamp]
         old_seg = P[a: b + 1]
-        old_len = float(np.sum(np.hypot(*np.diff(old_seg, axis=0).T)))
+        old_len = polyline_length(old_seg)
         if own.size == 0:
             new_wp = np.zeros((0, 2))
             new_seq = np.zeros(0, np.int64)
@@ -91,7 +92,7 @@ def window_pass(ctx, s, out_of_time: Callable[[], bool], solve_window: Callable,
             new_wp = np.asarray(wp, float).reshape(-1, 2)
             new_seq = own[np.asarray(order, np.int64)]
         Q = np.vstack([P[a][None], new_wp, P[b][None]])
-        new_len = float(np.sum(np.hypot(*np.diff(Q, axis=0).T)))
+        new_len = polyline_length(Q)
         if (new_len < old_len - ctx.eps and np.unique(new_seq).size == new_seq.size
                 and _all_served(Q, ctx.ce, ctx.re, own)):
             _splice(s, a, b, new_wp, new_seq)

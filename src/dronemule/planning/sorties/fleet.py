@@ -22,7 +22,7 @@ NP-hard), exact only for M = 1.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -22,13 +22,13 @@ Algorithm
    state): least number of sorties, then least energy; or, for ``objective="time"``, the least
    makespan the M UAVs reach (binary search over a makespan bound). Each sortie is then
    evaluated with the exact collection points of its own sub-sequence
-   (:func:`~dronemule.planning.flight.points_exact.solve_points`, base to base), and adjacent sorties
-   are merged or trade boundary sensors while that lowers the objective.
+   (:func:`~dronemule.planning.flight.points_exact.solve_points`, base to base), and adjacent
+   sorties are merged or trade boundary sensors while that lowers the objective.
    A second start, when PyVRP is installed and N <= 2,500, is a distance-limited VRP on
-   disk-aware distances (:mod:`dronemule.planning.sorties.vrpstart`; the limit is tightened until the
-   routes fit): its routes as sorties (one base, or at least one UAV per base), and the routes
-   flown one after the other as a giant tour for the same split. Each start gets a share of
-   the time; the best plan by the objective wins.
+   disk-aware distances (:mod:`dronemule.planning.sorties.vrpstart`; the limit is tightened
+   until the routes fit): its routes as sorties (one base, or at least one UAV per base), and
+   the routes flown one after the other as a giant tour for the same split. Each start gets a
+   share of the time; the best plan by the objective wins.
 3. *Re-optimisation.* Every sortie is re-planned as its own close-enough tour from its start
    base to its end base (``solve(sub_problem, "best")``, warm-started with its order; in
    parallel on local processes, or on a Dask cluster), kept when it is better.
@@ -59,28 +59,27 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from ...errors import InfeasibleError, InputError
-from . import fleet as _fleet
-from . import split as _split
-from ..flight.points_exact import solve_points
 from ..core.costs import UavModel
+from ..core.geometry import cumulative_length, polyline_length
 from ..core.problem import Problem
 from ..core.result import Result
-from ..core.served import first_service, path_length, prune_waypoints, simplify_path
+from ..core.served import first_service, in_range_lengths, prune_waypoints, simplify_path
 from ..core.stop import (
     Budget,
-    MaxIterations,
-    MaxRuntime,
-    MultipleCriteria,
     StoppingCriterion,
     criterion_of,
 )
+from ..flight.points_exact import solve_points
+from . import fleet as _fleet
+from . import split as _split
 
 __all__ = ["Sortie", "SortiePlan", "BoundSortie", "plan_sorties", "check_reachable",
            "planning_radii", "required_energy", "OBJECTIVES"]
@@ -208,7 +207,7 @@ class SortiePlan:
         """Time at which the last UAV lands (s from the mission's start)."""
         return float(max((s.t_takeoff_s + s.duration_s for s in self.sorties), default=0.0))
 
-    def bind(self, ids: Sequence[str]) -> tuple["BoundSortie", ...]:
+    def bind(self, ids: Sequence[str]) -> tuple[BoundSortie, ...]:
         """The sorties with the sensor ids and bases attached, each with a no-argument
         ``to_dict()`` (what :attr:`dronemule.mission.mission.Mission.sorties` expects)."""
         return tuple(BoundSortie(s, tuple(ids), self.bases) for s in self.sorties)
@@ -280,40 +279,6 @@ def default_holds(path, centers, radii, upload_s, speed_mps, channels):
     return schedule(path, centers, radii, upload_s, speed_mps, channels)
 
 
-def _in_range_m(path: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """Length of ``path`` inside each disk (m), summed over its segments (exact chords)."""
-    from scipy.spatial import cKDTree
-
-    n = len(centers)
-    out = np.zeros(n)
-    p = np.asarray(path, float)
-    if n == 0 or len(p) < 2:
-        return out
-    a, b = p[:-1], p[1:]
-    seg = np.hypot(*(b - a).T)
-    keep = seg > 0
-    a, b, seg = a[keep], b[keep], seg[keep]
-    if seg.size == 0:
-        return out
-    mid = 0.5 * (a + b)
-    tree = cKDTree(centers)
-    lists = tree.query_ball_point(mid, 0.5 * seg + float(np.max(radii)) + 1e-9)
-    cnt = np.fromiter((len(x) for x in lists), np.int64, len(lists))
-    if cnt.sum() == 0:
-        return out
-    k = np.repeat(np.arange(len(lists)), cnt)
-    j = np.fromiter((q for x in lists for q in x), np.int64, int(cnt.sum()))
-    u = (b[k] - a[k]) / seg[k, None]
-    w = centers[j] - a[k]
-    along = w[:, 0] * u[:, 0] + w[:, 1] * u[:, 1]
-    perp = w[:, 0] * u[:, 1] - w[:, 1] * u[:, 0]
-    h2 = radii[j] ** 2 - perp ** 2
-    h = np.sqrt(np.maximum(h2, 0.0))
-    inside = np.where(h2 > 0, np.maximum(0.0, np.minimum(seg[k], along + h)
-                                         - np.maximum(0.0, along - h)), 0.0)
-    return np.bincount(j, weights=inside, minlength=n)
-
-
 class _Model:
     """Energy, evaluation and construction of sorties for one problem."""
 
@@ -380,12 +345,12 @@ class _Model:
         t = self.T[idx]
         if not np.any(t > 0):
             return 0.0
-        inr = _in_range_m(path, self.c[idx], self.r[idx])
+        inr = in_range_lengths(path, self.c[idx], self.r[idx])
         return float(np.sum(np.maximum(0.0, t - inr / self.V))) / self.K
 
     def make(self, idx: np.ndarray, bs: int, be: int, path: np.ndarray) -> _Cand:
         """A candidate with the estimated hold of ``path``."""
-        length = path_length(path)
+        length = polyline_length(path)
         hold = self.hold_estimate(path, idx)
         return _Cand(np.asarray(idx, np.int64), int(bs), int(be), path, length, hold,
                      self.energy(length, hold), length / self.V + hold)
@@ -434,7 +399,7 @@ class _Model:
         tl = self.holds_fn(cand.path, self.c[idx], self.r[idx], self.T[idx], self.V, self.K)
         path = np.asarray(tl.path, float)
         hold = float(np.sum(tl.holds_s))
-        length = path_length(path)
+        length = polyline_length(path)
         return _Cand(idx, cand.bs, cand.be, path, length, hold, self.energy(length, hold),
                      length / self.V + hold, tl)
 
@@ -452,8 +417,7 @@ def planning_radii(radii: np.ndarray, upload_s: float | np.ndarray, speed_mps: f
 def _arc_of(path: np.ndarray, seg: np.ndarray, at: np.ndarray) -> np.ndarray:
     """Arc length along ``path`` of the points ``at`` lying on segments ``seg``."""
     p = np.asarray(path, float)
-    cum = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))]) if len(p) > 1 \
-        else np.zeros(1)
+    cum = cumulative_length(p) if len(p) else np.zeros(1)
     seg = np.minimum(seg, len(p) - 1)
     return cum[seg] + np.hypot(*(at - p[seg]).T)
 
@@ -525,8 +489,6 @@ def _default_solve(problem: Problem, *, stop: StoppingCriterion, seed: int,
     return solve(problem, "best", stop=stop, seed=seed, warm=warm, tsp_backend="greedy")
 
 
-
-
 def _reopt_task(payload: tuple) -> np.ndarray:
     """Re-plan one sortie as its own close-enough tour; returns the path (picklable)."""
     centers, radii, a, b, warm_path, seconds, iterations, seed, solve_fn = payload
@@ -585,7 +547,7 @@ class _Planner:
         s = _arc_of(path, seg, at)
         s = np.maximum.accumulate(s)
         if np.any(m.T > 0):
-            inr = _in_range_m(path, m.c[order], m.r[order])
+            inr = in_range_lengths(path, m.c[order], m.r[order])
             hv = np.maximum(0.0, m.T[order] - inr / m.V) / m.K
             ex = m.T[order] / m.K - hv
         else:
@@ -655,7 +617,8 @@ class _Planner:
                         ld[chunks[x]] += c.duration
                         cnt[chunks[x]] += 1
                     ld += self.swap * np.maximum(cnt - 1, 0)
-                best, best_key = None, None
+                best = None
+                best_key: tuple[float, ...]
                 if chunks is not None:
                     best_key = (float(ld.max()), float(np.sum(ld * ld)), a.energy + b.energy)
                 else:
@@ -674,7 +637,8 @@ class _Planner:
                         l2 = ld.copy()
                         l2[chunks[j]] += na.duration - a.duration
                         l2[chunks[j + 1]] += nb.duration - b.duration
-                        k2 = (float(l2.max()), float(np.sum(l2 * l2)), na.energy + nb.energy)
+                        k2: tuple[float, ...] = (float(l2.max()), float(np.sum(l2 * l2)),
+                                                 na.energy + nb.energy)
                         better = k2[0] < best_key[0] - 1e-9 or (
                             k2[0] <= best_key[0] + 1e-9 and (k2[1], k2[2]) < best_key[1:])
                     else:
@@ -799,11 +763,11 @@ class _Planner:
         return [best] + ([rest] if self._ok(rest) else self._split_exact(rest, sch))
 
 
-def _chain_routes(model: _Model, pl: "_Planner", routes: list[_Cand]) -> list[_Cand] | None:
+def _chain_routes(model: _Model, pl: _Planner, routes: list[_Cand]) -> list[_Cand] | None:
     """Closed routes at several bases made one chain: the bases visited in nearest-neighbour
     order, and at each change the route of the current base that costs least to end at the
     next base instead (within the budget) flown last. None when no route can make a change."""
-    by = {}
+    by: dict[Any, list[Any]] = {}
     for c in routes:
         by.setdefault(c.bs, []).append(c)
     order = [routes[0].bs]
@@ -904,7 +868,8 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
         Plan on disks shrunk so that a crossing carries the upload (see the module notes).
     vrp : bool, optional
         Also start from PyVRP's distance-limited VRP on disk-aware distances
-        (:mod:`dronemule.planning.sorties.vrpstart`; default: when PyVRP is installed and N <= 2,500).
+        (:mod:`dronemule.planning.sorties.vrpstart`; default: when PyVRP is installed and
+        N <= 2,500).
     improve : bool
         False gives the plain optimal split of the single tour (exact points per sortie, no
         local moves, no re-optimisation, one round): the benchmark's baseline.
@@ -1003,7 +968,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
                       ) -> tuple[list[_Cand], list[int] | None]:
         cands, chunks = pl.local(cands, chunks)
         secs = max(0.0, 0.5 * pl.left()) if timed else None
-        if not timed or secs > 0.2:
+        if secs is None or secs > 0.2:
             big = (secs is not None and secs >= 20.0) or (secs is None and problem.n >= 2000)
             pl.workers = nw if (workers is not None or big) else 1
             cands = pl.reopt(cands, secs)
@@ -1063,7 +1028,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
         else:
             giant = start
             local_key = None
-            for rnd in range(rounds):
+            for _rnd in range(rounds):
                 cands, chunks = pl.split(giant)
                 if improve:
                     cands, chunks = improve_cands(cands, chunks)
@@ -1092,10 +1057,10 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     sorties = []
     for uid, g in enumerate(groups):
         tnow = 0.0
-        for k, j in enumerate(g):
+        for idx, j in enumerate(g):
             c = final[j]
             order = np.lexsort((np.arange(len(c.idx)), np.asarray(c.tl.windows)[:, 0]))
-            sorties.append(_sortie_of(c, order, uid, k, tnow, model))
+            sorties.append(_sortie_of(c, order, uid, idx, tnow, model))
             tnow += c.duration + float(swap_s)
     stats["seconds"] = time.perf_counter() - t0
     return SortiePlan(tuple(sorties), b, float(budget_j), int(uavs), float(swap_s), objective,

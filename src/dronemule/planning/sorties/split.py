@@ -115,6 +115,13 @@ def _sortie_cost(k, l, bs, be, s, h, ex, d, c, c0, ph, v, se, st):
     return c * length - c0 + ph * hold, length / v + hold
 
 
+@njit(cache=True, nogil=True)
+def _least_load(k, l, bs, s, h, d, dmin):
+    """Lower bounds of the sortie ``k..l`` from base ``bs``: flight length (out to ``k``,
+    along the tour, back from ``l`` to its nearest base) and holds."""
+    return d[k, bs] + s[l] - s[k] + dmin[l], h[l + 1] - h[k]
+
+
 @njit(cache=True)
 def _split_energy(s, h, ex, d, c, c0, ph, v, budget, se, st, cap):
     n = s.shape[0]
@@ -134,8 +141,8 @@ def _split_energy(s, h, ex, d, c, c0, ph, v, budget, se, st, cap):
                 continue
             for l in range(k, min(n, k + cap)):
                 if l > k:
-                    mono = c * (d[k, bs] + s[l] - s[k] + dmin[l]) - c0 + ph * (h[l + 1] - h[k])
-                    if mono > budget:
+                    fl, hold = _least_load(k, l, bs, s, h, d, dmin)
+                    if c * fl - c0 + ph * hold > budget:
                         break
                 for be in range(nb):
                     e, _t = _sortie_cost(k, l, bs, be, s, h, ex, d, c, c0, ph, v, se, st)
@@ -216,10 +223,8 @@ def _split_time(s, h, ex, d, c, c0, ph, v, budget, se, st, cap, tmax, swap):
                 continue
             for l in range(k, min(n, k + cap)):
                 if l > k:
-                    mono = c * (d[k, bs] + s[l] - s[k] + dmin[l]) - c0 + ph * (h[l + 1] - h[k])
-                    if mono > budget:
-                        break
-                    if (d[k, bs] + s[l] - s[k] + dmin[l]) / v + h[l + 1] - h[k] > tmax:
+                    fl, hold = _least_load(k, l, bs, s, h, d, dmin)
+                    if c * fl - c0 + ph * hold > budget or fl / v + h[l + 1] - h[k] > tmax:
                         break
                 for be in range(nb):
                     e, t = _sortie_cost(k, l, bs, be, s, h, ex, d, c, c0, ph, v, se, st)
@@ -257,7 +262,8 @@ def split_time(inp: SplitInput, tmax: float, swap_s: float
     n = inp.n
     if n == 0:
         return 0, 0.0, []
-    uu, tt, ee, pk, pb, pnew = _split_time(*inp.args(), float(tmax), float(swap_s))
+    args = (*inp.args(), float(tmax), float(swap_s))
+    uu, tt, ee, pk, pb, pnew = _split_time(*args)
     nb = uu.shape[1]
     best = min(range(nb), key=lambda b: (uu[n, b], tt[n, b], ee[n, b]))
     if uu[n, best] >= (1 << 60):

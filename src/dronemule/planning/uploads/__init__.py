@@ -1,1 +1,2 @@
-"""Upload-aware planning: the collection schedule (windows, holds), its independent check and the upload-aware search."""
+"""Upload-aware planning: the collection schedule (windows, holds), its independent check and
+the upload-aware search."""

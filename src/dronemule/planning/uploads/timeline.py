@@ -4,14 +4,16 @@ The model is ``shared/reference/mission-timeline.md``: the UAV flies the polylin
 ``V``, may hover ``holds_s[i]`` at vertex ``i``, sensor ``n`` needs one contiguous window of
 ``T_n`` seconds while the UAV is within its horizontal radius, and at most ``K`` windows overlap.
 :func:`schedule` returns the windows and the least hold time it can find; :func:`in_range_intervals`
-gives the exact arc-length intervals in range; the energy is priced by :func:`dronemule.planning.core.costs.mission_energy`.
+gives the exact arc-length intervals in range; the energy is priced by
+:func:`dronemule.planning.core.costs.mission_energy`.
 
 Algorithm and what is proven
 ----------------------------
 1. *Intervals.* Each sensor's in-range set along the path is a union of closed arc-length
    intervals (closed-form segment/disk intersection with the service radius of the planners'
-   final coverage check, :func:`dronemule.planning.core.geometry.segment_disk_intervals`). Each sensor uses its longest interval (a path may enter a disk more
-   than once; this choice is a heuristic).
+   final coverage check, :func:`dronemule.planning.core.geometry.segment_disk_intervals`).
+   Each sensor uses its longest interval (a path may enter a disk more than once; this choice
+   is a heuristic).
 2. *Hold sites suffice (proven).* Call ``S(x)`` the set of sensors whose chosen interval contains
    arc position ``x``. It is constant between consecutive interval end points, and at an end
    point it contains the sets of both neighbouring open cells (the intervals are closed). A hold
@@ -67,10 +69,16 @@ from typing import Any
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
-from scipy.spatial import cKDTree
 
 from ...errors import InfeasibleError, InputError
-from ..core.geometry import cover_slack, segment_disk_intervals
+from ..core.geometry import (
+    cumulative_length,
+    polyline_length,
+    segment_disk_intervals,
+    segment_lengths,
+    service_reach,
+)
+from ..core.spatial import segment_disk_candidates
 
 __all__ = [
     "EXACT_LIMIT",
@@ -129,8 +137,7 @@ class Timeline:
     @property
     def length_m(self) -> float:
         """Length of :attr:`path` in metres."""
-        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum()) \
-            if len(self.path) > 1 else 0.0
+        return polyline_length(self.path)
 
     @property
     def hold_total_s(self) -> float:
@@ -184,12 +191,18 @@ def _per_sensor(v: ArrayLike, n: int, name: str) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- intervals
-def _arc(path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    seg = np.hypot(*(np.diff(path, axis=0)).T) if len(path) > 1 else np.zeros(0)
-    s = np.zeros(len(path))
-    if len(seg):
-        s[1:] = np.cumsum(seg)
-    return seg, s
+def chain_groups(lo: np.ndarray, hi: np.ndarray, members: np.ndarray) -> list[list[int]]:
+    """The connected unions of the closed intervals ``[lo[i], hi[i]]`` of ``members``: groups
+    of members, each in order of (lo, hi), the groups in order along the path."""
+    groups: list[list[int]] = []
+    reach = -math.inf
+    for i in members[np.lexsort((hi[members], lo[members]))]:
+        if lo[i] > reach:
+            groups.append([int(i)])
+        else:
+            groups[-1].append(int(i))
+        reach = max(reach, hi[i])
+    return groups
 
 
 @njit(cache=True)
@@ -220,23 +233,12 @@ def _intervals_flat(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
     if n == 0 or len(path) == 0:
         return empty
     p = path if len(path) > 1 else np.vstack([path, path])
-    seg, s = _arc(p)
+    seg = segment_lengths(p)
+    s = cumulative_length(p)
     scale = max(1.0, float(np.max(np.abs(p))), float(np.max(np.abs(centers))))
-    rr = radii + cover_slack(radii, scale)  # a bound of the per-pair slack, for the KD-tree only
+    rr = service_reach(radii, scale)  # a bound of the per-pair slack, for the candidates only
     a, b = p[:-1], p[1:]
-    mids = 0.5 * (a + b)
-    tree = cKDTree(centers)
-    rmax = float(rr.max())
-    pk, pn = [], []
-    chunk = 4096
-    for k0 in range(0, len(seg), chunk):
-        k1 = min(len(seg), k0 + chunk)
-        lists = tree.query_ball_point(mids[k0:k1], 0.5 * seg[k0:k1] + rmax + 1e-9)
-        cnt = np.fromiter((len(x) for x in lists), np.int64, k1 - k0)
-        pk.append(np.repeat(np.arange(k0, k1), cnt))
-        pn.append(np.fromiter(itertools.chain.from_iterable(lists), np.int64, int(cnt.sum())))
-    k = np.concatenate(pk)
-    j = np.concatenate(pn)
+    k, j = segment_disk_candidates(a, b, centers, rr)
     if k.size == 0:
         return empty
     # the chord of every candidate pair with the final check's own service radius, so a path
@@ -597,7 +599,7 @@ def schedule(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, upload_s: Ar
         raise InputError(f"channels must be an integer >= 1, got {channels}", field="channels")
     k = int(channels)
     g0 = np.zeros(len(p)) if holds_s is None else _per_sensor(holds_s, len(p), "holds_s")
-    _, s_v = _arc(p)
+    s_v = cumulative_length(p)
 
     sn, lo, hi = _intervals_flat(p, c, r)
     cnt = np.bincount(sn, minlength=n)
@@ -615,15 +617,7 @@ def schedule(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, upload_s: Ar
 
     # groups: connected unions of the chosen intervals of the sensors that need time
     need = np.flatnonzero(tt > 0)
-    ordr = need[np.lexsort((beta[need], alpha[need]))]
-    groups: list[list[int]] = []
-    reach = -math.inf
-    for i in ordr:
-        if alpha[i] > reach:
-            groups.append([int(i)])
-        else:
-            groups[-1].append(int(i))
-        reach = max(reach, beta[i])
+    groups = chain_groups(alpha, beta, need)
 
     vert_hold = np.flatnonzero(g0 > 0)
     add_pos: list[float] = []          # arc positions of the added holds and their seconds

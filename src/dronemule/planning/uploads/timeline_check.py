@@ -32,12 +32,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ...errors import DronemuleError
+from ..core.geometry import COVER_TOL, polyline_length, segment_lengths
 
 __all__ = ["TimelineCheckError", "check_or_raise", "check_plan_dict", "check_timeline"]
 
 REL_LEN = 1e-9
 """Relative tolerance on window lengths."""
-SLACK = 1e-9
+SLACK = COVER_TOL
 """Range slack relative to ``max(1, rho)`` (the planners' service slack)."""
 ROUND = 1e-12
 """Rounding allowance relative to the largest coordinate or distance flown."""
@@ -118,7 +119,7 @@ def check_timeline(path: ArrayLike, holds_s: ArrayLike, speed_mps: float, center
         return [f"{len(win)} windows for {n} sensors"]
     if int(channels) < 1:
         return [f"channels = {channels} < 1"]
-    seg = np.hypot(*(np.diff(pts, axis=0)).T) if len(pts) > 1 else np.zeros(0)
+    seg = segment_lengths(pts)
     t_arr = np.zeros(len(pts))
     for i in range(1, len(pts)):            # arrival at i: departure from i-1 plus flight
         t_arr[i] = t_arr[i - 1] + h[i - 1] + seg[i - 1] / v
@@ -173,8 +174,8 @@ def check_timeline(path: ArrayLike, holds_s: ArrayLike, speed_mps: float, center
         if len(ch) != n:
             probs.append(f"{len(ch)} channels for {n} sensors")
         else:
-            for i in np.flatnonzero((ch < 0) | (ch >= k)):
-                probs.append(f"sensor '{names[i]}': channel {int(ch[i])} outside 0..{k - 1}")
+            for bad in np.flatnonzero((ch < 0) | (ch >= k)):
+                probs.append(f"sensor '{names[bad]}': channel {int(ch[bad])} outside 0..{k - 1}")
             for cv in np.unique(ch):
                 on = busy[ch[busy] == cv]
                 on = on[np.argsort(win[on, 0], kind="stable")]
@@ -212,7 +213,7 @@ def check_plan_dict(doc: dict[str, Any], centers: ArrayLike, radii: ArrayLike,
                            upload_s, win, doc["channels"], ch, ids)
     if "duration_s" in doc:
         pts = np.asarray(doc["path"], dtype=float).reshape(-1, 2)
-        dur = float(np.hypot(*(np.diff(pts, axis=0)).T).sum()) / float(doc["speed_mps"]) \
+        dur = polyline_length(pts) / float(doc["speed_mps"]) \
             + float(np.sum(doc["holds_s"]))
         if abs(dur - float(doc["duration_s"])) > 1e-9 * max(1.0, dur):
             probs.append(f"duration_s {doc['duration_s']} differs from length / V + holds "

@@ -1,10 +1,11 @@
 """Upload-aware planning: the path and holds of least mission energy (flight + hover).
 
 A path that merely touches a region (assumption A1) leaves a sensor no time to upload; the
-timeline (:mod:`dronemule.planning.uploads.timeline`) then holds the UAV there. Holding costs hover power
-(168.5 W with the defaults), flying costs ``c`` J/m (118.6 W at 60 km/h for the linear model),
-so it is usually cheaper to fly deeper into a region, so that a chord carries the upload, than
-to hover; but not where sensors cluster on few channels, where the holds come from contention.
+timeline (:mod:`dronemule.planning.uploads.timeline`) then holds the UAV there. Holding costs
+hover power (168.5 W with the defaults), flying costs ``c`` J/m (118.6 W at 60 km/h for the
+linear model), so it is usually cheaper to fly deeper into a region, so that a chord carries
+the upload, than to hover; but not where sensors cluster on few channels, where the holds
+come from contention.
 :func:`plan_upload_aware` plans with each region shrunk by a depth ``delta_n`` (radius
 ``rho_n - delta_n``) and keeps the candidate of least energy:
 
@@ -30,8 +31,8 @@ to hover; but not where sensors cluster on few channels, where the holds come fr
     rounds.
 
 Every candidate's timeline is verified by the independent check
-(:mod:`dronemule.planning.uploads.timeline_check`) before it is compared. The result is never worse in
-energy than (a) or (b), as both are candidates; among candidates within 1e-9 of the least
+(:mod:`dronemule.planning.uploads.timeline_check`) before it is compared. The result is never
+worse in energy than (a) or (b), as both are candidates; among candidates within 1e-9 of the least
 energy the one with the least hold wins (so tiny data gives no holds).
 """
 
@@ -47,7 +48,8 @@ from numpy.typing import ArrayLike
 
 from ...errors import InputError
 from ..core.costs import UavModel, mission_energy
-from .timeline import Timeline, in_range_intervals, schedule
+from ..core.geometry import cumulative_length
+from .timeline import Timeline, chain_groups, in_range_intervals, schedule
 from .timeline_check import check_or_raise
 
 __all__ = ["Candidate", "UploadAwarePlan", "plan_upload_aware", "shrink_depths", "shrunk_problem"]
@@ -154,28 +156,22 @@ def _groups(path: np.ndarray, centers: np.ndarray, radii: np.ndarray, tt: np.nda
     resid = np.where(tt > 0, np.maximum(0.0, tt - chord / v), 0.0)
     gid = np.full(n, -1)
     need = np.flatnonzero(tt > 0)
-    order = need[np.lexsort((hi[need], lo[need]))]
     spans: list[list[float]] = []
-    reach = -math.inf
-    for i in order:
-        if lo[i] > reach:
-            spans.append([lo[i], hi[i]])
-        spans[-1][1] = max(spans[-1][1], hi[i])
-        reach = max(reach, hi[i])
-        gid[i] = len(spans) - 1
-    seg = np.hypot(*np.diff(tl.path, axis=0).T) if len(tl.path) > 1 else np.zeros(0)
-    s_v = np.concatenate([[0.0], np.cumsum(seg)])
+    for members in chain_groups(lo, hi, need):
+        gid[members] = len(spans)
+        spans.append([lo[members[0]], max(hi[i] for i in members)])
+    s_v = cumulative_length(tl.path)
     m = len(spans)
     g_hold, g_t, g_chord, g_resid = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)
     for gi, (a, b) in enumerate(spans):
         tol = 1e-9 * max(1.0, b)
         g_hold[gi] = float(np.sum(tl.holds_s[(s_v >= a - tol) & (s_v <= b + tol)]))
         g_chord[gi] = b - a
-    for i in need:
-        g = gid[i]
-        g_t[g] += tt[i]
-        g_chord[g] = max(g_chord[g], chord[i])
-        g_resid[g] = max(g_resid[g], resid[i])
+    for q in need:
+        g = gid[q]
+        g_t[g] += tt[q]
+        g_chord[g] = max(g_chord[g], chord[q])
+        g_resid[g] = max(g_resid[g], resid[q])
     # holds a group keeps however deep the path goes: channel contention, or a residual
     g_after = np.maximum(np.maximum(0.0, g_t / k - g_chord / v), g_resid)
     return deficit, ln, chord, resid, gid, g_hold, g_after

@@ -37,6 +37,6 @@ them, which takes some seconds).
 """
 
 from .pieces import solve_points
-from .reflection import path_length, reflection_point, reflection_points
+from .reflection import reflection_point, reflection_points
 
-__all__ = ["solve_points", "path_length", "reflection_point", "reflection_points"]
+__all__ = ["solve_points", "reflection_point", "reflection_points"]

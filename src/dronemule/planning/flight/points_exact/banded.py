@@ -11,7 +11,7 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _band_factor(ab: np.ndarray, inv: np.ndarray) -> int:
+def band_factor(ab: np.ndarray, inv: np.ndarray) -> int:
     """Cholesky factorisation, in place, of an SPD band matrix of half-bandwidth 4.
 
     ``ab`` has shape ``(n + 4, 5)``: row ``j + 4`` holds column ``j`` of the upper band,
@@ -47,9 +47,9 @@ def _band_factor(ab: np.ndarray, inv: np.ndarray) -> int:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _band_backsolve(ab: np.ndarray, inv: np.ndarray, rhs: np.ndarray, out: np.ndarray,
+def band_backsolve(ab: np.ndarray, inv: np.ndarray, rhs: np.ndarray, out: np.ndarray,
                     work: np.ndarray) -> None:
-    """Solve ``U^T U out = rhs`` with the factor from :func:`_band_factor` (``work``: n + 4)."""
+    """Solve ``U^T U out = rhs`` with the factor from :func:`band_factor` (``work``: n + 4)."""
     n = ab.shape[0] - 4
     for k in range(4):
         work[k] = 0.0
@@ -68,11 +68,11 @@ def _band_backsolve(ab: np.ndarray, inv: np.ndarray, rhs: np.ndarray, out: np.nd
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _band_solve(ab: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> int:
+def band_solve(ab: np.ndarray, rhs: np.ndarray, out: np.ndarray) -> int:
     """Factor ``ab`` in place and solve ``A out = rhs``; returns the number of bad pivots."""
     n = ab.shape[0] - 4
     inv = np.empty(n + 4)
     work = np.empty(n + 4)
-    bad = _band_factor(ab, inv)
-    _band_backsolve(ab, inv, rhs, out, work)
+    bad = band_factor(ab, inv)
+    band_backsolve(ab, inv, rhs, out, work)
     return bad

@@ -9,11 +9,12 @@ import math
 import numpy as np
 from numba import njit
 
-from .banded import _band_solve
+from .banded import band_solve
 from .layout import add_segment_block, band_add, seg_vec
 
 # --------------------------------------------------------------------------------------------
-# Log-barrier method (the fallback of the primal-dual method below). The waypoints are u_i = c_i + v_i, x = (v_1x, v_1y, ..., v_Mx, v_My), and
+# Log-barrier method (the fallback of the primal-dual method below). The waypoints are
+# u_i = c_i + v_i, x = (v_1x, v_1y, ..., v_Mx, v_My), and
 # D[j] = c_{j+1} - c_j (c_0 = a, c_{M+1} = b), so segment j is d_j = D[j] + v_{j+1} - v_j with
 # v_0 = v_{M+1} = 0. The length variable t_j of the SOCP is minimised out analytically: for a
 # fixed d the cone term  tau t - log(t^2 - |d|^2)  is smallest at t = eps + sqrt(eps^2 + |d|^2)
@@ -24,7 +25,7 @@ from .layout import add_segment_block, band_add, seg_vec
 @njit(cache=True, nogil=True, error_model="numpy")
 def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
                g: np.ndarray, ab: np.ndarray) -> bool:
-    """Gradient ``g`` and Hessian ``ab`` (band form, see :func:`_band_factor`) of the barrier.
+    """Gradient ``g`` and Hessian ``ab`` (band form, see :func:`band_factor`) of the barrier.
 
     Returns False if a waypoint is not strictly inside its disk.
     """
@@ -78,7 +79,7 @@ def _grad_hess(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: float,
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _first_root(qa: float, qb: float, qc: float) -> float:
+def first_root(qa: float, qb: float, qc: float) -> float:
     """Smallest positive root of ``qa a^2 + qb a + qc`` (``qc > 0``), or inf."""
     best = np.inf
     if qa == 0.0:
@@ -100,18 +101,26 @@ def _first_root(qa: float, qb: float, qc: float) -> float:
     return best
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _disk_load(x: np.ndarray, dx: np.ndarray, r2: np.ndarray, i: int
+               ) -> tuple[float, float, float]:
+    """Slack ``r_i^2 - |v_i|^2`` of waypoint i, ``v_i . dv_i`` and ``|dv_i|^2`` (the per-disk
+    loads of :func:`_max_step` and :func:`_dphi`, inlined in both hot loops)."""
+    p = 2 * i
+    vx = x[p]
+    vy = x[p + 1]
+    ex = dx[p]
+    ey = dx[p + 1]
+    return r2[i] - vx * vx - vy * vy, vx * ex + vy * ey, ex * ex + ey * ey
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _max_step(x: np.ndarray, dx: np.ndarray, r2: np.ndarray) -> float:
     """Largest step along ``dx`` keeping every waypoint in its disk."""
     amax = np.inf
     for i in range(r2.shape[0]):
-        p = 2 * i
-        vx = x[p]
-        vy = x[p + 1]
-        ex = dx[p]
-        ey = dx[p + 1]
-        qd = r2[i] - vx * vx - vy * vy
-        a = _first_root(-(ex * ex + ey * ey), -2.0 * (vx * ex + vy * ey), qd)
+        qd, ve, ee = _disk_load(x, dx, r2, i)
+        a = first_root(-ee, -2.0 * ve, qd)
         if a < amax:
             amax = a
     return amax
@@ -134,14 +143,9 @@ def _dphi(x: np.ndarray, dx: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: fl
         dt = dn2 / (s0 + s1)
         lin += dt
         logs += math.log1p(dt / (eps + s0))
-    for i in range(m):  # the per-disk loads of _max_step, kept inline in both hot loops
-        p = 2 * i
-        vx = x[p]
-        vy = x[p + 1]
-        ex = dx[p]
-        ey = dx[p + 1]
-        qd = r2[i] - vx * vx - vy * vy
-        dq = -alpha * (2.0 * (vx * ex + vy * ey) + alpha * (ex * ex + ey * ey))
+    for i in range(m):
+        qd, ve, ee = _disk_load(x, dx, r2, i)
+        dq = -alpha * (2.0 * ve + alpha * ee)
         ratio = dq / qd
         if not ratio > -1.0:
             return np.inf
@@ -150,7 +154,7 @@ def _dphi(x: np.ndarray, dx: np.ndarray, dd: np.ndarray, r2: np.ndarray, tau: fl
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _length(x: np.ndarray, dd: np.ndarray, m: int) -> float:
+def barrier_length(x: np.ndarray, dd: np.ndarray, m: int) -> float:
     tot = 0.0
     for j in range(m + 1):
         sx, sy = seg_vec(x, dd[j, 0], dd[j, 1], j, m, 2, 0)
@@ -173,7 +177,7 @@ def _move(x: np.ndarray, dx: np.ndarray, r2: np.ndarray, alpha: float) -> bool:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, floor: float,
+def barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, floor: float,
                   tau0: float, max_newton: int, stats: np.ndarray) -> int:
     """Log-barrier path following from the strictly feasible ``x`` (updated in place).
 
@@ -200,7 +204,7 @@ def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, flo
                 return -newton
             for k in range(n):
                 g[k] = -g[k]
-            stats[0] += _band_solve(ab, g, dx)
+            stats[0] += band_solve(ab, g, dx)
             lam2 = np.dot(g, dx)
             if not (lam2 >= 0.0) or not np.isfinite(lam2):
                 return -newton
@@ -219,7 +223,7 @@ def _barrier_core(x: np.ndarray, dd: np.ndarray, r2: np.ndarray, tol: float, flo
                 break
             prev = lam2
         stats[1] += 1
-        if nu / tau <= tol * max(_length(x, dd, m), floor):
+        if nu / tau <= tol * max(barrier_length(x, dd, m), floor):
             break
         tau *= mu
     stats[2] = tau

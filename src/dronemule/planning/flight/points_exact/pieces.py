@@ -1,4 +1,5 @@
-"""The driver: split the order into independent pieces at pinned disks, start points, the primal-dual solve with the barrier fallback, and :func:`solve_points`.
+"""The driver: split the order into independent pieces at pinned disks, start points, the
+primal-dual solve with the barrier fallback, and :func:`solve_points`.
 
 Part of :mod:`dronemule.planning.flight.points_exact` (see its docstring for the method)."""
 
@@ -10,10 +11,11 @@ import numpy as np
 from numba import njit
 
 from ....errors import InputError
-from .barrier import _barrier_core, _length
-from .primal_dual import _pd_core
+from ...core.geometry import polyline_length
+from .barrier import barrier_core, barrier_length
 from .layout import seg_vec
-from .reflection import _clip_all, _sweep, path_length
+from .primal_dual import pd_core
+from .reflection import clip_all, sweep
 
 # A disk whose radius is below this fraction of the instance's size pins its point at the centre.
 _PIN_REL = 1e-13
@@ -112,11 +114,12 @@ def _solve_piece(pa: np.ndarray, pb: np.ndarray, c0: np.ndarray, r0: np.ndarray,
     sh0, sh1, scale = _setup_piece(pa, pb, c0, r0, w0, scaled, r, dd, x)
     c = scaled[0]
     stats = np.zeros(4)
-    it = _pd_core(x, dd, r, tol, _LEN_FLOOR, 100, stats)
+    it = pd_core(x, dd, r, tol, _LEN_FLOOR, 100, stats)
     v = np.stack([x[1::3], x[2::3]], axis=1)
     if it < 0 and stats[0] > max(100.0 * tol, 1e-6):
         vb = _barrier_run(dd, c, r, c + v, tol)
-        if _length(vb.reshape(-1), dd, m) < _length(np.ascontiguousarray(v.reshape(-1)), dd, m):
+        if (barrier_length(vb.reshape(-1), dd, m)
+                < barrier_length(np.ascontiguousarray(v.reshape(-1)), dd, m)):
             v = vb
     return np.array([sh0, sh1]) + scale * (c + v)
 
@@ -127,8 +130,8 @@ def _barrier_run(dd: np.ndarray, c: np.ndarray, r: np.ndarray, w: np.ndarray,
     m = r.shape[0]
     xb = np.empty(2 * m)
     _start_point(dd, c, r, np.ascontiguousarray(w), xb, False)
-    tau0 = (3.0 * m + 2.0) / max(_length(xb, dd, m), _LEN_FLOOR)
-    _barrier_core(xb, dd, r * r, tol, _LEN_FLOOR, tau0, 500, np.zeros(4))
+    tau0 = (3.0 * m + 2.0) / max(barrier_length(xb, dd, m), _LEN_FLOOR)
+    barrier_core(xb, dd, r * r, tol, _LEN_FLOOR, tau0, 500, np.zeros(4))
     return xb.reshape(m, 2)
 
 
@@ -210,7 +213,7 @@ def solve_points(a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np.nd
     c = np.ascontiguousarray(c)
     r = np.ascontiguousarray(r)
     if m == 0:
-        return np.zeros((0, 2)), path_length(a, b, c)
+        return np.zeros((0, 2)), polyline_length(np.vstack([a, c, b]))
     start = c.copy()
     warm = None
     if x0 is not None:
@@ -219,7 +222,7 @@ def solve_points(a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np.nd
             raise InputError(f"x0 must have shape ({m}, 2), got {w.shape}")
         if np.all(np.isfinite(w)):
             warm = np.ascontiguousarray(w.copy())
-            _clip_all(warm, c, r)
+            clip_all(warm, c, r)
             start = warm.copy()
     pts = np.concatenate([a[None, :], b[None, :], c])
     size = float(max(np.ptp(pts, axis=0).max(), r.max()))
@@ -234,14 +237,14 @@ def solve_points(a: np.ndarray, b: np.ndarray, centers: np.ndarray, radii: np.nd
             pa = a if i0 == 0 else c[i0 - 1]
             pb = b if i1 == m else c[i1]
             u[i0:i1] = _solve_piece(pa, pb, c[i0:i1], r[i0:i1], start[i0:i1], float(tol))
-    _clip_all(u, c, r)
-    _sweep(a, b, u, c, r, True)
-    _sweep(a, b, u, c, r, False)
-    _clip_all(u, c, r)
-    length = path_length(a, b, u)
+    clip_all(u, c, r)
+    sweep(a, b, u, c, r, True)
+    sweep(a, b, u, c, r, False)
+    clip_all(u, c, r)
+    length = polyline_length(np.vstack([a, u, b]))
     for cand in (c, warm):
         if cand is not None:
-            lc = path_length(a, b, cand)
+            lc = polyline_length(np.vstack([a, cand, b]))
             if lc < length:
                 u, length = cand.copy(), lc
     return u, length

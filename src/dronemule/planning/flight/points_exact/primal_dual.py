@@ -9,8 +9,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .banded import _band_backsolve, _band_factor
-from .barrier import _first_root
+from .banded import band_backsolve, band_factor
+from .barrier import first_root
 from .layout import add_segment_block, band_add, seg_vec
 
 # --------------------------------------------------------------------------------------------
@@ -147,7 +147,7 @@ def _nt_scaling(S: np.ndarray, Z: np.ndarray, wb: np.ndarray, sc: np.ndarray,
 @njit(cache=True, nogil=True, error_model="numpy")
 def _normal_matrix(wb: np.ndarray, sc: np.ndarray, m: int, ab: np.ndarray,
                    ratio: np.ndarray, ip00: np.ndarray) -> None:
-    """Band form (see :func:`_band_factor`) of ``A' W^-2 A`` with the ``t`` unknowns eliminated.
+    """Band form (see :func:`band_factor`) of ``A' W^-2 A`` with the ``t`` unknowns eliminated.
 
     For a segment cone ``W^-2 = (2 w~ w~' - J) / eta^2`` with ``w~ = (w0, -w1)``; eliminating
     ``dt_j`` leaves ``(I - g g' + g g' / (1 + 2|w1|^2)) / eta^2`` on ``dv_{j+1} - dv_j``
@@ -209,7 +209,7 @@ def _normal_solve(ab: np.ndarray, inv: np.ndarray, ratio: np.ndarray, ip00: np.n
         if j < m:
             rv[2 * j] -= ratio[j, 0] * ht
             rv[2 * j + 1] -= ratio[j, 1] * ht
-    _band_backsolve(ab, inv, rv, dv, work)
+    band_backsolve(ab, inv, rv, dv, work)
     for i in range(m):
         dx[3 * i + 1] = dv[2 * i]
         dx[3 * i + 2] = dv[2 * i + 1]
@@ -320,7 +320,7 @@ def _cone_step(X: np.ndarray, dX: np.ndarray) -> float:
     for k in range(X.shape[0]):
         x0 = X[k, 0]
         d0 = dX[k, 0]
-        a = _first_root(d0 * d0 - dX[k, 1] * dX[k, 1] - dX[k, 2] * dX[k, 2],
+        a = first_root(d0 * d0 - dX[k, 1] * dX[k, 1] - dX[k, 2] * dX[k, 2],
                         2.0 * (x0 * d0 - X[k, 1] * dX[k, 1] - X[k, 2] * dX[k, 2]),
                         _jdet(x0, X[k, 1], X[k, 2]))
         if a < amax:
@@ -337,7 +337,7 @@ def _copy(src: np.ndarray, dst: np.ndarray) -> None:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: float,
+def pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: float,
              max_iter: int, stats: np.ndarray) -> int:
     """Primal-dual path following from the strictly feasible ``x`` (updated in place).
 
@@ -435,7 +435,7 @@ def _pd_core(x: np.ndarray, dd: np.ndarray, r: np.ndarray, tol: float, floor: fl
             _copy(best_x, x)
             return -it
         _normal_matrix(wb, sc, m, ab, ratio, ip00)
-        stats[3] += _band_factor(ab, inv)
+        stats[3] += band_factor(ab, inv)
         # phase 0, predictor (affine scaling): rc = -lam o lam;
         # phase 1, corrector: rc = -lam o lam + sigma mu e - (W^-1 dsa) o (W dza).
         # (one call site per kernel keeps the compiled code, and numba's compile time, small)

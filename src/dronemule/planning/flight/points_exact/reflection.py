@@ -3,7 +3,7 @@
 The best point of one disk between two fixed points is the core's
 :func:`dronemule.planning.core.geometry.reflection_point_in_disk` (the one reflection kernel,
 clipped into the disk so that the solver's points are feasible in floating point); this module
-vectorises it, gives the path length in the solver's terms and sweeps reflection moves along a
+vectorises it and sweeps reflection moves along a
 path (never lengthening it). Part of :mod:`dronemule.planning.flight.points_exact`.
 """
 
@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ...core.geometry import clip_to_disk, polyline_length, reflection_point_in_disk
+from ...core.geometry import clip_to_disk, reflection_point_in_disk
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -89,32 +89,8 @@ def reflection_points(p: np.ndarray, q: np.ndarray, centers: np.ndarray,
     return out, cost
 
 
-# --------------------------------------------------------------------------------------------
-# Path helpers
-# --------------------------------------------------------------------------------------------
-
-def path_length(a: np.ndarray, b: np.ndarray, points: np.ndarray) -> float:
-    """Length of the polyline ``a -> points[0] -> ... -> points[-1] -> b``.
-
-    Parameters
-    ----------
-    a, b : array_like, shape (2,)
-        Start and end (equal for a closed tour).
-    points : array_like, shape (M, 2)
-        Waypoints in visiting order (``M`` may be 0).
-
-    Returns
-    -------
-    float
-        Euclidean length of the polyline.
-    """
-    return polyline_length(np.concatenate([np.asarray(a, dtype=np.float64).reshape(1, 2),
-                                           np.asarray(points, dtype=np.float64).reshape(-1, 2),
-                                           np.asarray(b, dtype=np.float64).reshape(1, 2)]))
-
-
 @njit(cache=True, nogil=True, error_model="numpy")
-def _clip_all(u: np.ndarray, c: np.ndarray, r: np.ndarray) -> None:
+def clip_all(u: np.ndarray, c: np.ndarray, r: np.ndarray) -> None:
     for i in range(r.shape[0]):
         x, y = clip_to_disk(u[i, 0], u[i, 1], c[i, 0], c[i, 1], r[i])
         u[i, 0] = x
@@ -122,7 +98,7 @@ def _clip_all(u: np.ndarray, c: np.ndarray, r: np.ndarray) -> None:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _sweep(a: np.ndarray, b: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.ndarray,
+def sweep(a: np.ndarray, b: np.ndarray, u: np.ndarray, c: np.ndarray, r: np.ndarray,
            forward: bool) -> None:
     """One Gauss-Seidel pass of exact single-point moves; never lengthens the path."""
     m = r.shape[0]
