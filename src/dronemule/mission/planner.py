@@ -30,11 +30,11 @@ import numpy as np
 
 from ..energy.model import Scenario, UavParams
 from ..errors import InputError
-from ..progress import announce
 from ..planning.core.costs import flight_energy
 from ..planning.core.problem import Problem
 from ..planning.core.result import Result
 from ..planning.core.stop import Budget, MaxIterations, StoppingCriterion, criterion_of
+from ..progress import announce
 from .deployment import Deployment
 from .mission import FIRMWARE, Mission, UploadModel
 

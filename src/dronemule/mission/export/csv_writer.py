@@ -76,7 +76,7 @@ def rows(m: FlightPlan) -> list[list[object]]:
 
 def render(m: FlightPlan) -> bytes:
     """The CSV file as bytes: one row per path point (UTF-8, LF)."""
-    return "".join(line(r) for r in [list(header(m)), *rows(m)]).encode("utf-8")
+    return (line(header(m)) + "".join(line(r) for r in rows(m))).encode("utf-8")
 
 
 def write(m: FlightPlan, path: str | Path) -> Path:
