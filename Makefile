@@ -35,7 +35,12 @@ setup: $(STAMP)
 demo: $(RUN_STAMP)
 	$(BIN)/dronemule demo --output out/demo
 
+# lint, types and the package layers first (seconds), then the tests
 test: $(STAMP)
+	$(BIN)/ruff check src
+	$(BIN)/mypy
+	if [ -f ../shared/tools/import_cycles.py ]; then \
+		$(BIN)/python ../shared/tools/import_cycles.py src/dronemule; fi
 	$(BIN)/python -m pytest tests
 
 bench: $(STAMP)
