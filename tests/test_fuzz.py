@@ -230,7 +230,9 @@ def check_cli(argv: list[str], out: Path) -> int:
         assert len(lines) == 1 and lines[0].startswith("error: "), (err, argv)
     else:
         doc = json.loads((out / "plan.json").read_text())
-        # besides warnings, exactly the schedule summary of an upload-aware plan (issue 11)
+        # besides warnings and the progress lines of the phases, exactly the schedule summary
+        # of an upload-aware plan
+        lines = [ln for ln in lines if not ln.startswith(("candidates: ", "best: "))]
         want = 1 if "schedule" in doc else 0
         assert len(lines) == want and all(ln.startswith("schedule: ") for ln in lines), \
             (err, argv)

@@ -14,6 +14,7 @@ speed plus the holds. ``energy_j`` is the sum of the sorties' energies (joins no
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -181,7 +182,7 @@ def plan_split_mission(dep: Any, problem: Problem, options: Any, scenario: Any, 
     (the deployment's, or its ranges less the margin; ``single``: the single plan, the giant
     tour of the split; ``stop``: the split's budget)."""
     from ..experiments.runner import dask_client
-    from ..planning.core.stop import MaxIterations
+    from ..planning.core.stop import Budget, MaxIterations
     from ..planning.sorties.sortie_search import plan_sorties
     from ..planning.uploads.holds import hold_step_s, quantise_holds
     from ..planning.uploads.timeline import schedule
@@ -201,7 +202,19 @@ def plan_split_mission(dep: Any, problem: Problem, options: Any, scenario: Any, 
               hover_power_w=fleet.hover_power_w)
     client = None if options.dask is None else dask_client(options.dask)
     try:
-        sp = plan_sorties(problem, stop=stop, single=single, client=client, **kw)
+        if options.objective == "time":
+            # the energy objective's plan is a candidate, so the least makespan never loses
+            # to it (with an iteration budget both runs are those of the two objectives)
+            budget = Budget.of(stop)
+            sp_e = plan_sorties(problem, stop=budget.share(2), single=single, client=client,
+                                **{**kw, "objective": "energy"})
+            sp = plan_sorties(problem, stop=budget.share(1), single=single, client=client,
+                              **kw)
+            if (sp_e.makespan_s, sp_e.total_energy_j) < (sp.makespan_s, sp.total_energy_j):
+                sp = dataclasses.replace(sp_e, objective="time",
+                                         stats={**sp_e.stats, "start": "energy plan"})
+        else:
+            sp = plan_sorties(problem, stop=stop, single=single, client=client, **kw)
     except KeyboardInterrupt:
         # Ctrl-C during the split: the plain optimal split of the tour found so far (no
         # search; fast), so the plan written is still one that fits the battery

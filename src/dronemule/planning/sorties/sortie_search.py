@@ -331,12 +331,19 @@ class _Model:
             for j in np.flatnonzero(need > self.budget):
                 bad.append((int(idx[j]), float(need[j])))
         if bad:
-            worst_need = bad[0]
+            k, need_k = bad[0]
             more = f" (and {len(bad) - 1} more sensors)" if len(bad) > 1 else ""
+            # how near a base must be: the round trip's flight 2 c d fits what the budget
+            # leaves after the upload (an estimate; the hover part depends on the depth)
+            d_now = float(np.min(np.hypot(*(self.bases - self.c[k]).T)) - self.r[k])
+            spare = self.budget - (need_k - 2 * self.cj * max(d_now, 0.0))
+            reach = max(0.0, spare / (2 * self.cj)) if self.cj > 0 else float("inf")
             raise InfeasibleError(
-                f"sensor {ids[worst_need[0]]} needs {worst_need[1]:.0f} J for a round trip from "
-                f"the nearest base with its upload, more than the budget of "
-                f"{self.budget:.0f} J per sortie{more}")
+                f"sensor {ids[k]} needs {need_k:.0f} J for a round trip from the nearest base "
+                f"with its upload, more than the budget of {self.budget:.0f} J per sortie"
+                f"{more}; to reach it: a base within about {reach:,.0f} m of its range (the "
+                f"nearest is {max(d_now, 0.0):,.0f} m away), or a usable battery of at least "
+                f"{need_k:.0f} J (a larger --battery-j or a smaller --reserve)")
 
     # ------------------------------------------------------------------ sorties
     def hold_estimate(self, path: np.ndarray, idx: np.ndarray) -> float:
@@ -731,21 +738,86 @@ class _Planner:
                 if self._ok(na) and self._ok(nb):
                     out[j - 1], out[j] = nb, na
                     fixed = True
+            if not fixed and len(c.idx) == 1:
+                j = self._place_single(out, j, sch)
+                continue
             if not fixed:
                 out[j:j + 1] = self._split_exact(c, sch)
             # re-check from j (the current sortie may still be over)
         return out
 
+    def _place_single(self, out: list[_Cand], j: int, sch: Callable) -> int:
+        """Collect the one sensor of the over-budget sortie ``out[j]`` another way, keeping
+        the chain of bases: from its start base to any base (the next sortie then leaves from
+        there), merged into the previous or the next sortie, or after the previous sortie
+        re-planned to end at another base. The option with the fewest sorties, then the least
+        energy, wins; returns where the repair goes on. InfeasibleError when none fits."""
+        m = self.m
+        c = out[j]
+        n = int(c.idx[0])
+        nb = len(m.bases)
+        last = j == len(out) - 1
+        prev = out[j - 1] if j > 0 else None
+        nxt = None if last else out[j + 1]
+        opts: list[tuple[int, float, int, list[_Cand], int]] = []   # (sorties, J, at, new, cut)
+
+        def add(at: int, new: list[_Cand], cut: int) -> None:
+            if all(self._ok(x) for x in new):
+                opts.append((len(out) - cut + len(new), float(sum(x.energy for x in new)),
+                             at, new, cut))
+
+        # the previous sortie re-planned to end at base a (or, first of the chain, leave from
+        # any base), the sensor alone from a to b, the next sortie re-planned to leave from b
+        starts: dict[int, list[_Cand]] = {c.bs: []}
+        for a in range(nb):
+            if a == c.bs:
+                continue
+            if prev is None:
+                starts[a] = []
+            else:
+                pe = sch(m.points(prev.idx, prev.bs, a))
+                if self._ok(pe):
+                    starts[a] = [pe]
+        ends: dict[int, list[_Cand] | None] = {}
+        for b in range(nb):
+            if b == c.be or last:
+                ends[b] = []
+            else:
+                assert nxt is not None
+                ne = sch(m.points(nxt.idx, b, nxt.be))
+                ends[b] = [ne] if self._ok(ne) else None
+        for a, before in starts.items():
+            for b, after in ends.items():
+                if after is None:
+                    continue
+                alone = sch(m.single(n, a, b))
+                if self._ok(alone):
+                    add(j - len(before), before + [alone] + after,
+                        1 + len(before) + len(after))
+        if prev is not None:          # into the previous sortie, which then ends where c did
+            add(j - 1, [sch(m.points(np.concatenate([prev.idx, c.idx]), prev.bs, c.be))], 2)
+        if nxt is not None:           # into the next sortie, which then leaves from c's base
+            add(j, [sch(m.points(np.concatenate([c.idx, nxt.idx]), c.bs, nxt.be))], 2)
+        if not opts:
+            raise InfeasibleError(self._unreachable(n, c.bs))
+        _, _, at, new, cut = min(opts, key=lambda o: (o[0], o[1]))
+        out[at:at + cut] = new
+        return max(at, 0)
+
+    def _unreachable(self, n: int, base: int) -> str:
+        """Why sensor ``n`` fits no sortie of the chain, and what would make it fit."""
+        m = self.m
+        need = min(m.single(n, b, b).energy for b in range(len(m.bases)))
+        return (f"sensor {m.problem.ids[n]} fits no sortie of the chain from base {base}: its "
+                f"cheapest round trip from a base needs {need:,.0f} J of the {m.budget:,.0f} J "
+                f"budget per sortie with the bases given; add a base nearer to it, or give a "
+                f"larger battery or a smaller reserve")
+
     def _split_exact(self, c: _Cand, sch: Callable) -> list[_Cand]:
         """Split an over-budget sortie into scheduled pieces that fit (longest prefix first)."""
         m = self.m
-        if len(c.idx) == 1:
-            s1 = sch(m.single(int(c.idx[0]), c.bs, c.be))
-            if self._ok(s1):
-                return [s1]
-            raise InfeasibleError(
-                f"sensor {m.problem.ids[int(c.idx[0])]} cannot be collected from base "
-                f"{c.bs} within the budget in a chain of sorties (bases too far apart)")
+        if len(c.idx) == 1:   # over budget: finalise places it (_place_single)
+            return [sch(m.single(int(c.idx[0]), c.bs, c.be))]
         lo, hi = 1, len(c.idx) - 1           # the prefix length that fits, by bisection
         best = None
         while lo <= hi:
@@ -974,6 +1046,16 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
             cands = pl.reopt(cands, secs)
         return cands, chunks
 
+    def flyable(cands: list[_Cand], chunks: list[int] | None) -> bool:
+        """The fleet can fly these sorties without ferry flights (one chain per UAV)."""
+        try:
+            _fleet.assign([c.duration for c in cands], [c.bs for c in cands],
+                          [c.be for c in cands], int(uavs), float(swap_s),
+                          chunks if len(chunks or []) == len(cands) else None)
+        except ValueError:
+            return False
+        return True
+
     starts: list[tuple[str, Any]] = [("tour", spath)]
     use_vrp = improve and (vrp if vrp is not None else True)
     if timed and VRP_SHARE * pl.left() < 1.0:   # PyVRP runs at least 0.5 s an attempt
@@ -995,7 +1077,11 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
                                                             - b[rb[1]])[::-1])))
             raw = [model.points(idx, bb, bb) for idx, bb in routes]
             ratio = max(c.energy for c in raw) / float(budget_j)
-            fixed = pl.finalise(raw, heavy=False)
+            try:
+                fixed = pl.finalise(raw, heavy=False)
+            except InfeasibleError:   # a route at a base its sensor is too far from: this
+                scale /= max(ratio, 1.0 + 1e-3)   # start is skipped, the tour's remains
+                continue
             k = (len(fixed), sum(c.energy for c in fixed))
             if vkey is None or k < vkey:
                 vc, vkey = fixed, k
@@ -1022,6 +1108,8 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
             cands, chunks = improve_cands(start, None)
             key = pl.key(cands, chunks)
             stats.setdefault("starts", []).append((kind, key))
+            if not flyable(cands, chunks):   # routes the fleet cannot fly without ferries
+                continue
             if best_key is None or key < best_key:
                 best, best_key, best_chunks = cands, key, chunks
                 stats["start"] = kind
@@ -1035,7 +1123,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
                 key = pl.key(cands, chunks)
                 stats["rounds"] = stats["rounds"] + 1
                 stats.setdefault("starts", []).append((kind, key))
-                if best_key is None or key < best_key:
+                if flyable(cands, chunks) and (best_key is None or key < best_key):
                     best, best_key, best_chunks = cands, key, chunks
                     stats["start"] = kind
                 if local_key is not None and not key < local_key:
@@ -1046,7 +1134,9 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
                 giant = _tour_of(cands)
         if timed:
             pl.deadline = saved_deadline
-    assert best is not None
+    if best is None:   # no improved start the fleet can fly: the tour's plain split (a chain)
+        best, best_chunks = pl.split(spath)
+        stats["start"] = "tour-split"
     stats["seconds_search"] = time.perf_counter() - t0
 
     # 5. schedule, repair, fleet
