@@ -16,7 +16,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ("points", "methods", "cetsp", "scale", "overlap", "families", "upload", "sorties")
+ORDER = ("points", "methods", "cetsp", "scale", "overlap", "families", "upload", "margin",
+         "sorties")
 
 
 def main() -> int:
