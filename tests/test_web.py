@@ -168,17 +168,21 @@ def test_api_loopback_only_host_header(tmp_path):
 
 
 def test_serve_options_checked(capsys):
-    from dronemule.cli.serve import _is_loopback
+    from dronemule.cli.serve import is_loopback
 
-    assert _is_loopback("127.0.0.1") and _is_loopback("::1") and _is_loopback("localhost")
-    assert not _is_loopback("0.0.0.0") and not _is_loopback("192.168.1.5")
-    for argv in (["--port", "70000"], ["--jobs", "0"], ["--max-upload-mb", "-1"]):
+    assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
+    assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.5")
+    for argv in (["--port", "70000"], ["--jobs", "0"], ["--max-upload-mb", "-1"],
+                 ["--max-queued", "0"], ["--max-stored-mb", "0"],
+                 ["--max-stored-mb", "10", "--max-upload-mb", "20"]):
         assert main(["serve", *argv]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("error: "), err
 
 
-def test_api_crashed_worker_is_500_and_server_keeps_serving(client, tmp_path, monkeypatch):
+def test_api_crashed_worker_is_failed_and_server_keeps_serving(client, tmp_path, monkeypatch):
+    """A planner child killed by SIGKILL, or ending with an unexpected exit code: its job is
+    failed with a message, answered with 200 (the status request itself did not fail)."""
     from dronemule.web import jobs
 
     f = _metric(tmp_path / "m.csv")
@@ -186,9 +190,15 @@ def test_api_crashed_worker_is_500_and_server_keeps_serving(client, tmp_path, mo
                         ("-c", "import os, signal; os.kill(os.getpid(), signal.SIGKILL)"))
     jid = _post(client, "/api/plans", f, range=900, start="0,0").json()["id"]
     r = _wait(client, f"/api/plans/{jid}")
-    assert r.status_code == 500
+    assert r.status_code == 200
     assert r.json()["status"] == "failed" and "crashed" in r.json()["error"]
-    assert "SIGKILL" in r.json()["error"]
+    assert "SIGKILL" in r.json()["error"] and r.json()["crashed"] is True
+    monkeypatch.setattr(jobs, "WORKER", ("-c", "import sys; print('boom', file=sys.stderr); "
+                                               "sys.exit(7)"))
+    jid = _post(client, "/api/plans", f, range=900, start="0,0").json()["id"]
+    r = _wait(client, f"/api/plans/{jid}")
+    assert r.status_code == 200 and r.json()["status"] == "failed", r.json()
+    assert "exit code 7" in r.json()["error"] and "boom" in r.json()["error"]
     monkeypatch.undo()
     jid = _post(client, "/api/plans", f, range=900, start="0,0", method="exact").json()["id"]
     r = _wait(client, f"/api/plans/{jid}")
@@ -212,6 +222,72 @@ def test_api_queue_and_stop_before_start(client, tmp_path):
     assert body["status"] == "stopped" and body["plan"]["stats"]["interrupted"] is True
     s = client.get(f"/api/plans/{second}").json()
     assert s["status"] == "stopped" and s["plan"] is None and s["files"] == []
+
+
+def test_api_queue_bound_is_503_with_retry_after_and_nothing_stored(tmp_path):
+    """--max-queued: a post beyond the queued + running jobs is 503 with Retry-After and a
+    JSON error, and no folder is made for it; once a job ends there is room again."""
+    from starlette.testclient import TestClient
+
+    from dronemule.web.app import create_app
+
+    f = _metric(tmp_path / "m.csv", n=40, span=20000)
+    with TestClient(create_app(jobs=1, max_queued=2, allowed_hosts=None)) as c:
+        root = c.app.state.root
+        long = _post(c, "/api/plans", f, range=900, start="0,0", time_limit=60,
+                     battery_j=1e9)
+        quick = _post(c, "/api/plans", f, range=900, start="0,0", method="exact",
+                     battery_j=1e9)
+        assert long.status_code == 202 and quick.status_code == 202
+        for _ in range(3):
+            r = _post(c, "/api/plans", f, range=900, start="0,0", method="exact",
+                     battery_j=1e9)
+            assert r.status_code == 503, r.text
+            assert 1 <= int(r.headers["retry-after"]) <= 60
+            assert "--max-queued" in r.json()["error"]
+        r = _post(c, "/api/ranges", f, start="0,0", method="exact", grid=5)
+        assert r.status_code == 503 and "retry-after" in r.headers
+        assert len(list(root.iterdir())) == 2          # the refused uploads were not stored
+        c.post(f"/api/plans/{long.json()['id']}/stop")
+        body = _wait(c, f"/api/plans/{quick.json()['id']}").json()
+        assert body["status"] == "done", body
+        r = _post(c, "/api/plans", f, range=900, start="0,0", method="exact",
+                     battery_j=1e9)
+        assert r.status_code == 202, r.text
+        assert _wait(c, f"/api/plans/{r.json()['id']}").json()["status"] == "done"
+
+
+def test_api_stored_bound_evicts_ended_jobs_never_running_ones(tmp_path):
+    """--max-stored-mb: an upload that only a running job's folder keeps from fitting is 503
+    (the running job kept); once it has ended, its folder is evicted (oldest first, its id then
+    404) to make room."""
+    from starlette.testclient import TestClient
+
+    from dronemule.web.app import create_app
+
+    f = _metric(tmp_path / "m.csv", n=40, span=20000)
+    size = f.stat().st_size
+    with TestClient(create_app(jobs=2, max_stored_mb=1.5 * size / 2 ** 20,
+                               allowed_hosts=None)) as c:
+        first = _post(c, "/api/plans", f, range=900, start="0,0", time_limit=60,
+                      battery_j=1e9).json()["id"]
+        wait_for(lambda: c.get(f"/api/plans/{first}").json()["status"] == "running", 60,
+                 "the first job to run")
+        r = _post(c, "/api/plans", f, range=900, start="0,0", method="exact",
+                  battery_j=1e9)
+        assert r.status_code == 503 and "--max-stored-mb" in r.json()["error"], r.text
+        assert int(r.headers["retry-after"]) >= 1
+        assert c.get(f"/api/plans/{first}").json()["status"] == "running"
+        assert len(list(c.app.state.root.iterdir())) == 1
+        wait_for(lambda: c.get(f"/api/plans/{first}").json()["progress"], 60, "progress")
+        c.post(f"/api/plans/{first}/stop")
+        body = _wait(c, f"/api/plans/{first}").json()
+        assert body["status"] == "stopped", body
+        r = _post(c, "/api/plans", f, range=900, start="0,0", method="exact",
+                     battery_j=1e9)
+        assert r.status_code == 202, r.text
+        assert c.get(f"/api/plans/{first}").status_code == 404      # evicted
+        assert _wait(c, f"/api/plans/{r.json()['id']}").json()["status"] == "done"
 
 
 def test_api_preview_and_range_job(client, tmp_path):
@@ -310,6 +386,59 @@ def test_web_fields_are_the_plan_options_and_web_imports_no_cli():
     assert out.strip() == "[]"
 
 
+def test_speed_is_speed_mps_in_both_commands_and_on_the_web(tmp_path, capsys):
+    """optimize-range takes --speed-mps (alias --speed) as plan does; the deprecated
+    --speed-kmh still works, converted, with a warning; the range form has the same names."""
+    from dronemule.web import forms
+
+    f = _csv(tmp_path / "r.csv", [("a", 3000, 9000), ("b", 9000, 12000), ("c", 15000, 8000)])
+    docs = []
+    for opt in (["--speed-mps", "10"], ["--speed", "10"], ["--speed-kmh", "36"]):
+        out = tmp_path / opt[0].strip("-")
+        assert main(["optimize-range", str(f), "--start", "0,10000", "--method", "exact",
+                     "--grid", "5", "--output", str(out), *opt]) == 0
+        err = capsys.readouterr().err
+        assert ("deprecated" in err) == (opt[0] == "--speed-kmh"), err
+        docs.append(json.loads((out / "range.json").read_text()))
+    assert docs[0]["r_star_m"] == docs[1]["r_star_m"] == pytest.approx(docs[2]["r_star_m"])
+    assert docs[0]["cost_j"] == pytest.approx(docs[2]["cost_j"], rel=1e-12)
+    _cli_error(["optimize-range", f, "--speed-mps", "10", "--speed-kmh", "36", "--output",
+                tmp_path / "o"], capsys)
+    _cli_error(["optimize-range", f, "--speed-mps", "-1", "--output", tmp_path / "o"], capsys)
+    names = [o["name"] for o in forms.options("range")]
+    assert "speed_mps" in names and "speed_kmh" not in names   # deprecated: accepted, unlisted
+    assert set(names) & {o["name"] for o in forms.options("plan")} >= {"speed_mps", "data_bits"}
+    assert forms.convert("range", {"speed": "10"})["speed_mps"] == 10.0
+    specs = []
+    for fields in ({"speed_mps": "10"}, {"speed_kmh": "36"}):
+        spec, notes = forms.job_spec("range", forms.convert("range", fields), f, "r.csv",
+                                     tmp_path / "w")
+        specs.append(spec["scenario"]["uav"]["speed_kmh"])
+        assert bool(notes) == ("speed_kmh" in fields), notes
+    assert specs[0] == pytest.approx(specs[1])
+    with pytest.raises(InputError, match="not both"):
+        forms.job_spec("range", forms.convert("range", {"speed_mps": "1", "speed_kmh": "3"}),
+                       f, "r.csv", tmp_path / "w")
+
+
+def test_form_labels_are_words_with_units():
+    """Every listed field has a label in words (not its raw name), with the unit where it has
+    one; choices show their default."""
+    from dronemule.web import forms
+
+    for cmd in forms.COMMANDS:
+        for o in forms.options(cmd):
+            assert o["label"] and o["label"] != o["name"].replace("_", " "), o
+            assert o["label"][0].isupper(), o
+            if o["choices"]:
+                assert o["default"] in o["choices"], o
+    plan = {o["name"]: o["label"] for o in forms.options("plan")}
+    assert plan["battery_j"] == "Battery per sortie (J)"
+    assert plan["reserve"] == "Reserve (share of the battery)"
+    assert plan["speed_mps"] == "Cruise speed (m/s)"
+    assert plan["margin_m"] == "Position margin (m)"
+
+
 def test_worker_writes_the_plan_of_a_spec(tmp_path):
     """The worker alone: a spec on stdin, JSON events on stdout, the files in the output
     folder; bad input is exit 2 with one error event naming the upload."""
@@ -397,7 +526,7 @@ def _status(d):
 def test_serve_geojson_plan_and_download_plan_file(server, browser, tmp_path):
     from selenium.webdriver.common.action_chains import ActionChains
 
-    from test_export import _mavsdk_import
+    import test_export
     from test_geo_cli import dist_to_path_geodesic, geojson_deployment
 
     f = tmp_path / "farm.geojson"
@@ -434,7 +563,8 @@ def test_serve_geojson_plan_and_download_plan_file(server, browser, tmp_path):
     assert len(overlay_paths(d, "dm-waypoint")) == len(doc["path"]) - 2
     # MAVSDK imports the .plan (and the .waypoints): take-off, speed, one waypoint per
     # collection point at the path's coordinates, landing at the end
-    out = _mavsdk_import(tmp_path / "plan.plan", tmp_path / "plan.waypoints", autopilot=12)
+    out = test_export._mavsdk_import(tmp_path / "plan.plan", tmp_path / "plan.waypoints",
+                                     autopilot=12)
     items = out["plan"]
     wps = [it for it in items if it["command"] == 16]
     assert items[0]["command"] == 22 and items[-1]["command"] == 21

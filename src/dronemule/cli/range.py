@@ -42,7 +42,12 @@ def register(sub: Any) -> None:
                    help="UAV range D_max for c = E_max / D_max (default 30000 m)")
     p.add_argument("--uav-model", choices=("linear", "rotary"), default=None,
                    help="UAV energy: linear c D - c0 (default) or rotary-wing propulsion")
-    p.add_argument("--speed-kmh", type=float, default=None, help="UAV speed (default 60 km/h)")
+    p.add_argument("--speed-mps", "--speed", dest="speed_mps", type=float, default=None,
+                   metavar="M/S",
+                   help="cruise speed in m/s (default the scenario's, 60 km/h = 16.67 m/s), as "
+                        "dronemule plan --speed-mps")
+    p.add_argument("--speed-kmh", type=float, default=None, metavar="KM/H",
+                   help="deprecated: the cruise speed in km/h (use --speed-mps)")
     p.add_argument("--scenario", default=None, metavar="FILE.toml",
                    help="TOML with [radio], [uav], [cost] tables; options above override it")
     p.add_argument("--method", choices=("paper", "exact", "best"), default="best")
@@ -54,6 +59,25 @@ def register(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--output", "-o", required=True, metavar="DIR")
     p.set_defaults(func=run)
+
+
+def speed_kmh_of(args: argparse.Namespace) -> float | None:
+    """The scenario's ``speed_kmh`` of ``--speed-mps`` (or of the deprecated ``--speed-kmh``,
+    with a warning); None when neither is given, both given is an error."""
+    from ..errors import InputError
+    from .common import positive, warn
+
+    mps, kmh = getattr(args, "speed_mps", None), getattr(args, "speed_kmh", None)
+    if mps is not None and kmh is not None:
+        raise InputError("give --speed-mps or the deprecated --speed-kmh, not both",
+                         field="speed-mps")
+    positive("speed-mps", mps)
+    positive("speed-kmh", kmh)
+    if kmh is not None:
+        warn("--speed-kmh is deprecated: use --speed-mps (m/s; "
+             f"{kmh:g} km/h = {kmh / 3.6:.4g} m/s)")
+        return float(kmh)
+    return None if mps is None else 3.6 * float(mps)
 
 
 def _scenario(args: argparse.Namespace) -> Any:
@@ -70,7 +94,7 @@ def _scenario(args: argparse.Namespace) -> Any:
         if val is not None:
             radio[key] = val
     for key, val in (("e_max_j", args.e_max), ("d_max_m", args.d_max),
-                     ("model", args.uav_model), ("speed_kmh", args.speed_kmh)):
+                     ("model", args.uav_model), ("speed_kmh", speed_kmh_of(args))):
         if val is not None:
             uav[key] = val
     if args.weight is not None:

@@ -1,4 +1,20 @@
-"""``dronemule serve``: the local web app (plan in the browser, download the mission files)."""
+"""``dronemule serve``: the local web app (plan in the browser, download the mission files).
+
+Bounds under load (see :mod:`dronemule.web.jobs`):
+
+* ``--jobs N`` (default 1): plans that run at once, each in a child process;
+* ``--max-queued N`` (default 50): jobs queued or running at once; a new plan or range job
+  beyond it gets HTTP 503 with ``Retry-After`` (seconds) and a JSON error, and its upload is
+  neither read nor stored;
+* ``--max-upload-mb MB`` (default 20): largest request body (413 above);
+* ``--max-stored-mb MB`` (default 2000): disk of the job folders (uploads and outputs). Before
+  an upload is stored, ended jobs are evicted oldest first (folder removed, id then 404) until
+  it fits; queued and running jobs are never evicted, and a post they leave no room for gets
+  503 with ``Retry-After``.
+
+A job whose planner process crashes (killed, or an unexpected exit code) is answered by its
+status request with HTTP 200, ``"status": "failed"`` and the message; the server goes on.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +24,7 @@ import socket
 from typing import Any
 
 from ..errors import InputError
+from ..web import DEFAULT_MAX_QUEUED, DEFAULT_MAX_STORED_MB
 
 
 def register(sub: Any) -> None:
@@ -22,11 +39,21 @@ def register(sub: Any) -> None:
     p.add_argument("--jobs", type=int, default=1, metavar="N",
                    help="plans that run at once (default 1; more wait in a queue)")
     p.add_argument("--max-upload-mb", type=float, default=20.0, metavar="MB",
-                   help="largest upload accepted (default 20 MB)")
+                   help="largest upload accepted (default 20 MB; 413 above)")
+    p.add_argument("--max-queued", type=int, default=DEFAULT_MAX_QUEUED, metavar="N",
+                   help=f"jobs queued or running at once (default {DEFAULT_MAX_QUEUED}); a new "
+                        "job beyond it gets HTTP 503 with Retry-After and its upload is not "
+                        "stored")
+    p.add_argument("--max-stored-mb", type=float, default=DEFAULT_MAX_STORED_MB, metavar="MB",
+                   help=f"disk for the jobs' uploads and outputs (default "
+                        f"{DEFAULT_MAX_STORED_MB:g} MB): ended jobs are evicted oldest first "
+                        "to make room, never a queued or running one; a post that still "
+                        "does not fit gets HTTP 503 with Retry-After")
     p.set_defaults(func=run)
 
 
-def _is_loopback(host: str) -> bool:
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` is this machine only (a loopback address or ``localhost``)."""
     if host == "localhost":
         return True
     try:
@@ -67,14 +94,21 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise InputError(f"--jobs must be >= 1, got {args.jobs}", field="jobs")
     positive("max-upload-mb", args.max_upload_mb)
-    loopback = _is_loopback(args.host)
+    if args.max_queued < 1:
+        raise InputError(f"--max-queued must be >= 1, got {args.max_queued}", field="max-queued")
+    positive("max-stored-mb", args.max_stored_mb)
+    if args.max_stored_mb < args.max_upload_mb:
+        raise InputError(f"--max-stored-mb ({args.max_stored_mb:g}) must be at least "
+                         f"--max-upload-mb ({args.max_upload_mb:g})", field="max-stored-mb")
+    loopback = is_loopback(args.host)
     if not loopback:
         warn(f"listening on {args.host}: anyone who can reach this address can upload files "
              "and run plans (no authentication); the default 127.0.0.1 is this machine only")
     sock = _bind(args.host, args.port)
     port = sock.getsockname()[1]
     app = create_app(jobs=args.jobs, max_upload_mb=args.max_upload_mb,
-                     allowed_hosts=LOOPBACK_HOSTS if loopback else None)
+                     allowed_hosts=LOOPBACK_HOSTS if loopback else None,
+                     max_queued=args.max_queued, max_stored_mb=args.max_stored_mb)
     shown = f"[{args.host.strip('[]')}]" if ":" in args.host else args.host
     print(f"dronemule serve: http://{shown}:{port}/ (Ctrl-C to stop)", flush=True)
     config = uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on",

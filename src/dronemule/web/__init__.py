@@ -11,7 +11,12 @@ line does.
 
 from __future__ import annotations
 
-__all__ = ["create_app"]
+__all__ = ["DEFAULT_MAX_QUEUED", "DEFAULT_MAX_STORED_MB", "create_app"]
+
+#: jobs queued or running at once (``dronemule serve --max-queued``; 503 beyond)
+DEFAULT_MAX_QUEUED = 50
+#: megabytes of job folders kept (``dronemule serve --max-stored-mb``; see :mod:`.jobs`)
+DEFAULT_MAX_STORED_MB = 2000.0
 
 
 def create_app(*args, **kwargs):

@@ -5,9 +5,14 @@ API (every answer JSON, errors ``{"error": "..."}``):
 * ``POST /api/plans`` multipart: a ``sensors`` file and fields named after ``dronemule plan``'s
   options (dashes as underscores: PlanOptions' fields, the deployment's and the budget's; see
   :mod:`.forms`) -> 202 ``{"id"}``; bad input 400 with the CLI's error line, a body over
-  ``--max-upload-mb`` 413.
-* ``GET /api/plans/{id}`` -> ``{"status": queued|running|done|failed|stopped, "progress",
-  "error", "plan", "map", "files", ...}``; 404 for an unknown id; 500 when the worker crashed.
+  ``--max-upload-mb`` 413; 503 with a ``Retry-After`` header (seconds) when
+  ``--max-queued`` jobs are queued or running already (the upload is then neither read nor
+  stored), or when the job folders reach ``--max-stored-mb`` and evicting ended jobs (oldest
+  first, never a queued or running one) cannot make room.
+* ``GET /api/plans/{id}`` -> 200 ``{"status": queued|running|done|failed|stopped,
+  "progress", "error", "plan", "map", "files", ...}``, also for a job whose planner process
+  crashed (``"failed"``, ``"crashed": true`` and the message in ``"error"``); 404 for an
+  unknown (or evicted) id.
 * ``POST /api/plans/{id}/stop``; ``GET /api/plans/{id}/files/{name}`` for the fixed names only.
 * The same under ``/api/ranges`` for ``optimize-range`` (plus ``"range"``: range.json), and
   ``POST /api/preview`` (the sensors of a file, to pick start and end), ``GET /api/options``.
@@ -33,7 +38,7 @@ from starlette.routing import Route
 
 from ..errors import InputError
 from . import forms
-from .jobs import Job, JobManager
+from .jobs import DEFAULT_MAX_QUEUED, DEFAULT_MAX_STORED_MB, Job, JobManager
 
 __all__ = ["LOOPBACK_HOSTS", "create_app"]
 
@@ -159,9 +164,21 @@ def _error(status: int, message: str) -> JSONResponse:
     return JSONResponse({"error": message}, status)
 
 
+def _busy(message: str, retry_after: int) -> JSONResponse:
+    """503 with ``Retry-After`` (seconds)."""
+    return JSONResponse({"error": f"{message}; retry in {retry_after} s",
+                         "retry_after_s": retry_after}, 503,
+                        headers={"Retry-After": str(retry_after)})
+
+
+class _Busy(Exception):
+    pass
+
+
 def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path | None = None,
                allowed_hosts: tuple[str, ...] | None = LOOPBACK_HOSTS,
-               kill_after: float = 30.0) -> Starlette:
+               kill_after: float = 30.0, max_queued: int = DEFAULT_MAX_QUEUED,
+               max_stored_mb: float = DEFAULT_MAX_STORED_MB) -> Starlette:
     """The Starlette app.
 
     Parameters
@@ -175,11 +192,17 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
     allowed_hosts : tuple of str or None
         ``Host`` header values accepted (loopback by default, against DNS rebinding); None
         accepts any host (binding to a non-loopback address).
+    max_queued : int
+        Jobs queued or running at once; a new job beyond it is refused with 503.
+    max_stored_mb : float
+        Disk of the job folders (uploads and outputs); ended jobs are evicted oldest first
+        to make room, and a post that cannot get room is refused with 503.
     """
     static = _static()
     root_dir = Path(tempfile.mkdtemp(prefix="dronemule-serve-")) if root is None else Path(root)
     root_dir.mkdir(parents=True, exist_ok=True)
-    manager = JobManager(root_dir, max_running=jobs, kill_after=kill_after)
+    manager = JobManager(root_dir, max_running=jobs, kill_after=kill_after,
+                         max_queued=max_queued, max_stored_bytes=int(max_stored_mb * 2 ** 20))
 
     @contextlib.asynccontextmanager
     async def lifespan(app: Starlette):
@@ -218,25 +241,61 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
             await form.close()
         return display, forms.upload_suffix(display), data, fields
 
-    def store(display: str, data: bytes, suffix: str) -> tuple[Path, Path]:
+    def store(data: bytes, suffix: str) -> tuple[Path, Path]:
         workdir = manager.new_workdir()
         stored = workdir / f"sensors{suffix}"
-        stored.write_bytes(data)
+        try:
+            stored.write_bytes(data)
+        except OSError:
+            shutil.rmtree(workdir, ignore_errors=True)
+            raise
         return workdir, stored
 
+    async def drain(request: Request) -> None:
+        """Read a refused post's body to its end without keeping it (the client then reads
+        the answer on a clean connection)."""
+        with contextlib.suppress(Exception):
+            async for _ in request.stream():
+                pass
+
+    def hold_or_busy(nbytes: int) -> None:
+        if not manager.hold(nbytes):
+            raise _Busy("the server's job folders are full (dronemule serve --max-stored-mb "
+                        f"{max_stored_mb:g}) with queued and running jobs")
+
     async def create(request: Request, kind: str) -> Response:
-        workdir = None
+        if not manager.admit():
+            await drain(request)
+            return _busy(f"the server is busy: {manager.max_queued} jobs are queued or running "
+                         "(dronemule serve --max-queued)", manager.retry_after())
+        workdir, held = None, 0
         try:
             display, suffix, data, fields = await read_upload(request)
             values = forms.convert(kind, fields)
-            workdir, stored = await run_in_threadpool(store, display, data, suffix)
+            hold_or_busy(len(data))
+            held = len(data)
+            workdir, stored = await run_in_threadpool(store, data, suffix)
             spec, notes = await run_in_threadpool(forms.job_spec, kind, values, stored,
                                                   display, workdir / "out")
-        except InputError as exc:
+            job = manager.submit(Job(kind, workdir, stored, display, spec,
+                                     job_id=manager.job_id_of(workdir)), held=held)
+        except (InputError, _Busy, OSError) as exc:
+            manager.release()
+            manager.unhold(held)
             if workdir is not None:
                 shutil.rmtree(workdir, ignore_errors=True)
+            if isinstance(exc, _Busy):
+                return _busy(str(exc), manager.retry_after())
+            if isinstance(exc, OSError):
+                return _busy(f"cannot store the upload ({exc.strerror or exc})",
+                             manager.retry_after())
             return _error(400, " ".join(str(exc).split()))
-        job = manager.submit(Job(kind, workdir, stored, display, spec))
+        except BaseException:
+            manager.release()
+            manager.unhold(held)
+            if workdir is not None:
+                shutil.rmtree(workdir, ignore_errors=True)
+            raise
         job.warnings.extend(notes)
         return JSONResponse({"id": job.id, "status": job.status}, 202)
 
@@ -249,7 +308,7 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
     async def status(request: Request, kind: str) -> Response:
         job = job_or_404(request, kind)
         body = await run_in_threadpool(job.to_api)
-        return JSONResponse(body, 500 if job.crashed else 200)
+        return JSONResponse(body)   # also for a crashed job: this request did not fail
 
     async def stop(request: Request, kind: str) -> Response:
         job = job_or_404(request, kind)
@@ -265,7 +324,7 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
                             filename=p.name, content_disposition_type="attachment")
 
     async def preview(request: Request, kind: str | None = None) -> Response:
-        workdir = None
+        workdir, held = None, 0
         try:
             display, suffix, data, fields = await read_upload(request)
             r = fields.get("range", "").strip()
@@ -273,11 +332,16 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
                 range_m = float(r) if r else None
             except ValueError:
                 raise InputError(f"expected a number, got {r[:40]!r}", field="range") from None
-            workdir, stored = await run_in_threadpool(store, display, data, suffix)
+            hold_or_busy(len(data))   # the copy lives until the answer (counted meanwhile)
+            held = len(data)
+            workdir, stored = await run_in_threadpool(store, data, suffix)
             body = await run_in_threadpool(forms.preview, stored, display, range_m)
         except InputError as exc:
             return _error(400, " ".join(str(exc).split()))
+        except _Busy as exc:
+            return _busy(str(exc), manager.retry_after())
         finally:
+            manager.unhold(held)
             if workdir is not None:
                 shutil.rmtree(workdir, ignore_errors=True)
         return JSONResponse(body)

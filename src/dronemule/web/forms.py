@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ..energy.model import Scenario
 from ..errors import InputError
 from ..io.bases import parse_point
 from ..mission.planner import PlanOptions
@@ -57,7 +58,9 @@ _NONE = object()
 class Field:
     """One form field: its name, kind (``float``, ``int``, ``text``, ``flag``, ``choice``,
     ``point``, ``points``), default, choices and help; ``aliases`` are the command line's
-    other spellings of the option, named in its error messages."""
+    other spellings of the option, named in its error messages; ``label`` the page's label
+    (words with the unit); a ``hidden`` field (a deprecated spelling) is accepted but not
+    listed."""
 
     name: str
     kind: str
@@ -66,6 +69,13 @@ class Field:
     choices: tuple[str, ...] | None = None
     metavar: str | None = None
     aliases: tuple[str, ...] = ()
+    label: str = ""
+    hidden: bool = False
+
+    @property
+    def title(self) -> str:
+        """The page's label: words with the unit (``Battery per sortie (J)``)."""
+        return self.label or self.name.replace("_", " ").capitalize()
 
     @property
     def option(self) -> str:
@@ -75,7 +85,8 @@ class Field:
     def to_api(self) -> dict[str, Any]:
         """The field as ``GET /api/options`` lists it."""
         default = self.default if isinstance(self.default, (int, float, str, bool)) else None
-        return {"name": self.name, "flag": self.kind == "flag", "help": self.help,
+        return {"name": self.name, "label": self.title, "flag": self.kind == "flag",
+                "help": self.help,
                 "choices": list(self.choices) if self.choices else None, "default": default,
                 "metavar": self.metavar}
 
@@ -104,6 +115,7 @@ def _deployment_fields(need_range: bool) -> tuple[Field, ...]:
 
 
 _METHODS = ("paper", "exact", "best")
+_SCENARIO = Scenario()   # the defaults a range job's choices show
 
 #: the fields of each web command, in the order the page shows them
 FIELDS: dict[str, tuple[Field, ...]] = {
@@ -157,7 +169,8 @@ FIELDS: dict[str, tuple[Field, ...]] = {
         Field("weight", "float", "weight of the sensors' energy (default 1e6)",
               metavar="LAMBDA", aliases=("--lambda",)),
         Field("sensor_term", "choice", "cost counts one sensor's energy (per_sensor) or the "
-              "sum over the sensors", choices=("per_sensor", "sum")),
+              "sum over the sensors", default=_SCENARIO.cost.sensor_term,
+              choices=("per_sensor", "sum")),
         Field("data_bits", "float", "bits per sensor upload (default 4e5)", metavar="B"),
         Field("eta", "float", "path-loss exponent (default 2.5)"),
         Field("bandwidth", "float", "signal bandwidth W in Hz (default 125e3)", metavar="HZ"),
@@ -166,8 +179,11 @@ FIELDS: dict[str, tuple[Field, ...]] = {
         Field("d_max", "float", "UAV range D_max for c = E_max / D_max (default 30000 m)",
               metavar="M"),
         Field("uav_model", "choice", "UAV energy: linear c D - c0 (default) or rotary-wing",
-              choices=("linear", "rotary")),
-        Field("speed_kmh", "float", "UAV speed (default 60 km/h)"),
+              default=_SCENARIO.uav.model, choices=("linear", "rotary")),
+        Field("speed_mps", "float", "cruise speed (default the scenario's, 16.67 m/s)",
+              metavar="M/S", aliases=("--speed",)),
+        Field("speed_kmh", "float", "deprecated: the cruise speed in km/h (use speed_mps)",
+              metavar="KM/H", hidden=True),
         Field("method", "choice", "planner at each range", default="best", choices=_METHODS),
         Field("candidates", "int", "candidate points per boundary for method paper",
               default=16, metavar="K", aliases=("-K",)),
@@ -177,18 +193,51 @@ FIELDS: dict[str, tuple[Field, ...]] = {
         Field("seed", "int", "random seed", default=0),
     ),
 }
+#: the page's labels: words with the unit (the field names stay the API)
+_LABELS: dict[str, dict[str, str]] = {
+    "plan": {"range": "Communication range (m)", "altitude": "Flight altitude (m)",
+             "start": "Take-off point", "end": "Landing point",
+             "closed": "Closed tour (back to the start)", "crs": "Projected CRS (EPSG code)",
+             "method": "Method", "candidates": "Candidate points per boundary",
+             "seed": "Random seed", "time_limit": "Time limit (s)",
+             "max_iterations": "Iterations per search", "tsp_backend": "Order of visit (solver)",
+             "export": "Flight-plan exports (list)", "speed_mps": "Cruise speed (m/s)",
+             "data_bits": "Data per sensor (bits)", "channels": "Receiver channels",
+             "ideal_upload": "Ideal upload (uploads take no time)",
+             "ensure_a1": "Ensure the whole upload in range (holds)",
+             "home_amsl_m": "Take-off altitude above sea level (m)",
+             "firmware": "Autopilot firmware", "battery_j": "Battery per sortie (J)",
+             "reserve": "Reserve (share of the battery)", "bases": "Bases (X,Y;X,Y)",
+             "uavs": "Number of UAVs", "swap_s": "Battery swap time (s)",
+             "objective": "Objective with sorties", "margin_m": "Position margin (m)"},
+    "range": {"altitude": "Flight altitude (m)", "start": "Take-off point",
+              "end": "Landing point", "closed": "Closed tour (back to the start)",
+              "crs": "Projected CRS (EPSG code)", "snr_db": "Target SNR (dB)",
+              "weight": "Weight of the sensors' energy (\u03bb)",
+              "sensor_term": "Sensors' energy counted", "data_bits": "Data per sensor (bits)",
+              "eta": "Path-loss exponent", "bandwidth": "Signal bandwidth (Hz)",
+              "p_max_dbm": "Sensor maximum power (dBm)", "e_max": "UAV battery energy (J)",
+              "d_max": "UAV range on a battery (m)", "uav_model": "UAV energy model",
+              "speed_mps": "Cruise speed (m/s)", "speed_kmh": "Cruise speed (km/h, deprecated)",
+              "method": "Method", "candidates": "Candidate points per boundary",
+              "iterations": "Iterations per range", "grid": "Coarse grid (ranges)",
+              "seed": "Random seed"},
+}
+FIELDS = {cmd: tuple(dataclasses.replace(f, label=_LABELS[cmd].get(f.name, f.label))
+                     for f in fs) for cmd, fs in FIELDS.items()}
 #: range-job fields -> (scenario table, key)
 _SCENARIO_KEYS = {"snr_db": ("radio", "snr_target_db"), "data_bits": ("radio", "bits"),
                   "eta": ("radio", "eta"), "bandwidth": ("radio", "bandwidth_hz"),
                   "p_max_dbm": ("radio", "p_max_dbm"), "e_max": ("uav", "e_max_j"),
                   "d_max": ("uav", "d_max_m"), "uav_model": ("uav", "model"),
-                  "speed_kmh": ("uav", "speed_kmh"), "weight": ("cost", "lam"),
+                  "weight": ("cost", "lam"),
                   "sensor_term": ("cost", "sensor_term")}
 
 
 def options(command: str) -> list[dict[str, Any]]:
-    """The fields a web form may send for ``command``, for the page to render."""
-    return [f.to_api() for f in FIELDS[command]]
+    """The fields a web form may send for ``command``, for the page to render (not the
+    deprecated ones, still accepted)."""
+    return [f.to_api() for f in FIELDS[command] if not f.hidden]
 
 
 def _usage(command: str, f: Field, message: str) -> InputError:
@@ -268,7 +317,7 @@ def job_spec(command: str, values: Mapping[str, Any], stored: Path, display: str
     """
     try:
         return _plan_spec(values, stored, display, out) if command == "plan" else \
-            (_range_spec(values, stored, display, out), [])
+            _range_spec(values, stored, display, out)
     except InputError as exc:
         raise InputError(public_message(str(exc), stored, display)) from None
 
@@ -315,20 +364,32 @@ def _plan_spec(values: Mapping[str, Any], stored: Path, display: str,
 
 
 def _range_spec(values: Mapping[str, Any], stored: Path, display: str,
-                out: Path) -> dict[str, Any]:
+                out: Path) -> tuple[dict[str, Any], list[str]]:
     _positive("iterations", values["iterations"])
     _positive("grid", values["grid"])
     overrides: dict[str, dict[str, Any]] = {"radio": {}, "uav": {}, "cost": {}}
     for name, (table, key) in _SCENARIO_KEYS.items():
         if values[name] is not None:
             overrides[table][key] = values[name]
+    mps, kmh = values["speed_mps"], values["speed_kmh"]
+    if mps is not None and kmh is not None:
+        raise InputError("give speed_mps or the deprecated speed_kmh, not both",
+                         field="speed_mps")
+    _positive("speed-mps", mps)
+    _positive("speed-kmh", kmh)
+    notes = []
+    if kmh is not None:
+        notes.append(f"speed_kmh is deprecated: use speed_mps (m/s; {kmh:g} km/h = "
+                     f"{kmh / 3.6:.4g} m/s)")
+    if mps is not None or kmh is not None:
+        overrides["uav"]["speed_kmh"] = float(kmh) if kmh is not None else 3.6 * float(mps)
     scenario_of(overrides)
     # ranges are swept, so the file's own ranges are placeholders (altitude is the minimum)
     spec = _base_spec("range", values, stored, display, out, max(values["altitude"], 0.0))
     deployment_of(spec)
     spec.update(scenario=overrides, method=values["method"], candidates=values["candidates"],
                 iterations=values["iterations"], grid=values["grid"], seed=values["seed"])
-    return spec
+    return spec, notes
 
 
 _CTRL = re.compile(r"[\x00-\x1f\x7f]")

@@ -1,5 +1,5 @@
 """Planning jobs of the web app: each one a child process of :mod:`.worker`, a bounded
-number at once.
+number at once, a bounded number waiting and a bounded amount of disk.
 
 A job runs ``python -m dronemule.web.worker`` in its own session with the job spec
 (:mod:`.spec`) on stdin, so the server's event loop never plans and a crash of the planner
@@ -7,12 +7,27 @@ cannot take the server down. The worker's stdout gives its events as JSON lines 
 progress line ``best: T s  best L  iteration I``, warnings, the summary message and the one
 error line); Stop sends SIGINT, on which the planner writes the best plan found so far (a
 child that does not end within ``kill_after`` seconds is killed).
+
+Bounds (``dronemule serve --max-queued``, ``--max-stored-mb``):
+
+* at most ``max_queued`` jobs are queued or running at once (default
+  :data:`DEFAULT_MAX_QUEUED`), counting the posts still being read; a post beyond it is
+  refused (the app answers 503 with ``Retry-After``) before its upload is read or stored;
+* the job folders (uploads and outputs) hold at most ``max_stored_bytes`` (default
+  :data:`DEFAULT_MAX_STORED_MB` MB): before an upload is stored, ended jobs are evicted
+  oldest first (their folder removed, their id then unknown) until it fits; queued and running
+  jobs are never evicted, and when they alone leave no room the post is refused (503). A job
+  counts its upload from the start and its whole folder once it has ended.
+
+A child killed by a signal or ending with an unexpected exit code makes its job ``failed``
+with a message (``crashed`` set); the server and the other jobs go on.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import math
 import os
 import re
 import secrets
@@ -23,9 +38,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from . import DEFAULT_MAX_QUEUED, DEFAULT_MAX_STORED_MB
 from .spec import public_message
 
-__all__ = ["PLAN_FILES", "RANGE_FILES", "WORKER", "Job", "JobManager"]
+__all__ = ["DEFAULT_MAX_QUEUED", "DEFAULT_MAX_STORED_MB", "PLAN_FILES", "RANGE_FILES", "WORKER",
+           "Job", "JobManager"]
+
 
 #: files a plan job may offer, the only names GET .../files/{name} serves
 PLAN_FILES = ("plan.json", "plan.plan", "plan.waypoints", "plan.kml", "plan.geojson",
@@ -45,8 +63,8 @@ class Job:
     """One planning job: its folder, job spec, state and the child's last words."""
 
     def __init__(self, kind: str, workdir: Path, stored: Path, display: str,
-                 spec: dict[str, Any]) -> None:
-        self.id = secrets.token_hex(8)
+                 spec: dict[str, Any], job_id: str | None = None) -> None:
+        self.id = job_id or secrets.token_hex(8)
         self.kind = kind
         self.workdir = workdir
         self.stored = stored
@@ -67,6 +85,8 @@ class Job:
         self.started: float | None = None
         self.finished: float | None = None
         self.returncode: int | None = None
+        #: bytes of disk the job holds: its upload, then its whole folder once ended
+        self.stored_bytes = stored.stat().st_size if stored.is_file() else 0
         self._result: dict[str, Any] | None = None
 
     @property
@@ -192,7 +212,8 @@ class Job:
         files = [n for n in self.file_names if self.file(n) is not None]
         files[1:1] = self.sortie_files()
         out = {"id": self.id, "kind": self.kind, "status": self.status,
-               "progress": self.progress, "error": self.error, "warnings": self.warnings,
+               "progress": self.progress, "error": self.error, "crashed": self.crashed,
+               "warnings": self.warnings,
                "message": self.message, "files": files, "input": self.display,
                "elapsed_s": None if self.started is None else
                round((self.finished or time.time()) - self.started, 1),
@@ -203,23 +224,37 @@ class Job:
 
 
 class JobManager:
-    """Runs at most ``max_running`` jobs at once; the others wait in a queue."""
+    """Runs at most ``max_running`` jobs at once; the others wait in a queue of at most
+    ``max_queued`` queued or running jobs, in folders of at most ``max_stored_bytes``; the
+    ``keep`` most recently ended jobs are kept (older ones evicted)."""
 
-    def __init__(self, root: Path, max_running: int = 1, keep: int = 50,
-                 kill_after: float = 30.0) -> None:
+    def __init__(self, root: Path, max_running: int = 1, keep: int = 100,
+                 kill_after: float = 30.0, max_queued: int = DEFAULT_MAX_QUEUED,
+                 max_stored_bytes: int = int(DEFAULT_MAX_STORED_MB * 2 ** 20)) -> None:
         self.root = Path(root)
         self.max_running = max(1, int(max_running))
         self.keep = max(1, int(keep))
         self.kill_after = kill_after
+        self.max_queued = max(1, int(max_queued))
+        self.max_stored_bytes = max(0, int(max_stored_bytes))
         self.jobs: dict[str, Job] = {}
         self._queue: asyncio.Queue[Job] | None = None
         self._workers: list[asyncio.Task[None]] = []
+        self._slots = 0          # posts admitted, still being read and checked
+        self._held_bytes = 0     # disk promised to uploads being stored
+        self._durations: list[float] = []
 
     def new_workdir(self) -> Path:
-        """A fresh, server-named folder for one job (its upload and its output)."""
-        d = self.root / f"job-{secrets.token_hex(6)}"
+        """A fresh, server-named folder for one job (its upload and its output): ``job-ID``
+        with the id the job gets (:meth:`job_id_of`)."""
+        d = self.root / f"job-{secrets.token_hex(8)}"
         (d / "out").mkdir(parents=True)
         return d
+
+    @staticmethod
+    def job_id_of(workdir: Path) -> str:
+        """The id of the job in folder ``workdir`` (see :meth:`new_workdir`)."""
+        return workdir.name.removeprefix("job-")
 
     async def start(self) -> None:
         """Start the worker tasks (in the server's event loop)."""
@@ -240,9 +275,65 @@ class JobManager:
                 pass
         shutil.rmtree(self.root, ignore_errors=True)
 
-    def submit(self, job: Job) -> Job:
-        """Queue a job."""
+    # ------------------------------------------------------------------ bounds
+
+    def active(self) -> int:
+        """Jobs queued or running."""
+        return sum(1 for j in self.jobs.values() if j.finished is None)
+
+    def admit(self) -> bool:
+        """Take one of the ``max_queued`` places for a post about to be read (False: none
+        free). Give it back with :meth:`release`, or :meth:`submit` the job."""
+        if self.active() + self._slots >= self.max_queued:
+            return False
+        self._slots += 1
+        return True
+
+    def release(self) -> None:
+        """Give back a place taken by :meth:`admit` (the post was refused)."""
+        self._slots = max(0, self._slots - 1)
+
+    def stored_bytes(self) -> int:
+        """Bytes the job folders hold or were promised."""
+        return sum(j.stored_bytes for j in self.jobs.values()) + self._held_bytes
+
+    def hold(self, nbytes: int) -> bool:
+        """Promise ``nbytes`` of disk to an upload about to be stored, evicting ended jobs
+        oldest first as needed (False, nothing evicted: queued and running jobs alone leave
+        no room). Give the promise back with :meth:`unhold`."""
+        nbytes = max(0, int(nbytes))
+        pinned = sum(j.stored_bytes for j in self.jobs.values() if j.finished is None)
+        if pinned + self._held_bytes + nbytes > self.max_stored_bytes:
+            return False
+        ended = sorted((j for j in self.jobs.values() if j.finished is not None),
+                       key=lambda j: j.finished or 0.0)
+        while self.stored_bytes() + nbytes > self.max_stored_bytes and ended:
+            self._evict(ended.pop(0))
+        self._held_bytes += nbytes
+        return True
+
+    def unhold(self, nbytes: int) -> None:
+        """Give back disk promised by :meth:`hold`."""
+        self._held_bytes = max(0, self._held_bytes - max(0, int(nbytes)))
+
+    def retry_after(self) -> int:
+        """Seconds after which a refused post may find room: about one job's run time over
+        the jobs that run at once (recent jobs' mean, 5 s before any ended), in 1..60."""
+        mean = sum(self._durations) / len(self._durations) if self._durations else 5.0
+        return int(min(60, max(1, math.ceil(mean / self.max_running))))
+
+    def _evict(self, job: Job) -> None:
+        self.jobs.pop(job.id, None)
+        shutil.rmtree(job.workdir, ignore_errors=True)
+
+    # ------------------------------------------------------------------ jobs
+
+    def submit(self, job: Job, held: int = 0) -> Job:
+        """Queue a job (its place taken with :meth:`admit` and ``held`` bytes promised with
+        :meth:`hold` now counted as the job's)."""
         assert self._queue is not None, "JobManager.start() first"
+        self.release()
+        self.unhold(held)
         self.jobs[job.id] = job
         self._queue.put_nowait(job)
         self._prune()
@@ -271,10 +362,15 @@ class JobManager:
     def _prune(self) -> None:
         ended = sorted((j for j in self.jobs.values() if j.finished is not None),
                        key=lambda j: j.finished or 0.0)
-        while len(self.jobs) > self.keep and ended:
-            old = ended.pop(0)
-            self.jobs.pop(old.id, None)
-            shutil.rmtree(old.workdir, ignore_errors=True)
+        while len(ended) > self.keep:
+            self._evict(ended.pop(0))
+
+    def _ended(self, job: Job) -> None:
+        """Count an ended job's whole folder and its run time."""
+        job.stored_bytes = _folder_bytes(job.workdir)
+        if job.started is not None and job.finished is not None:
+            self._durations.append(job.finished - job.started)
+            del self._durations[:-20]
 
     async def _worker(self) -> None:
         assert self._queue is not None
@@ -290,6 +386,8 @@ class JobManager:
                 job.error = f"the job could not run: {type(exc).__name__}: {exc}"
                 job.finished = time.time()
             finally:
+                if job.finished is not None:
+                    self._ended(job)
                 self._queue.task_done()
 
     async def _run(self, job: Job) -> None:
@@ -354,6 +452,18 @@ async def _read_lines(stream: asyncio.StreamReader, feed: Any) -> None:
             buf = buf[-4096:]
     if buf:
         feed(buf)
+
+
+def _folder_bytes(path: Path) -> int:
+    """Bytes of the files under ``path`` (0 for a folder already removed)."""
+    total = 0
+    for dirpath, _, names in os.walk(path):
+        for n in names:
+            try:
+                total += os.lstat(os.path.join(dirpath, n)).st_size
+            except OSError:
+                pass
+    return total
 
 
 def _kill(proc: asyncio.subprocess.Process) -> None:

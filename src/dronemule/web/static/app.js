@@ -98,26 +98,37 @@
       document.querySelectorAll('[data-field]').forEach(function (node) {
         var s = scopeOf(node);
         if (!s || s === kind) { shown[node.dataset.field] = true; }
+        var lab = node.closest('label');
+        if (lab && !lab.title && (!node.dataset.kind || node.dataset.kind === kind)) {
+          state.options[kind].forEach(function (o) {
+            if (o.name === node.dataset.field && o.help) { lab.title = o.help; }
+          });
+        }
       });
       state.options[kind].forEach(function (o) {
         if (shown[o.name]) { return; }
         var lab = el('label');
         lab.title = o.help || '';
+        var label = o.label || o.name.replace(/_/g, ' ');
         var input;
         if (o.flag) {
           lab.className = 'check';
           input = el('input');
           input.type = 'checkbox';
+          input.checked = o.default === true;
           lab.appendChild(input);
-          lab.appendChild(document.createTextNode(' ' + o.name.replace(/_/g, ' ')));
+          lab.appendChild(document.createTextNode(' ' + label));
         } else {
-          lab.appendChild(document.createTextNode(o.name.replace(/_/g, ' ')));
+          lab.appendChild(document.createTextNode(label));
           if (o.choices) {
             input = el('select');
-            input.appendChild(el('option', null, ''));
+            if (o.default === null || o.default === undefined) {
+              input.appendChild(el('option', null, ''));
+            }
             o.choices.forEach(function (c) {
               var opt = el('option', null, String(c));
               opt.value = String(c);
+              if (String(c) === String(o.default)) { opt.selected = true; opt.defaultSelected = true; }
               input.appendChild(opt);
             });
           } else {
