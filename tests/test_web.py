@@ -410,15 +410,15 @@ def test_speed_is_speed_mps_in_both_commands_and_on_the_web(tmp_path, capsys):
     assert set(names) & {o["name"] for o in forms.options("plan")} >= {"speed_mps", "data_bits"}
     assert forms.convert("range", {"speed": "10"})["speed_mps"] == 10.0
     specs = []
-    for fields in ({"speed_mps": "10"}, {"speed_kmh": "36"}):
+    for fields in ({"speed_mps": "10", "start": "0,0"}, {"speed_kmh": "36", "start": "0,0"}):
         spec, notes = forms.job_spec("range", forms.convert("range", fields), f, "r.csv",
                                      tmp_path / "w")
         specs.append(spec["scenario"]["uav"]["speed_kmh"])
         assert bool(notes) == ("speed_kmh" in fields), notes
     assert specs[0] == pytest.approx(specs[1])
     with pytest.raises(InputError, match="not both"):
-        forms.job_spec("range", forms.convert("range", {"speed_mps": "1", "speed_kmh": "3"}),
-                       f, "r.csv", tmp_path / "w")
+        both = {"speed_mps": "1", "speed_kmh": "3", "start": "0,0"}
+        forms.job_spec("range", forms.convert("range", both), f, "r.csv", tmp_path / "w")
 
 
 def test_form_labels_are_words_with_units():
