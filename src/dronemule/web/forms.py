@@ -71,6 +71,9 @@ class Field:
     aliases: tuple[str, ...] = ()
     label: str = ""
     hidden: bool = False
+    #: the value that applies when the field is left empty, shown greyed in it (a field
+    #: whose default is None, e.g. the scenario's value)
+    shown: Any = None
 
     @property
     def title(self) -> str:
@@ -85,8 +88,11 @@ class Field:
     def to_api(self) -> dict[str, Any]:
         """The field as ``GET /api/options`` lists it."""
         default = self.default if isinstance(self.default, (int, float, str, bool)) else None
+        shown = self.shown if self.shown is not None else default
+        hint = None if shown is None or self.kind == "flag" else \
+            f"{shown:g}" if isinstance(shown, float) else str(shown)
         return {"name": self.name, "label": self.title, "flag": self.kind == "flag",
-                "help": self.help,
+                "help": self.help, "placeholder": hint,
                 "choices": list(self.choices) if self.choices else None, "default": default,
                 "metavar": self.metavar}
 
@@ -223,7 +229,17 @@ _LABELS: dict[str, dict[str, str]] = {
               "iterations": "Iterations per range", "grid": "Coarse grid (ranges)",
               "seed": "Random seed"},
 }
-FIELDS = {cmd: tuple(dataclasses.replace(f, label=_LABELS[cmd].get(f.name, f.label))
+_SHOWN: dict[str, dict[str, Any]] = {
+    "plan": {"speed_mps": round(_SCENARIO.uav.speed_mps, 2), "data_bits": _SCENARIO.radio.bits,
+             "battery_j": _SCENARIO.uav.e_max_j, "time_limit": 10.0},
+    "range": {"snr_db": _SCENARIO.radio.snr_target_db, "weight": _SCENARIO.cost.lam,
+              "data_bits": _SCENARIO.radio.bits, "eta": _SCENARIO.radio.eta,
+              "bandwidth": _SCENARIO.radio.bandwidth_hz, "p_max_dbm": _SCENARIO.radio.p_max_dbm,
+              "e_max": _SCENARIO.uav.e_max_j, "d_max": _SCENARIO.uav.d_max_m,
+              "speed_mps": round(_SCENARIO.uav.speed_mps, 2)},
+}
+FIELDS = {cmd: tuple(dataclasses.replace(f, label=_LABELS[cmd].get(f.name, f.label),
+                                         shown=_SHOWN[cmd].get(f.name, f.shown))
                      for f in fs) for cmd, fs in FIELDS.items()}
 #: range-job fields -> (scenario table, key)
 _SCENARIO_KEYS = {"snr_db": ("radio", "snr_target_db"), "data_bits": ("radio", "bits"),

@@ -133,7 +133,7 @@
             });
           } else {
             input = el('input');
-            input.placeholder = o.default === null || o.default === undefined ? (o.metavar || '') : String(o.default);
+            input.placeholder = o.placeholder === null || o.placeholder === undefined ? (o.metavar || '') : String(o.placeholder);
           }
           lab.appendChild(input);
         }
