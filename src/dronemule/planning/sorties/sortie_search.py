@@ -322,7 +322,6 @@ class _Model:
         n = len(self.c)
         if n == 0:
             return
-        worst_need = None
         bad = []
         for lo in range(0, n, 4096):
             idx = np.arange(lo, min(n, lo + 4096))
