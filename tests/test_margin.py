@@ -159,3 +159,20 @@ def test_quantised_holds_keep_the_schedule_valid():
         assert check_timeline(q.path, q.holds_s, q.speed_mps, c, r, up, q.windows,
                               q.channels, q.channel) == []
     assert fractional > 30
+
+
+def test_the_a1_report_uses_each_sensors_own_data(tmp_path, capsys):
+    """--ideal-upload's A1 check: the distance a sensor's upload needs is V B_n / R_b with its
+    own data_bits (the scenario's bits where its cell is empty)."""
+    f = tmp_path / "s.csv"
+    f.write_text("id,x,y,data_bits\na,2000,1000,4e5\nb,5000,-1000,4e7\nc,8000,500,\n")
+    out = tmp_path / "o"
+    code, _, err = run(["plan", f, "--range", 600, "--start", "0,0", "--end", "10000,0",
+                        "--ideal-upload", "--max-iterations", 5, "-q", "--output", out], capsys)
+    assert code == 0, err
+    doc = json.loads((out / "plan.json").read_text())
+    rate = 125e3 * math.log2(1 + 10 ** 0.6)
+    need = {s["id"]: s["a1"]["needed_m"] for s in doc["sensors"]}
+    assert need["a"] == pytest.approx(V * 4e5 / rate, rel=1e-9)
+    assert need["b"] == pytest.approx(V * 4e7 / rate, rel=1e-9)
+    assert need["c"] == pytest.approx(V * 4e5 / rate, rel=1e-9)     # the scenario's default

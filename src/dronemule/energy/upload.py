@@ -28,7 +28,7 @@ from .model import RadioParams, spectral_eff
 __all__ = ["a1_check", "segment_disk_length", "upload_times"]
 
 def a1_check(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, speed_mps: float,
-             t_c_s: float) -> list[dict[str, Any]]:
+             t_c_s: ArrayLike) -> list[dict[str, Any]]:
     """Per sensor, the flown length inside its disk against the length ``V T_c`` it needs.
 
     Parameters
@@ -42,8 +42,9 @@ def a1_check(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, speed_mps: f
         slant range ``r`` at altitude ``h``).
     speed_mps : float
         UAV speed ``V`` (m/s).
-    t_c_s : float
-        Upload time ``T_c`` (s), e.g. :func:`dronemule.energy.transmit_time`.
+    t_c_s : float or array_like (N,)
+        Upload time ``T_c`` (s), one for all or each sensor's own (its ``data_bits``), e.g.
+        :func:`upload_times`.
 
     Returns
     -------
@@ -76,15 +77,19 @@ def a1_check(path: ArrayLike, centers: ArrayLike, radii: ArrayLike, speed_mps: f
         raise InputError("path, centers and radii must be finite")
     if np.any(rad < 0):
         raise InputError(f"radii must be >= 0, got {float(rad.min())}")
-    v, tc = float(speed_mps), float(t_c_s)
-    if not (math.isfinite(v) and v >= 0 and math.isfinite(tc) and tc >= 0):
-        raise InputError(f"speed_mps and t_c_s must be finite and >= 0, got {speed_mps}, {t_c_s}")
+    v = float(speed_mps)
+    try:
+        tc = np.broadcast_to(np.asarray(t_c_s, dtype=float), (n,)).astype(float)
+    except ValueError:
+        raise InputError(f"t_c_s must be one time or ({n},), got {np.shape(t_c_s)}") from None
+    if not (math.isfinite(v) and v >= 0 and np.all(np.isfinite(tc)) and np.all(tc >= 0)):
+        raise InputError(f"speed_mps and t_c_s must be finite and >= 0, got {speed_mps}, "
+                         f"{np.asarray(t_c_s, float).min()!r}")
     needed = v * tc
 
     inside = in_range_lengths(pts, ctr, rad)
-    tol = 1e-9 * max(1.0, needed)
-    return [{"in_range_m": float(x), "needed_m": needed, "ok": bool(x + tol >= needed)}
-            for x in inside]
+    return [{"in_range_m": float(x), "needed_m": float(nd),
+             "ok": bool(x + 1e-9 * max(1.0, nd) >= nd)} for x, nd in zip(inside, needed)]
 
 
 def upload_times(bits: ArrayLike, radio: RadioParams | None = None) -> np.ndarray:

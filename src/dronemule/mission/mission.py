@@ -273,10 +273,11 @@ class Mission:
             raise InfeasibleError(f"the planned path misses sensor '{bad}'")
         sc = Scenario() if scenario is None else scenario
         upload = UploadModel.from_scenario(sc, speed_mps=speed_mps, data_bits=data_bits)
-        from ..energy.upload import a1_check
+        from ..energy.upload import a1_check, upload_times
 
-        chk = a1_check(result.path, problem.centers, problem.radii, upload.speed_mps,
-                       upload.t_c_s)
+        # each sensor's own upload (its data_bits), the scenario's where it gives none
+        t_c = upload_times(deployment.bits(upload.data_bits), sc.radio)
+        chk = a1_check(result.path, problem.centers, problem.radii, upload.speed_mps, t_c)
         a1 = tuple(A1Check(float(c["in_range_m"]), float(c["needed_m"]), bool(c["ok"]))
                    for c in chk)
         geo = None

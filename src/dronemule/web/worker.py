@@ -84,7 +84,8 @@ def run_plan(spec: Mapping[str, Any], events: Events, t0: float) -> None:
         msg = (f"{res.method}: {mission.length_m:,.2f} m through {len(res.path) - 2} "
                f"waypoints, {n} sensors served")
     else:
-        msg = (f"{res.method}: {sp.n_sorties} sorties, "
+        msg = (f"{res.method}: {sp.n_sorties} sorties on {len({s.uav for s in sp.sorties})} "
+               f"UAV(s), makespan {sp.makespan_s:,.1f} s, "
                f"{sum(s.length_m for s in sp.sorties):,.2f} m flown, {n} sensors served")
     files = _names(written[:2]) + [w for w in _names(written[2:]) if w != "plan.html"]
     events.emit("message", f"{msg}; wrote {', '.join(files)}")
