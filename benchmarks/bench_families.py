@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     idir = a.keep or tmp
     idir.mkdir(parents=True, exist_ok=True)
     argv_s = " ".join(sys.argv[1:]) if argv is None else " ".join(argv)
-    head = ["## Hard families (issue 14): spirals and random radii", "",
+    head = ["## Hard families: spirals and random radii", "",
             f"Command: `{('python benchmarks/bench_families.py ' + argv_s).strip()}`"
             " (2-core machine shared with other jobs). Instances from "
             "`benchmarks/gen_instances.py FAMILY N --seed S`; each run is a child process "

@@ -30,7 +30,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 DRONEMULE = ROOT / ".venv" / "bin" / "dronemule"
-#: pair-center's published lengths for the same generator (issue 14)
+#: pair-center's published lengths for the same generator
 PAIR_CENTER = {"random": {16384: 1.474e6, 1048576: 1.803e8},
                "structured": {1046529: 6.898e5}}
 SIZES = {"random": [1024, 4096, 16384, 65536, 262144, 1048576],
@@ -121,7 +121,7 @@ def main() -> int:
     cmd = (f"`.venv/bin/python benchmarks/bench_overlap.py --family {a.family} --sizes "
            f"{' '.join(map(str, sizes))} --seed {a.seed} --limits {' '.join(f'{t:g}' for t in a.limits)}"
            f" --long {a.long:g}`")
-    lines = [f"## Route search at scale and on heavy overlap (issue 14): the {a.family} family", "",
+    lines = [f"## Route search at scale and on heavy overlap: the {a.family} family", "",
              f"{cmd} (instances from `benchmarks/gen_instances.py`; pair-center's published "
              "lengths: random n = 16,384 about 1.474e6, n = 1,048,576 about 1.803e8; structured "
              "n = 1,046,529 about 6.898e5). `best` starts from a sweep on dense instances (centres "

@@ -1,4 +1,4 @@
-"""Sorties and fleets (issue 12): the split of the best tour, PyVRP, and dronemule.
+"""Sorties and fleets: the split of the best tour, PyVRP, and dronemule.
 
     .venv/bin/python benchmarks/bench_sorties.py [--quick] [--out docs/bench/sorties.md]
 

@@ -1,4 +1,4 @@
-"""Upload-aware plans (issue 11): energy and duration of the ideal, shrunk and upload-aware plans.
+"""Upload-aware plans: energy and duration of the ideal, shrunk and upload-aware plans.
 
     .venv/bin/python benchmarks/bench_upload.py [--max-iterations 150] [--max-solves 8]
         [--quick] [--out docs/bench/upload.md]

@@ -1,4 +1,4 @@
-"""Generate the CETSP instance families of issue 14 as ``.cetsp`` files (seeded, reproducible).
+"""Generate the CETSP instance families of the scale and overlap benchmarks as ``.cetsp`` files (seeded, reproducible).
 
 Families
 --------

@@ -261,7 +261,7 @@ def test_json_block_cannot_break_out():
 
 
 def test_sorties_one_line_per_sortie_coloured_per_uav(tmp_path):
-    """A plan with ``sorties`` (issue 12's format) draws one polyline per sortie."""
+    """A plan with ``sorties`` (the split-plan format) draws one polyline per sortie."""
     from dronemule.plotting.html import map_data, write_plan_html
 
     sorties = [

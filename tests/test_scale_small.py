@@ -1,4 +1,4 @@
-"""A small-scale version of the scale requirement (issue 7): a few thousand sensors planned
+"""A small-scale version of the scale requirement: a few thousand sensors planned
 through the CLI, every sensor reached (independent shapely check), and no stage that needs
 O(N^2) memory (measured with tracemalloc: the peak must grow linearly with N). No timing
 assertions: the benchmark (benchmarks/bench_scale.py) measures speed."""

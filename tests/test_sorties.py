@@ -1,4 +1,4 @@
-"""Sorties with returns to base and a fleet (issue 12), checked independently.
+"""Sorties with returns to base and a fleet, checked independently.
 
 The checker below recomputes every sortie from its path, holds and windows with numpy only:
 it starts and ends at a base, its energy ``c L - c0 + P_hover sum(holds)`` (c = E_max / D_max,

@@ -1,4 +1,4 @@
-"""``dronemule plan`` with a battery budget (issue 12): sorties from bases, a fleet, the
+"""``dronemule plan`` with a battery budget: sorties from bases, a fleet, the
 unreachable sensor, the plan that fits, the per-sortie exports and bad options.
 
 The checker below reads plan.json alone and imports nothing from dronemule (numpy only): each

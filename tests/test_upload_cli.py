@@ -1,4 +1,4 @@
-"""``dronemule plan`` upload-aware by default (issue 11): every sensor in plan.json gets a
+"""``dronemule plan`` upload-aware by default: every sensor in plan.json gets a
 window that an independent check written here accepts, holds reach the exports, bad inputs
 exit 2, ``--ideal-upload`` is the paper's A1 plan.
 

@@ -1,4 +1,4 @@
-"""Plans that fit the battery: sorties with returns to base, for one UAV or a fleet (issue 12).
+"""Plans that fit the battery: sorties with returns to base, for one UAV or a fleet.
 
 :func:`plan_sorties` takes a :class:`~dronemule.planning.core.problem.Problem`, the bases where a
 UAV may take off, land and swap its battery, the energy a sortie may use (``E_max (1 -
