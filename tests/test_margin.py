@@ -176,3 +176,17 @@ def test_the_a1_report_uses_each_sensors_own_data(tmp_path, capsys):
     assert need["a"] == pytest.approx(V * 4e5 / rate, rel=1e-9)
     assert need["b"] == pytest.approx(V * 4e7 / rate, rel=1e-9)
     assert need["c"] == pytest.approx(V * 4e5 / rate, rel=1e-9)     # the scenario's default
+
+
+@pytest.mark.parametrize("opt", [["--home-amsl", "nan"], ["--margin", "-1"],
+                                 ["--reserve", "1.5"], ["--uavs", "0"]])
+def test_bad_options_are_refused_before_any_search(tmp_path, capsys, opt):
+    """Every option is checked before planning: exit 2, one error line, no output folder."""
+    f = tmp_path / "s.csv"
+    f.write_text("id,x,y\na,1000,1000\nb,3000,0\n")
+    out = tmp_path / "o"
+    code, _, err = run(["plan", f, "--range", 500, "--start", "0,0", "--time-limit", 60,
+                        *opt, "--output", out], capsys)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error:"), err
+    assert not out.exists()
