@@ -195,7 +195,8 @@ def plan_split_mission(dep: Any, problem: Problem, options: Any, scenario: Any, 
         return quantise_holds(schedule(path, centers, radii, upload_s, speed_mps, channels),
                               step)
 
-    kw = dict(holds_fn=holds_fn, budget_j=fleet.budget_j, bases=fleet.bases, uav=fleet.uav,
+    kw = dict(holds_fn=holds_fn, hold_step_s=step, budget_j=fleet.budget_j, bases=fleet.bases,
+              uav=fleet.uav,
               upload_s=fleet.upload_s, speed_mps=fleet.speed_mps, channels=fleet.channels,
               uavs=int(options.uavs), swap_s=float(options.swap_s),
               objective=options.objective, seed=options.seed,

@@ -92,6 +92,8 @@ LIGHT_MARGIN = 2e-3
 SCHEDULE_S_PER_SENSOR = 1.5e-3
 """Time kept for the final schedules and repairs, per sensor (s; at least 10% of the limit)."""
 CHORD_MARGIN = 1e-6
+ROUND_SHARE = 0.5
+"""Share of the hold resolution each sensor with a hold is expected to add when rounded up."""
 """Relative margin on the chord length the shrunk disks leave for an upload (rounding)."""
 
 
@@ -296,6 +298,7 @@ class _Model:
         self.cj, self.c0 = uav.coefficients()
         self.ph = p_hover
         self.holds_fn = holds_fn
+        self.step = 0.0            # the hold resolution of the autopilot (s; 0: exact holds)
         half = 0.5 * self.V * self.T * (1.0 + CHORD_MARGIN)
         self.rp = planning_radii(self.r, self.T, self.V) if shrink else self.r.copy()
         # depth a one-sensor sortie flies into the disk (flying cheaper than hovering)
@@ -314,8 +317,14 @@ class _Model:
                         c[:, None, 1] - self.bases[None, :, 1])
         d = np.maximum(0.0, dist - r[:, None])
         fly = d[:, :, None] + d[:, None, :] + 2.0 * x[:, None, None]
-        hold = np.maximum(0.0, t - 2.0 * x / self.V)[:, None, None]
+        hold = self.rounded(np.maximum(0.0, t - 2.0 * x / self.V))[:, None, None]
         return self.cj * fly - self.c0 + self.ph * hold, fly / self.V + hold
+
+    def rounded(self, hold: np.ndarray) -> np.ndarray:
+        """Holds rounded up to the autopilot's resolution (one hold vertex each)."""
+        if self.step <= 0:
+            return hold
+        return np.ceil(hold / self.step - 1e-9).clip(min=0.0) * self.step
 
     def check_reachable(self, ids: Sequence[str]) -> None:
         """Raise :class:`InfeasibleError` naming the first sensor no sortie can collect."""
@@ -352,7 +361,11 @@ class _Model:
         if not np.any(t > 0):
             return 0.0
         inr = in_range_lengths(path, self.c[idx], self.r[idx])
-        return float(np.sum(np.maximum(0.0, t - inr / self.V))) / self.K
+        deficit = np.maximum(0.0, t - inr / self.V)
+        # each sensor short of its upload adds a hold the autopilot rounds up (on average by
+        # half its resolution)
+        return (float(np.sum(deficit)) + ROUND_SHARE * self.step
+                * int(np.count_nonzero(deficit > 0))) / self.K
 
     def make(self, idx: np.ndarray, bs: int, be: int, path: np.ndarray) -> _Cand:
         """A candidate with the estimated hold of ``path``."""
@@ -554,8 +567,9 @@ class _Planner:
         s = np.maximum.accumulate(s)
         if np.any(m.T > 0):
             inr = in_range_lengths(path, m.c[order], m.r[order])
-            hv = np.maximum(0.0, m.T[order] - inr / m.V) / m.K
-            ex = m.T[order] / m.K - hv
+            deficit = np.maximum(0.0, m.T[order] - inr / m.V)
+            hv = (deficit + ROUND_SHARE * m.step * (deficit > 0)) / m.K
+            ex = (m.T[order] - deficit) / m.K   # the last sensor may lose its exit chord
         else:
             hv = ex = np.zeros(self.n)
         se, st = m.single_costs(order)
@@ -879,6 +893,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
                  stop: StoppingCriterion | None = None,
                  seed: int = 0, solve_fn: Callable | None = None, single: Result | None = None,
                  holds_fn: Callable | None = None, hover_power_w: float | None = None,
+                 hold_step_s: float = 0.0,
                  workers: int | None = None, client: Any = None, max_rounds: int = 4,
                  cap: int = 4096, shrink: bool = True, improve: bool = True,
                  vrp: bool | None = None) -> SortiePlan:
@@ -924,6 +939,10 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
         ``holds_fn(path, centers, radii, upload_s, speed_mps, channels)`` returning an object
         with ``path``, ``holds_s``, ``windows``, ``channel`` (default
         :func:`dronemule.planning.uploads.timeline.schedule`).
+    hold_step_s : float
+        Resolution the autopilot keeps holds at (``holds_fn`` rounds up to it): the estimates
+        of the search add :data:`ROUND_SHARE` of it per sensor with a hold, so sorties are
+        packed with the rounded holds in mind (0: exact holds).
     hover_power_w : float, optional
         Hover power; default ``uav.hover_power_w``.
     workers : int, optional
@@ -981,6 +1000,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     ph = float(u.hover_power_w if hover_power_w is None else hover_power_w)
     model = _Model(problem, b, float(budget_j), u, t, v, int(channels), ph,
                    default_holds if holds_fn is None else holds_fn, shrink)
+    model.step = max(0.0, float(hold_step_s))
     model.check_reachable(problem.ids)
 
     budget = Budget.of(stop)
