@@ -132,24 +132,14 @@ def options_of(args: argparse.Namespace, geographic: bool) -> Any:
 
 def stop_of(args: argparse.Namespace, n: int) -> Any:
     """The one stopping criterion of ``--time-limit`` / ``--max-iterations``: the time limit
-    counts the whole process (reading, planning, writing), so 5% is kept back plus what
-    writing the outputs takes (about 2.5 s at 10,000 sensors)."""
-    from ..planning.core.stop import DEFAULT_RUNTIME_S, Deadline, MaxIterations, MultipleCriteria
+    counts the whole process (:func:`~dronemule.mission.planner.run_budget`)."""
+    from ..mission.planner import run_budget
     from . import T_PROCESS
 
     positive("time-limit", args.time_limit)
     if args.max_iterations is not None and args.max_iterations < 0:
         raise InputError("--max-iterations must be >= 0", field="max-iterations")
-    limit = args.time_limit
-    if limit is None and args.max_iterations is None:
-        limit = DEFAULT_RUNTIME_S
-    crit: list[Any] = []
-    if limit is not None:
-        reserve = min(0.2 * limit, 0.05 * limit + 0.3 + 2.5e-4 * n)
-        crit.append(Deadline(T_PROCESS + max(0.05 * limit, limit - reserve)))
-    if args.max_iterations is not None:
-        crit.append(MaxIterations(args.max_iterations))
-    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
+    return run_budget(args.time_limit, args.max_iterations, n, T_PROCESS)
 
 
 def _base(b: dict[str, list[float]]) -> str:

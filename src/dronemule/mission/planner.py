@@ -39,7 +39,7 @@ from .deployment import Deployment
 from .mission import FIRMWARE, Mission, UploadModel
 
 __all__ = ["PlanOptions", "plan_mission", "Fleet", "fleet_of", "check_reachable",
-           "MAX_SOLVES", "METHODS", "OBJECTIVES", "TSP_BACKENDS", "DEFAULT_MARGIN_M",
+           "run_budget", "MAX_SOLVES", "METHODS", "OBJECTIVES", "TSP_BACKENDS", "DEFAULT_MARGIN_M",
            "margin_problem"]
 
 #: most planner calls of the upload-aware ``best`` search (the ideal plan included)
@@ -260,6 +260,25 @@ def check_reachable(problem: Problem, fleet: Fleet) -> None:
 
     _check(problem, fleet.budget_j, fleet.bases, uav=fleet.uav, upload_s=fleet.upload_s,
            hover_power_w=fleet.hover_power_w)
+
+
+def run_budget(seconds: float | None, iterations: int | None, n: int,
+               t0: float) -> StoppingCriterion:
+    """The one stopping criterion of a whole run (reading, planning, writing) that started at
+    the ``perf_counter`` instant ``t0``: a time limit keeps back 5% plus what writing the
+    outputs of ``n`` sensors takes (about 2.5 s at 10,000), an iteration budget applies to
+    each search; neither given is the default 10 s."""
+    from ..planning.core.stop import DEFAULT_RUNTIME_S, Deadline, MultipleCriteria
+
+    limit = DEFAULT_RUNTIME_S if seconds is None and iterations is None else seconds
+    crit: list[StoppingCriterion] = []
+    if limit is not None:
+        limit = float(limit)
+        reserve = min(0.2 * limit, 0.05 * limit + 0.3 + 2.5e-4 * n)
+        crit.append(Deadline(t0 + max(0.05 * limit, limit - reserve)))
+    if iterations is not None:
+        crit.append(MaxIterations(int(iterations)))
+    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
 
 
 def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,

@@ -24,10 +24,6 @@ from ..energy.model import CostParams, RadioParams, Scenario, UavParams
 from ..mission.deployment import Deployment, load_deployment
 from ..mission.planner import PlanOptions
 from ..planning.core.stop import (
-    DEFAULT_RUNTIME_S,
-    Deadline,
-    MaxIterations,
-    MultipleCriteria,
     StoppingCriterion,
 )
 
@@ -87,16 +83,8 @@ def scenario_of(overrides: Mapping[str, Mapping[str, Any]]) -> Scenario:
 
 def stop_of(budget: Mapping[str, Any], n: int, t0: float) -> StoppingCriterion:
     """The one stopping criterion of a time limit and/or an iteration budget, as the command
-    line's: the time limit counts from ``t0`` (the worker's start) and keeps back 5% plus
-    what writing the outputs takes; neither given is the default 10 s."""
-    limit, iterations = budget.get("seconds"), budget.get("iterations")
-    if limit is None and iterations is None:
-        limit = DEFAULT_RUNTIME_S
-    crit: list[StoppingCriterion] = []
-    if limit is not None:
-        limit = float(limit)
-        reserve = min(0.2 * limit, 0.05 * limit + 0.3 + 2.5e-4 * n)
-        crit.append(Deadline(t0 + max(0.05 * limit, limit - reserve)))
-    if iterations is not None:
-        crit.append(MaxIterations(int(iterations)))
-    return crit[0] if len(crit) == 1 else MultipleCriteria(crit)
+    line's (:func:`~dronemule.mission.planner.run_budget`), the clock counting from ``t0``
+    (the worker's start)."""
+    from ..mission.planner import run_budget
+
+    return run_budget(budget.get("seconds"), budget.get("iterations"), n, t0)
