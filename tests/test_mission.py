@@ -3,6 +3,7 @@ checks and annotations of Mission.from_result, the solve budget API and range_pl
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -15,7 +16,7 @@ from test_geo_cli import geojson_deployment
 
 from dronemule import (InfeasibleError, InputError, MaxIterations, MaxRuntime, Mission,
                        MultipleCriteria, Problem, Result, SolveStats,
-                       load_deployment, solve)
+                       PlanOptions, load_deployment, solve)
 from dronemule.cli import main
 
 START, END = (-38.15, 144.30), (-38.10, 144.42)
@@ -76,7 +77,11 @@ def test_api_writes_the_cli_files(farm, tmp_path, capsys):
     # upload-aware default against the API: tests/test_upload_cli.py
     dep = load_deployment(farm, range_m=600, altitude=60, start=START, end=END)
     res = solve(dep.problem, "best", stop=MaxIterations(40), seed=1)
-    written = Mission.from_result(res, dep).write(api_out, formats="all")
+    # plan_mission records the options it planned with (a re-plan reads them back)
+    opts = dataclasses.asdict(PlanOptions(seed=1, ideal_upload=True, margin_m=0.0,
+                                          battery_j=1e9))
+    written = Mission.from_result(res, dep, parameters={"options": opts}).write(
+        api_out, formats="all")
     assert [p.name for p in written] == ["plan.json", "plan.png", *TEXT_EXPORTS, "plan.html"]
     names = sorted(p.name for p in cli_out.iterdir())
     assert names == sorted(p.name for p in api_out.iterdir())

@@ -318,7 +318,7 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
                           over=lambda r: fleet.flight_energy(r.length)
                           > OVER_MARGIN * fleet.budget_j)
     if isinstance(single, Mission) and single.energy_j()["total"] <= fleet.budget_j:
-        return single
+        return _with_options(single, options)
     giant = single.result if isinstance(single, Mission) else single
     left: float | None = None
     if budget.deadline is not None:
@@ -331,9 +331,18 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
              f"budget per sortie: splitting into sorties from "
              f"{'the start/end' if fleet.bases is None else f'{len(fleet.bases)} base(s)'}"
              f" for {options.uavs} UAV(s)")
-    return plan_split_mission(dep, planned, options, sc, fleet, giant,
-                              criterion_of(left, None if giant.interrupted
-                                           else budget.iterations))
+    return _with_options(plan_split_mission(dep, planned, options, sc, fleet, giant,
+                                            criterion_of(left, None if giant.interrupted
+                                                         else budget.iterations)), options)
+
+
+def _with_options(mission: Mission, options: PlanOptions) -> Mission:
+    """The mission with its options recorded in ``parameters.options`` (a re-plan reads
+    them back)."""
+    opts = dataclasses.asdict(options)
+    if opts["bases"] is not None:
+        opts["bases"] = [list(b) for b in opts["bases"]]
+    return mission.replace(parameters={**mission.parameters, "options": opts})
 
 
 def _plan_flight(dep: Deployment, problem: Problem, o: PlanOptions, sc: Scenario,
