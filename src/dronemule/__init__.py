@@ -32,6 +32,7 @@ from .io.cetsp_reader import read_cetsp
 from .mission.deployment import Deployment, load_deployment
 from .mission.mission import Mission, UploadModel
 from .mission.planner import PlanOptions, plan_mission
+from .mission.replan import replan
 from .planning.core.problem import Problem
 from .planning.core.result import Result, SolveStats
 from .planning.core.stop import MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
@@ -48,6 +49,7 @@ __all__ = [
     "Problem", "Result", "SolveStats", "solve", "METHODS", "visiting_order", "SearchParams",
     "MaxRuntime", "MaxIterations", "NoImprovement", "MultipleCriteria",
     "load_deployment", "Deployment", "Mission", "UploadModel", "PlanOptions", "plan_mission",
+    "replan",
     "read_cetsp",
     "DronemuleError", "InputError", "InfeasibleError",
     "optimize_range", "range_planner", "reproduce",

@@ -18,7 +18,7 @@ from ..errors import DronemuleError
 #: process start, so that time limits can count the whole process
 T_PROCESS = time.perf_counter()
 
-_COMMANDS = ("plan", "demo", "cetsp", "range", "reproduce", "serve", "warmup")
+_COMMANDS = ("plan", "replan", "demo", "cetsp", "range", "reproduce", "serve", "warmup")
 
 
 class _Parser(argparse.ArgumentParser):

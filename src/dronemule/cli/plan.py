@@ -174,8 +174,15 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.close()
+    return write_and_report(mission, out, formats, fleet, ideal_upload=args.ideal_upload)
+
+
+def write_and_report(mission: Any, out: Path, formats: list[str], fleet: Any, *,
+                     ideal_upload: bool = False) -> int:
+    """Write the mission's files and print the summaries (stderr) and the files written
+    (stdout); returns the exit code (130 for a plan cut short by Ctrl-C)."""
     sp = mission.sortie_plan
-    problem = dep.problem
+    problem = mission.problem
     title = None
     if sp is not None:
         title = (f"{sp.n_sorties} sorties, {len({s.uav for s in sp.sorties})} UAV(s): "
@@ -183,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
                  f"{problem.n} sensors")
     written = mission.write(out, formats, title=title)
     res = mission.result
-    if args.ideal_upload and mission.a1_flagged:
+    if ideal_upload and mission.a1_flagged:
         warn(f"assumption A1: {mission.a1_flagged} of {problem.n} sensors are in range for "
              f"less than the {mission.upload.need_m:.1f} m their upload needs (see 'a1' in "
              f"plan.json; drop --ideal-upload for a schedule with holds)")
