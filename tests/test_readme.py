@@ -181,11 +181,22 @@ def workdir(tmp_path, monkeypatch):
 def test_the_readme_has_what_this_file_runs():
     assert len(RUN) >= 8 and len(PYTHON) >= 3 and MAKE
     assert any(_argv(c)[0] == "plan" and "--bases" in c for _, c in RUN)
-    for no, c in RUN:   # the README's example files are in examples/
+    for no, c in RUN:   # the README's example files are in examples/ (or written before)
         for word in shlex.split(c, comments=True)[1:]:
             if re.search(r"\.(csv|geojson|json|toml|cetsp)$", word) and \
                     _option(shlex.split(c, comments=True), "--output") != word:
-                assert word.startswith("examples/") and (ROOT / word).is_file(), (no, word)
+                assert (word.startswith("examples/") and (ROOT / word).is_file()) or \
+                    _writer_of(word) is not None, (no, word)
+
+
+def _writer_of(path: str) -> list[str] | None:
+    """The README command that writes ``path`` (a file in its --output folder), if any."""
+    for _, c in RUN:
+        argv = _argv(c)
+        out = _option(argv, "--output") or _option(argv, "-o")
+        if out is not None and path.startswith(out.rstrip("/") + "/"):
+            return argv
+    return None
 
 
 @pytest.mark.parametrize("no, command", MAKE, ids=[f"line{n}" for n, _ in MAKE])
@@ -199,6 +210,10 @@ def test_make_targets_exist(no, command):
 @pytest.mark.parametrize("no, command", RUN, ids=[f"line{n}" for n, _ in RUN])
 def test_command_runs(no, command, workdir, capsys):
     argv = budgeted(_argv(command))
+    for word in argv[1:]:   # a command that reads what an earlier one wrote runs after it
+        before = _writer_of(word) if word.startswith("out/") else None
+        if before is not None and not (workdir / word).exists():
+            assert main(budgeted(before)) == 0, capsys.readouterr().err
     code = main(argv)
     out, err = capsys.readouterr()
     assert code == 0, f"README.md line {no}: {shlex.join(argv)}\n{out}{err}"
