@@ -209,8 +209,10 @@ def test_unreachable_sensor_exits_3_naming_it(tmp_path, capsys):
 
 
 def _strip(doc):
+    """The plan without its clock readings and the options it records (which differ)."""
     d = dict(doc)
     d.pop("stats")
+    d["parameters"] = {k: v for k, v in d["parameters"].items() if k != "options"}
     return d
 
 
