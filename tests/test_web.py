@@ -345,6 +345,74 @@ def test_api_sorties_are_the_command_lines(client, tmp_path, capsys):
     assert body["message"].startswith("best: ") and "; wrote plan.json" in body["message"]
 
 
+def test_api_continue_plans_what_is_left(client, tmp_path):
+    """Continue a plan with sorties, one sortie flown: a new plan job whose plan.json covers
+    exactly the other sensors and records the collected ids; an unknown sortie is a 400
+    naming it, an unknown job 404, a job that has not finished 409."""
+    from test_sorties_cli import deployment
+
+    f, _ = deployment(tmp_path, n=14, seed=3)
+    opts = dict(range=300, start="4000,4000", bases="4000,4000;2000,6000", uavs=2, seed=1,
+                max_iterations=40, battery_j=140_000)
+    r = _post(client, "/api/plans", f, name="field.csv", **opts)
+    assert r.status_code == 202, r.text
+    old_id = r.json()["id"]
+    old = _wait(client, f"/api/plans/{old_id}").json()
+    assert old["status"] == "done", old
+    doc = old["plan"]
+    assert len(doc["sorties"]) >= 2
+    first = doc["sorties"][0]
+    name = f"u{first['uav']}s{first['index']}"
+    flown = [str(w["id"]) for w in first["schedule"]]
+    assert flown
+    url = f"/api/plans/{old_id}/continue"
+    r = client.post(url, data={"flown": name, "max_iterations": "20"})
+    assert r.status_code == 202, r.text
+    new = _wait(client, f"/api/plans/{r.json()['id']}").json()
+    assert new["status"] == "done", new
+    assert new["kind"] == "plan" and "plan.json" in new["files"] and new["map"]
+    got = json.loads(client.get(f"/api/plans/{new['id']}/files/plan.json").content)
+    assert got == new["plan"]
+    old_ids = [str(s["id"]) for s in doc["sensors"]]
+    assert [str(s["id"]) for s in got["sensors"]] == [i for i in old_ids if i not in flown]
+    cont = got["parameters"]["continues"]
+    assert sorted(cont["collected"]) == sorted(flown)
+    assert got["parameters"]["input"] == "field.csv"
+    assert str(client.app.state.root) not in json.dumps(new)
+    # ids listed as collected (a textarea: one a line or comma separated) count as well
+    extra = [i for i in old_ids if i not in flown][:2]
+    r = client.post(url, data={"flown": name, "collected": f"{extra[0]}\n{extra[1]},",
+                               "max_iterations": "20"})
+    assert r.status_code == 202, r.text
+    body = _wait(client, f"/api/plans/{r.json()['id']}").json()
+    assert body["status"] == "done", body
+    assert sorted(body["plan"]["parameters"]["continues"]["collected"]) == \
+        sorted(flown + extra)
+    # bad input: one error line before any job
+    n_jobs = len(client.app.state.manager.jobs)
+    r = client.post(url, data={"flown": f"{name},u9s9"})
+    assert r.status_code == 400 and "u9s9" in r.json()["error"], r.text
+    r = client.post(url, data={"reached": "u1s1:999"})
+    assert r.status_code == 400 and "reached" in r.json()["error"], r.text
+    r = client.post(url, data={"collected": "nosuch"})
+    assert r.status_code == 400 and "nosuch" in r.json()["error"], r.text
+    r = client.post(url, data={"uavs": "two"})
+    assert r.status_code == 400 and "--uavs" in r.json()["error"], r.text
+    r = client.post(url, data={"sensors": "/etc/passwd"})
+    assert r.status_code == 400 and "sensors" in r.json()["error"], r.text
+    assert len(client.app.state.manager.jobs) == n_jobs
+    assert client.post("/api/plans/0123456789abcdef/continue",
+                       data={"flown": name}).status_code == 404
+    # a job still running is not continued
+    big = _metric(tmp_path / "big.csv", n=40, span=20000)
+    run = _post(client, "/api/plans", big, range=900, start="0,0", time_limit=60,
+                battery_j=1e9).json()["id"]
+    r = client.post(f"/api/plans/{run}/continue", data={"flown": "u1s1"})
+    assert r.status_code == 409, r.text
+    client.post(f"/api/plans/{run}/stop")
+    _wait(client, f"/api/plans/{run}")
+
+
 def test_api_no_solution_and_bad_bases_are_one_error_line(client, tmp_path):
     """A sensor that no sortie reaches fails the job with the planner's message (not a
     crash, no server path); bases that are not LAT,LON pairs of geographic input, or not a
@@ -664,3 +732,40 @@ def test_serve_optimize_range_tab_draws_the_curve(server, browser, tmp_path):
     assert svg.find_elements("css selector", "circle.r-star")
     assert "r* = " in d.find_element("id", "range-summary").text
     assert len(overlay_paths(d, "dm-track")) == 1
+
+
+def test_serve_continue_a_plan_with_sorties(server, browser, tmp_path):
+    """A finished plan with sorties shows the Continue section, one checkbox per sortie;
+    ticking the first and continuing plans the sensors of the others."""
+    from test_sorties_cli import deployment
+
+    f, _ = deployment(tmp_path, n=14, seed=3)
+    d = browser
+    _page(d, server, f, range="300", start="4000,4000", battery_j="140000",
+          max_iterations="20")
+    d.find_element("id", "run").click()
+    wait_for(lambda: _status(d).startswith(("done", "stopped")) or
+             d.find_element("id", "error").text, 120, "the plan")
+    assert _status(d).startswith("done"), d.find_element("id", "error").text
+    href = d.find_element("css selector", "#downloads a[data-file='plan.json']") \
+        .get_attribute("href")
+    with _http() as h:
+        doc = h.get(href).json()
+    assert len(doc["sorties"]) >= 2
+    assert d.find_element("id", "continue").is_displayed()
+    boxes = d.find_elements("css selector", "#cont-sorties input[type='checkbox']")
+    assert [b.get_attribute("data-sortie") for b in boxes] == \
+        [f"u{s['uav']}s{s['index']}" for s in doc["sorties"]]
+    boxes[0].click()
+    d.find_element("id", "cont-run").click()
+    wait_for(lambda: _status(d).startswith(("done: continued", "stopped")) or
+             d.find_element("id", "error").text, 120, "the continued plan")
+    assert _status(d).startswith("done: continued"), d.find_element("id", "error").text
+    href = d.find_element("css selector", "#downloads a[data-file='plan.json']") \
+        .get_attribute("href")
+    with _http() as h:
+        new = h.get(href).json()
+    gone = {str(w["id"]) for w in doc["sorties"][0]["schedule"]}
+    assert [s["id"] for s in new["sensors"]] == \
+        [s["id"] for s in doc["sensors"] if str(s["id"]) not in gone]
+    assert [e for e in console_errors(d) if "tile.openstreetmap.org" not in e["message"]] == []

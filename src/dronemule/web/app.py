@@ -13,6 +13,14 @@ API (every answer JSON, errors ``{"error": "..."}``):
   "progress", "error", "plan", "map", "files", ...}``, also for a job whose planner process
   crashed (``"failed"``, ``"crashed": true`` and the message in ``"error"``); 404 for an
   unknown (or evicted) id.
+* ``POST /api/plans/{id}/continue`` on a finished (done or stopped) plan job, form fields
+  ``flown`` (sorties flown whole, ``u1s2,...``), ``reached`` (``SORTIE:WP``, comma or newline
+  separated), ``collected`` (sensor ids, one a line or comma separated), ``time_limit``,
+  ``max_iterations`` and the overrides of ``dronemule replan`` (:data:`.forms.OVERRIDES`)
+  -> 202 ``{"id"}`` of a new plan job that plans what is left (from copies of the old job's
+  upload and plan.json, the deployment built as the old job built it; its plan.json has
+  ``parameters.continues``); 400 for an unknown sortie, waypoint or id, 404 for an unknown
+  job, 409 for one that has not finished with a plan; the bounds as for any new job.
 * ``POST /api/plans/{id}/stop``; ``GET /api/plans/{id}/files/{name}`` for the fixed names only.
 * The same under ``/api/ranges`` for ``optimize-range`` (plus ``"range"``: range.json), and
   ``POST /api/preview`` (the sensors of a file, to pick start and end), ``GET /api/options``.
@@ -21,6 +29,7 @@ API (every answer JSON, errors ``{"error": "..."}``):
 from __future__ import annotations
 
 import contextlib
+import json
 import shutil
 import tempfile
 from pathlib import Path
@@ -299,6 +308,77 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
         job.warnings.extend(notes)
         return JSONResponse({"id": job.id, "status": job.status}, 202)
 
+    def previous(job: Job) -> tuple[bytes, bytes, dict[str, Any]]:
+        """The upload and plan.json of a finished plan job, and that plan (read before a
+        place is taken for the new job, which may evict the old one)."""
+        plan = job.out / "plan.json"
+        data, text = job.stored.read_bytes(), plan.read_bytes()
+        doc = json.loads(text)
+        if not isinstance(doc, dict) or not isinstance(doc.get("sensors"), list) or \
+                not isinstance(doc.get("parameters"), dict):
+            raise ValueError("not a plan")
+        return data, text, doc
+
+    async def continue_plan(request: Request, kind: str) -> Response:
+        old = job_or_404(request, kind)
+        if old.status not in ("done", "stopped") or old.file("plan.json") is None:
+            await drain(request)
+            what = "has no plan to continue" if old.finished is not None else \
+                "has not finished"
+            return _error(409, f"job {old.id} {what} (status {old.status})")
+        if not manager.admit():
+            await drain(request)
+            return _busy(f"the server is busy: {manager.max_queued} jobs are queued or running "
+                         "(dronemule serve --max-queued)", manager.retry_after())
+        workdir, held = None, 0
+        try:
+            form = await request.form(max_files=0, max_fields=50, max_part_size=1024 * 1024)
+            try:
+                fields: dict[str, str] = {}
+                for k, v in form.multi_items():
+                    if not isinstance(v, str):
+                        raise InputError("no field may be a file here", field=str(k)[:60])
+                    if k in fields:
+                        raise InputError("given twice", field=str(k)[:60])
+                    fields[k] = v
+            finally:
+                await form.close()
+            values = forms.convert("continue", fields)
+            try:
+                data, text, doc = await run_in_threadpool(previous, old)
+            except (OSError, ValueError):
+                raise HTTPException(409, f"job {old.id} has no plan to continue") from None
+            hold_or_busy(len(data) + len(text))
+            held = len(data) + len(text)
+            workdir, stored = await run_in_threadpool(store, data, old.stored.suffix)
+            plan = workdir / "previous.json"
+            await run_in_threadpool(plan.write_bytes, text)
+            spec, notes = await run_in_threadpool(forms.continue_spec, old.spec, doc, values,
+                                                  stored, plan, workdir / "out")
+            job = manager.submit(Job("plan", workdir, stored, old.display, spec,
+                                     job_id=manager.job_id_of(workdir)), held=held)
+        except (InputError, _Busy, OSError, HTTPException) as exc:
+            manager.release()
+            manager.unhold(held)
+            if workdir is not None:
+                shutil.rmtree(workdir, ignore_errors=True)
+            if isinstance(exc, HTTPException):
+                return _error(exc.status_code, str(exc.detail))
+            if isinstance(exc, _Busy):
+                return _busy(str(exc), manager.retry_after())
+            if isinstance(exc, OSError):
+                return _busy(f"cannot store the job ({exc.strerror or exc})",
+                             manager.retry_after())
+            return _error(400, " ".join(str(exc).split()))
+        except BaseException:
+            manager.release()
+            manager.unhold(held)
+            if workdir is not None:
+                shutil.rmtree(workdir, ignore_errors=True)
+            raise
+        job.warnings.extend(notes)
+        return JSONResponse({"id": job.id, "status": job.status, "continues": old.id}, 202)
+
     def job_or_404(request: Request, kind: str) -> Job:
         job = manager.get(request.path_params["job_id"], kind)
         if job is None:
@@ -386,6 +466,8 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
                    Route(base + "/{job_id}/stop", bind(stop, kind, post=True),
                          methods=["POST"]),
                    Route(base + "/{job_id}/files/{name}", bind(file, kind))]
+    routes.append(Route("/api/plans/{job_id}/continue", bind(continue_plan, "plan", post=True),
+                        methods=["POST"]))
     middleware = [Middleware(_Headers),
                   Middleware(_BodyLimit, limit=int(max_upload_mb * 2 ** 20))]
     if allowed_hosts is not None:

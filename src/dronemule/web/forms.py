@@ -35,9 +35,11 @@ __all__ = [
     "FIELDS",
     "SUFFIXES",
     "Field",
+    "continue_spec",
     "convert",
     "job_spec",
     "options",
+    "parse_list",
     "preview",
     "public_message",
     "safe_display_name",
@@ -249,6 +251,27 @@ _SCENARIO_KEYS = {"snr_db": ("radio", "snr_target_db"), "data_bits": ("radio", "
                   "weight": ("cost", "lam"),
                   "sensor_term": ("cost", "sensor_term")}
 
+#: options of a plan a continuation may change (``dronemule replan``'s); the others are the
+#: old plan's
+OVERRIDES = ("bases", "uavs", "battery_j", "reserve", "swap_s", "objective", "margin_m",
+             "seed", "channels", "firmware")
+#: the fields of ``POST /api/plans/{id}/continue``: what was done, the budget and the
+#: overrides (no default: a field left empty keeps the old plan's value)
+CONTINUE_FIELDS: tuple[Field, ...] = (
+    Field("flown", "text", "sorties flown whole, e.g. u1s1,u1s2 (a plan without sorties: "
+          "u1s1)", metavar="LIST", label="Sorties flown whole"),
+    Field("reached", "text", "waypoints reached, SORTIE:WP (its index in that sortie's path, "
+          "0 the base), comma or newline separated, e.g. u1s3:9", metavar="SORTIE:WP",
+          label="Waypoints reached"),
+    Field("collected", "text", "ids of the sensors whose data arrived, one a line or comma "
+          "separated", metavar="IDS", label="Sensors collected (ids)"),
+    *(dataclasses.replace(f, default=None) for f in FIELDS["plan"]
+      if f.name in ("time_limit", "max_iterations", *OVERRIDES)),
+)
+#: web command -> fields and the command-line sub-command named in error messages
+_FORMS: dict[str, tuple[tuple[Field, ...], str]] = {
+    **{k: (FIELDS[k], v) for k, v in COMMANDS.items()}, "continue": (CONTINUE_FIELDS, "replan")}
+
 
 def options(command: str) -> list[dict[str, Any]]:
     """The fields a web form may send for ``command``, for the page to render (not the
@@ -259,7 +282,7 @@ def options(command: str) -> list[dict[str, Any]]:
 def _usage(command: str, f: Field, message: str) -> InputError:
     """The command line's usage error for option ``f``."""
     shown = "/".join((f.option, *f.aliases))
-    return InputError(f"dronemule {COMMANDS[command]}: argument {shown}: {message} (see --help)")
+    return InputError(f"dronemule {_FORMS[command][1]}: argument {shown}: {message} (see --help)")
 
 
 def _value(command: str, f: Field, value: str) -> Any:
@@ -292,16 +315,17 @@ def convert(command: str, fields: Mapping[str, str]) -> dict[str, Any]:
     (also under another spelling), a bad number or choice, or a switch that is not
     true/false is an InputError.
     """
-    known = {f.name: f for f in FIELDS[command]}
+    all_fields, cli = _FORMS[command]
+    known = {f.name: f for f in all_fields}
     # the command line's other long spellings (speed for speed_mps), as before
-    known.update({a[2:].replace("-", "_"): f for f in FIELDS[command] for a in f.aliases
+    known.update({a[2:].replace("-", "_"): f for f in all_fields for a in f.aliases
                   if a.startswith("--")})
-    values = {f.name: f.default for f in FIELDS[command]}
+    values = {f.name: f.default for f in all_fields}
     seen: set[str] = set()
     for name, raw in fields.items():
         f = known.get(name)
         if f is None:
-            raise InputError(f"unknown field '{name}' for {COMMANDS[command]}",
+            raise InputError(f"unknown field '{name}' for {cli}",
                              field=str(name)[:60])
         if f.name in seen:
             raise InputError("given twice", field=f.name)
@@ -405,6 +429,70 @@ def _range_spec(values: Mapping[str, Any], stored: Path, display: str,
     deployment_of(spec)
     spec.update(scenario=overrides, method=values["method"], candidates=values["candidates"],
                 iterations=values["iterations"], grid=values["grid"], seed=values["seed"])
+    return spec, notes
+
+
+def parse_list(text: str | None) -> list[str]:
+    """Items of a list given one a line or comma separated (blank items and ``#`` comment
+    lines left out)."""
+    out: list[str] = []
+    for line in str(text or "").splitlines():
+        if line.strip().startswith("#"):
+            continue
+        out += [t.strip() for t in line.split(",") if t.strip()]
+    return out
+
+
+def continue_spec(old: Mapping[str, Any], doc: Mapping[str, Any], values: Mapping[str, Any],
+                  stored: Path, plan: Path, out: Path) -> tuple[dict[str, Any], list[str]]:
+    """The spec of a job that plans what is left of plan ``doc`` (the ``plan.json`` of the
+    job of spec ``old``), from converted ``continue`` form ``values`` (see :func:`convert`):
+    the deployment as the old job built it (from ``stored``, a copy of its upload), the
+    sorties, waypoints and ids checked against the plan, the options the old plan's with the
+    overrides (as :func:`~dronemule.mission.replan.replan` makes them). ``plan`` is the copy
+    of ``doc`` the worker reads. InputError (the upload's name, never a path) for bad input.
+    """
+    display = str(old["display"])
+    try:
+        return _continue_spec(old, doc, values, stored, plan, out)
+    except InputError as exc:
+        raise InputError(public_message(str(exc), stored, display)) from None
+
+
+def _continue_spec(old: Mapping[str, Any], doc: Mapping[str, Any], values: Mapping[str, Any],
+                   stored: Path, plan: Path, out: Path) -> tuple[dict[str, Any], list[str]]:
+    from ..io.bases import parse_point_list
+    from ..mission.planner import fleet_of
+    from ..mission.replan import collected_ids
+    from .spec import plan_deployment
+
+    spec: dict[str, Any] = {k: v for k, v in old.items() if k != "continue"}
+    spec.update(kind="plan", sensors=str(stored), output=str(out))
+    dep = plan_deployment(spec, doc)
+    work = {"flown": parse_list(values["flown"]), "reached": parse_list(values["reached"]),
+            "collected": parse_list(values["collected"])}
+    done = collected_ids(doc, **work)
+    saved = dict(doc["parameters"].get("options") or old["options"])
+    known = {f.name for f in dataclasses.fields(PlanOptions)}
+    saved = {k: v for k, v in saved.items() if k in known}
+    if saved.get("bases") is not None:
+        saved["bases"] = [(float(a), float(b)) for a, b in saved["bases"]]
+    overrides = {k: values[k] for k in OVERRIDES if values[k] is not None}
+    if "bases" in overrides:
+        overrides["bases"] = parse_point_list(overrides["bases"], geographic=dep.geographic)
+    options = PlanOptions(**{**saved, **overrides})
+    _positive("time-limit", values["time_limit"])
+    if values["max_iterations"] is not None and values["max_iterations"] < 0:
+        raise InputError("--max-iterations must be >= 0", field="max-iterations")
+    fleet_of(dep, options)   # the bases in the plane (InputError for a bad one)
+    spec.update(options=options_spec(options),
+                budget={"seconds": values["time_limit"],
+                        "iterations": values["max_iterations"]})
+    spec["continue"] = {"plan": str(plan), **work}
+    options_of(spec)   # what the worker will build
+    left = len(doc["sensors"]) - len(done)
+    notes = [f"continues the plan: {len(done)} of {len(doc['sensors'])} sensors collected, "
+             f"{left} left" + (" (nothing is left to collect)" if not left else "")]
     return spec, notes
 
 

@@ -8,8 +8,11 @@ read the same fields the same way:
 ``{"kind": "plan" | "range", "sensors": stored upload, "display": the upload's name,
 "output": job folder, "deployment": load_deployment's keyword arguments, ...}`` with, for a
 plan, ``"options"`` (:class:`~dronemule.mission.planner.PlanOptions` fields), ``"budget"``
-(``{"seconds", "iterations"}``) and ``"export"`` (formats); for a range job ``"scenario"``
-(overrides of the default scenario's ``radio``, ``uav`` and ``cost`` tables), ``"method"``,
+(``{"seconds", "iterations"}``), ``"export"`` (formats) and, for a job that plans what is
+left of an earlier plan, ``"continue"`` (``{"plan": copy of its plan.json, "flown",
+"reached", "collected"}``: lists of strings, see :func:`~dronemule.mission.replan.replan`);
+for a range job ``"scenario"`` (overrides of the default scenario's ``radio``, ``uav`` and
+``cost`` tables), ``"method"``,
 ``"candidates"``, ``"iterations"``, ``"grid"`` and ``"seed"``. The server chooses every path.
 """
 
@@ -27,8 +30,8 @@ from ..planning.core.stop import (
     StoppingCriterion,
 )
 
-__all__ = ["deployment_of", "options_of", "options_spec", "public_message", "scenario_of",
-           "stop_of"]
+__all__ = ["deployment_of", "options_of", "options_spec", "plan_deployment", "public_message",
+           "scenario_of", "stop_of"]
 
 
 def public_message(text: str, stored: str | Path, display: str) -> str:
@@ -51,6 +54,19 @@ def deployment_of(spec: Mapping[str, Any]) -> Deployment:
                           start=_pair(kw.get("start")), end=_pair(kw.get("end")),
                           closed=bool(kw.get("closed", False)), crs=kw.get("crs"))
     return dataclasses.replace(dep, source=str(spec["display"]))
+
+
+def plan_deployment(spec: Mapping[str, Any], doc: Mapping[str, Any]) -> Deployment:
+    """The deployment plan ``doc`` was made for: the spec's, without the sensors a chain of
+    continuations has collected already (those not in ``doc``)."""
+    from ..mission.replan import remaining_deployment
+
+    dep = deployment_of(spec)
+    ids = [str(s["id"]) for s in doc["sensors"]]
+    if ids != [str(i) for i in dep.problem.ids]:
+        keep = set(ids)
+        dep = remaining_deployment(dep, [i for i in dep.problem.ids if str(i) not in keep])
+    return dep
 
 
 def options_spec(options: PlanOptions) -> dict[str, Any]:

@@ -4,7 +4,9 @@ spec's output folder.
 
 A plan job builds the deployment, :class:`~dronemule.mission.planner.PlanOptions` and the
 stopping criterion from the spec, calls :func:`~dronemule.mission.planner.plan_mission` and
-writes with :meth:`Mission.write <dronemule.mission.mission.Mission.write>`; a range job calls
+writes with :meth:`Mission.write <dronemule.mission.mission.Mission.write>` (a plan job
+that continues an earlier plan calls :func:`~dronemule.mission.replan.replan` on a copy of its
+plan.json instead); a range job calls
 :func:`~dronemule.energy.rangeopt.optimize_range` with a
 :func:`~dronemule.energy.rangeopt.range_planner` and writes the curve and the plan at r*.
 
@@ -27,7 +29,14 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from ..errors import DronemuleError, InfeasibleError
-from .spec import deployment_of, options_of, public_message, scenario_of, stop_of
+from .spec import (
+    deployment_of,
+    options_of,
+    plan_deployment,
+    public_message,
+    scenario_of,
+    stop_of,
+)
 
 __all__ = ["Events", "main", "run_plan", "run_range"]
 
@@ -61,13 +70,23 @@ def _names(paths: list[Path]) -> list[str]:
 def run_plan(spec: Mapping[str, Any], events: Events, t0: float) -> None:
     """Plan and write a ``plan`` job."""
     from ..mission.planner import plan_mission
+    from ..mission.replan import replan
 
-    dep = deployment_of(spec)
+    cont = spec.get("continue")
     options = options_of(spec)
-    stop = stop_of(spec.get("budget", {}), dep.problem.n, t0)
-    mission = plan_mission(dep, options, stop=stop, progress=events.progress)
+    if cont:
+        doc = json.loads(Path(cont["plan"]).read_text(encoding="utf-8"))
+        dep = plan_deployment(spec, doc)
+        stop = stop_of(spec.get("budget", {}), dep.problem.n, t0)
+        mission = replan(doc, dep, flown=cont.get("flown", ()), reached=cont.get("reached", ()),
+                         collected=cont.get("collected", ()), options=options, stop=stop,
+                         progress=events.progress)
+    else:
+        dep = deployment_of(spec)
+        stop = stop_of(spec.get("budget", {}), dep.problem.n, t0)
+        mission = plan_mission(dep, options, stop=stop, progress=events.progress)
     sp = mission.sortie_plan
-    n = dep.problem.n
+    n = mission.deployment.problem.n
     title = None
     if sp is not None:
         title = (f"{sp.n_sorties} sorties, {len({s.uav for s in sp.sorties})} UAV(s): "
@@ -87,6 +106,10 @@ def run_plan(spec: Mapping[str, Any], events: Events, t0: float) -> None:
         msg = (f"{res.method}: {sp.n_sorties} sorties on {len({s.uav for s in sp.sorties})} "
                f"UAV(s), makespan {sp.makespan_s:,.1f} s, "
                f"{sum(s.length_m for s in sp.sorties):,.2f} m flown, {n} sensors served")
+    if cont:
+        done = mission.parameters["continues"]["collected"]
+        msg = (f"continued: {len(done)} of {dep.problem.n} sensors collected, {n} left"
+               + ("; nothing is left to collect" if not n else f"; {msg}"))
     files = _names(written[:2]) + [w for w in _names(written[2:]) if w != "plan.html"]
     events.emit("message", f"{msg}; wrote {', '.join(files)}")
     if res.interrupted:

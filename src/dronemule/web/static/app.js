@@ -285,6 +285,70 @@
     if (body.map) { showMap(body.map); fillTable(body.map); }
     $('curve-box').hidden = !(kind === 'range' && body.range);
     if (kind === 'range' && body.range) { drawCurve(body.range); }
+    showContinue(kind, body);
+  }
+
+  function sortieNames(plan) {
+    if (!plan.sorties || !plan.sorties.length) { return ['u1s1']; }
+    return plan.sorties.map(function (s) { return 'u' + s.uav + 's' + s.index; });
+  }
+
+  function showContinue(kind, body) {
+    var box = $('continue');
+    var ok = kind === 'plan' && body.plan && (body.status === 'done' || body.status === 'stopped');
+    box.hidden = !ok;
+    state.contJob = ok ? body.id : null;
+    var list = $('cont-sorties');
+    list.textContent = '';
+    if (!ok) { return; }
+    $('cont-reached').value = '';
+    $('cont-collected').value = '';
+    sortieNames(body.plan).forEach(function (name) {
+      var lab = el('label', 'check');
+      var cb = el('input');
+      cb.type = 'checkbox';
+      cb.dataset.sortie = name;
+      lab.appendChild(cb);
+      lab.appendChild(document.createTextNode(' ' + name));
+      list.appendChild(lab);
+    });
+  }
+
+  function continuePlan() {
+    if (!state.contJob) { return; }
+    setError('');
+    var flown = [];
+    document.querySelectorAll('#cont-sorties input[data-sortie]').forEach(function (cb) {
+      if (cb.checked) { flown.push(cb.dataset.sortie); }
+    });
+    var fd = new FormData();
+    fd.append('flown', flown.join(','));
+    fd.append('reached', $('cont-reached').value);
+    fd.append('collected', $('cont-collected').value);
+    var t = $('f-time_limit').value.trim();
+    if (t) { fd.append('time_limit', t); }
+    running(true);
+    $('cont-run').disabled = true;
+    $('warnings').textContent = '';
+    setStatus('continuing...');
+    fetch(API.plan + '/' + encodeURIComponent(state.contJob) + '/continue',
+          {method: 'POST', body: fd}).then(function (resp) {
+      return resp.json().then(function (b) { return [resp, b]; });
+    }).then(function (rb) {
+      $('cont-run').disabled = false;
+      if (!rb[0].ok) {
+        running(false);
+        setStatus('');
+        setError(rb[1].error || ('HTTP ' + rb[0].status));
+        return;
+      }
+      state.job = rb[1].id;
+      state.jobKind = 'plan';
+      setStatus('queued');
+      poll('plan', rb[1].id);
+    }).catch(function (e) {
+      $('cont-run').disabled = false; running(false); setStatus(''); setError(String(e));
+    });
   }
 
   function poll(kind, id) {
@@ -364,6 +428,7 @@
     showMap(null);
     $('form').addEventListener('submit', submit);
     $('stop').addEventListener('click', stop);
+    $('cont-run').addEventListener('click', continuePlan);
     $('sensors').addEventListener('change', function () { chooseFile(this.files[0]); });
     var drop = $('drop');
     ['dragenter', 'dragover'].forEach(function (t) {
