@@ -11,8 +11,6 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..errors import InfeasibleError
-
 
 def register(sub: Any) -> None:
     """Add the ``optimize-range`` sub-command."""
@@ -108,10 +106,7 @@ def _scenario(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``optimize-range``; returns the exit code (3 when no range is feasible)."""
-
-
-    from ..energy.rangeopt import optimize_range, range_planner
-    from ..mission.range_mission import write_range_curve, write_range_mission
+    from ..mission.range_mission import optimize_and_write
     from .common import load_from_args, positive, prepare_output_dir, warn
 
     positive("iterations", args.iterations)
@@ -119,21 +114,10 @@ def run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     # ranges are swept, so the file's own ranges are placeholders (altitude is the minimum)
     dep = load_from_args(args, range_m=max(args.altitude, 0.0))
-    base = dep.problem
     out = prepare_output_dir(args.output)
-    planner = range_planner(base, args.method, max_iterations=args.iterations, seed=args.seed,
-                            candidates=args.candidates)
-    extra = {"input": dep.source, "method": args.method, "iterations": args.iterations,
-             "candidates": args.candidates, "seed": args.seed, "altitude_m": base.altitude,
-             "start": dep.inputs.get("start"), "end": dep.inputs.get("end")}
-    try:
-        rr = optimize_range(planner, base.n, scenario=scenario, n_grid=args.grid,
-                            r_min_m=base.altitude, params_extra=extra)
-    except InfeasibleError as exc:
-        if getattr(exc, "result", None) is not None:
-            write_range_curve(exc.result, out)
-        raise
-    mission = write_range_mission(rr, dep, out, scenario=scenario, parameters=extra)
+    rr, mission = optimize_and_write(dep, out, scenario=scenario, method=args.method,
+                                     iterations=args.iterations, candidates=args.candidates,
+                                     seed=args.seed, grid=args.grid)
     problem = mission.problem
     if mission.a1_flagged:
         warn(f"assumption A1: {mission.a1_flagged} of {problem.n} sensors are in range for "

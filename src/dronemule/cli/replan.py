@@ -22,14 +22,17 @@ OVERRIDES = ("bases", "uavs", "battery_j", "reserve", "swap_s", "objective", "ma
              "seed", "channels", "firmware")
 
 
+DESCRIPTION = (
+    "Plan the sensors a mission has not collected yet: those of sorties not flown, whose "
+    "upload window had not ended when the UAV reached the given waypoint, and not listed as "
+    "collected; with the old plan's options (bases, battery, UAVs, margin) unless given. "
+    "Exit 0 done (also when nothing is left), 2 bad input, 3 no solution.")
+
+
 def register(sub: Any) -> None:
     """Add the ``replan`` sub-command."""
     p = sub.add_parser("replan", help="plan what is left of a mission cut short",
-                       description="Plan the sensors a mission has not collected yet: those "
-                       "of sorties not flown, whose upload window had not ended when the UAV "
-                       "reached the given waypoint, and not listed as collected; with the "
-                       "old plan's options (bases, battery, UAVs, margin) unless given. Exit "
-                       "0 done (also when nothing is left), 2 bad input, 3 no solution.")
+                       description=DESCRIPTION)
     p.add_argument("plan", metavar="PLAN_JSON", help="the plan.json of the mission")
     p.add_argument("--flown", default=None, metavar="LIST",
                    help="sorties flown whole, e.g. u1s1,u1s2 (a plan without sorties: u1s1)")

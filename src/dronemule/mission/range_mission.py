@@ -15,7 +15,7 @@ from ..energy.model import Scenario
 from .deployment import Deployment
 from .mission import Mission
 
-__all__ = ["write_range_curve", "write_range_mission"]
+__all__ = ["optimize_and_write", "write_range_curve", "write_range_mission"]
 
 
 def write_range_curve(rr: Any, out: Path) -> None:
@@ -48,3 +48,29 @@ def write_range_mission(rr: Any, dep: Deployment, out: Path, *, scenario: Scenar
     mission.write(out, title=f"plan at r* = {rr.r_star_m:,.0f} m: {mission.length_m:,.0f} m",
                   html_title=f"plan at r* = {rr.r_star_m:,.0f} m")
     return mission
+
+
+def optimize_and_write(dep: Deployment, out: Path, *, scenario: Scenario, method: str,
+                       iterations: int, candidates: int, seed: int,
+                       grid: int) -> tuple[Any, Mission]:
+    """Sweep the range of ``dep`` (its ranges are placeholders; the altitude is the least
+    range), then write the curve and the plan at r* into ``out``; the curve is written too
+    when no range is feasible (InfeasibleError, as raised). Returns ``(RangeResult,
+    Mission)``."""
+    from ..energy.rangeopt import optimize_range, range_planner
+    from ..errors import InfeasibleError
+
+    base = dep.problem
+    planner = range_planner(base, method, max_iterations=iterations, seed=seed,
+                            candidates=candidates)
+    extra = {"input": dep.source, "method": method, "iterations": iterations,
+             "candidates": candidates, "seed": seed, "altitude_m": base.altitude,
+             "start": dep.inputs.get("start"), "end": dep.inputs.get("end")}
+    try:
+        rr = optimize_range(planner, base.n, scenario=scenario, n_grid=grid,
+                            r_min_m=base.altitude, params_extra=extra)
+    except InfeasibleError as exc:
+        if getattr(exc, "result", None) is not None:
+            write_range_curve(exc.result, out)
+        raise
+    return rr, write_range_mission(rr, dep, out, scenario=scenario, parameters=extra)

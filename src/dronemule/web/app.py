@@ -237,18 +237,24 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
                 raise InputError("a sensors file is required", field="sensors")
             display = forms.safe_display_name(f.filename)
             data = await f.read()
-            fields: dict[str, str] = {}
-            for k, v in form.multi_items():
-                if k == "sensors":
-                    continue
-                if not isinstance(v, str):
-                    raise InputError("only the sensors field may be a file", field=str(k)[:60])
-                if k in fields:
-                    raise InputError("given twice", field=str(k)[:60])
-                fields[k] = v
+            fields = text_fields(form, "only the sensors field may be a file", skip="sensors")
         finally:
             await form.close()
         return display, forms.upload_suffix(display), data, fields
+
+    def text_fields(form: Any, file_error: str, skip: str | None = None) -> dict[str, str]:
+        """The text fields of a posted form, each once (InputError naming a file field or a
+        field given twice)."""
+        fields: dict[str, str] = {}
+        for k, v in form.multi_items():
+            if k == skip:
+                continue
+            if not isinstance(v, str):
+                raise InputError(file_error, field=str(k)[:60])
+            if k in fields:
+                raise InputError("given twice", field=str(k)[:60])
+            fields[k] = v
+        return fields
 
     def store(data: bytes, suffix: str) -> tuple[Path, Path]:
         workdir = manager.new_workdir()
@@ -272,11 +278,33 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
             raise _Busy("the server's job folders are full (dronemule serve --max-stored-mb "
                         f"{max_stored_mb:g}) with queued and running jobs")
 
+    def abandon(workdir: Path | None, held: int) -> None:
+        """Undo an admitted post that did not become a job: its queue place, its held bytes,
+        its folder."""
+        manager.release()
+        manager.unhold(held)
+        if workdir is not None:
+            shutil.rmtree(workdir, ignore_errors=True)
+
+    def refusal(exc: BaseException, what: str) -> Response:
+        """The answer to a post refused by ``exc``: its status, 503 when busy, else 400."""
+        if isinstance(exc, HTTPException):
+            return _error(exc.status_code, str(exc.detail))
+        if isinstance(exc, _Busy):
+            return _busy(str(exc), manager.retry_after())
+        if isinstance(exc, OSError):
+            return _busy(f"cannot store {what} ({exc.strerror or exc})", manager.retry_after())
+        return _error(400, " ".join(str(exc).split()))
+
+    async def queue_full(request: Request) -> Response:
+        """503 for a post beyond ``--max-queued`` (its body read and dropped)."""
+        await drain(request)
+        return _busy(f"the server is busy: {manager.max_queued} jobs are queued or running "
+                     "(dronemule serve --max-queued)", manager.retry_after())
+
     async def create(request: Request, kind: str) -> Response:
         if not manager.admit():
-            await drain(request)
-            return _busy(f"the server is busy: {manager.max_queued} jobs are queued or running "
-                         "(dronemule serve --max-queued)", manager.retry_after())
+            return await queue_full(request)
         workdir, held = None, 0
         try:
             display, suffix, data, fields = await read_upload(request)
@@ -289,21 +317,10 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
             job = manager.submit(Job(kind, workdir, stored, display, spec,
                                      job_id=manager.job_id_of(workdir)), held=held)
         except (InputError, _Busy, OSError) as exc:
-            manager.release()
-            manager.unhold(held)
-            if workdir is not None:
-                shutil.rmtree(workdir, ignore_errors=True)
-            if isinstance(exc, _Busy):
-                return _busy(str(exc), manager.retry_after())
-            if isinstance(exc, OSError):
-                return _busy(f"cannot store the upload ({exc.strerror or exc})",
-                             manager.retry_after())
-            return _error(400, " ".join(str(exc).split()))
+            abandon(workdir, held)
+            return refusal(exc, "the upload")
         except BaseException:
-            manager.release()
-            manager.unhold(held)
-            if workdir is not None:
-                shutil.rmtree(workdir, ignore_errors=True)
+            abandon(workdir, held)
             raise
         job.warnings.extend(notes)
         return JSONResponse({"id": job.id, "status": job.status}, 202)
@@ -327,20 +344,12 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
                 "has not finished"
             return _error(409, f"job {old.id} {what} (status {old.status})")
         if not manager.admit():
-            await drain(request)
-            return _busy(f"the server is busy: {manager.max_queued} jobs are queued or running "
-                         "(dronemule serve --max-queued)", manager.retry_after())
+            return await queue_full(request)
         workdir, held = None, 0
         try:
             form = await request.form(max_files=0, max_fields=50, max_part_size=1024 * 1024)
             try:
-                fields: dict[str, str] = {}
-                for k, v in form.multi_items():
-                    if not isinstance(v, str):
-                        raise InputError("no field may be a file here", field=str(k)[:60])
-                    if k in fields:
-                        raise InputError("given twice", field=str(k)[:60])
-                    fields[k] = v
+                fields = text_fields(form, "no field may be a file here")
             finally:
                 await form.close()
             values = forms.convert("continue", fields)
@@ -358,23 +367,10 @@ def create_app(*, jobs: int = 1, max_upload_mb: float = 20.0, root: str | Path |
             job = manager.submit(Job("plan", workdir, stored, old.display, spec,
                                      job_id=manager.job_id_of(workdir)), held=held)
         except (InputError, _Busy, OSError, HTTPException) as exc:
-            manager.release()
-            manager.unhold(held)
-            if workdir is not None:
-                shutil.rmtree(workdir, ignore_errors=True)
-            if isinstance(exc, HTTPException):
-                return _error(exc.status_code, str(exc.detail))
-            if isinstance(exc, _Busy):
-                return _busy(str(exc), manager.retry_after())
-            if isinstance(exc, OSError):
-                return _busy(f"cannot store the job ({exc.strerror or exc})",
-                             manager.retry_after())
-            return _error(400, " ".join(str(exc).split()))
+            abandon(workdir, held)
+            return refusal(exc, "the job")
         except BaseException:
-            manager.release()
-            manager.unhold(held)
-            if workdir is not None:
-                shutil.rmtree(workdir, ignore_errors=True)
+            abandon(workdir, held)
             raise
         job.warnings.extend(notes)
         return JSONResponse({"id": job.id, "status": job.status, "continues": old.id}, 202)

@@ -28,7 +28,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TextIO
 
-from ..errors import DronemuleError, InfeasibleError
+from ..errors import DronemuleError
 from .spec import (
     deployment_of,
     options_of,
@@ -119,32 +119,17 @@ def run_plan(spec: Mapping[str, Any], events: Events, t0: float) -> None:
 def run_range(spec: Mapping[str, Any], events: Events) -> None:
     """Sweep the range, write ``range.json``, its curve and the plan at r* of a ``range``
     job (the curve also when no range is feasible)."""
-
-
-    from ..energy.rangeopt import optimize_range, range_planner
-    from ..mission.range_mission import write_range_curve, write_range_mission
+    from ..mission.range_mission import optimize_and_write
 
     scenario = scenario_of(spec.get("scenario", {}))
     dep = deployment_of(spec)
-    base = dep.problem
     out = Path(spec["output"])
     out.mkdir(parents=True, exist_ok=True)
     method, iterations = str(spec["method"]), int(spec["iterations"])
     candidates, seed = int(spec["candidates"]), int(spec["seed"])
-    planner = range_planner(base, method, max_iterations=iterations, seed=seed,
-                            candidates=candidates)
-    extra = {"input": dep.source, "method": method, "iterations": iterations,
-             "candidates": candidates, "seed": seed, "altitude_m": base.altitude,
-             "start": dep.inputs.get("start"), "end": dep.inputs.get("end")}
-
-    try:
-        rr = optimize_range(planner, base.n, scenario=scenario, n_grid=int(spec["grid"]),
-                            r_min_m=base.altitude, params_extra=extra)
-    except InfeasibleError as exc:
-        if getattr(exc, "result", None) is not None:
-            write_range_curve(exc.result, out)
-        raise
-    mission = write_range_mission(rr, dep, out, scenario=scenario, parameters=extra)
+    rr, mission = optimize_and_write(dep, out, scenario=scenario, method=method,
+                                     iterations=iterations, candidates=candidates, seed=seed,
+                                     grid=int(spec["grid"]))
     problem = mission.problem
     if mission.a1_flagged:
         events.emit("warning", f"assumption A1: {mission.a1_flagged} of {problem.n} sensors "

@@ -331,11 +331,16 @@
     $('cont-run').disabled = true;
     $('warnings').textContent = '';
     setStatus('continuing...');
-    fetch(API.plan + '/' + encodeURIComponent(state.contJob) + '/continue',
-          {method: 'POST', body: fd}).then(function (resp) {
+    postJob(API.plan + '/' + encodeURIComponent(state.contJob) + '/continue', fd, 'plan',
+            function () { $('cont-run').disabled = false; });
+  }
+
+  // post a new job; on acceptance follow it like any job (``done`` runs either way)
+  function postJob(url, fd, kind, done) {
+    fetch(url, {method: 'POST', body: fd}).then(function (resp) {
       return resp.json().then(function (b) { return [resp, b]; });
     }).then(function (rb) {
-      $('cont-run').disabled = false;
+      if (done) { done(); }
       if (!rb[0].ok) {
         running(false);
         setStatus('');
@@ -343,11 +348,12 @@
         return;
       }
       state.job = rb[1].id;
-      state.jobKind = 'plan';
+      state.jobKind = kind;
       setStatus('queued');
-      poll('plan', rb[1].id);
+      poll(kind, rb[1].id);
     }).catch(function (e) {
-      $('cont-run').disabled = false; running(false); setStatus(''); setError(String(e));
+      if (done) { done(); }
+      running(false); setStatus(''); setError(String(e));
     });
   }
 
@@ -400,20 +406,7 @@
     running(true);
     $('warnings').textContent = '';
     setStatus('uploading...');
-    fetch(API[kind], {method: 'POST', body: fd}).then(function (resp) {
-      return resp.json().then(function (b) { return [resp, b]; });
-    }).then(function (rb) {
-      if (!rb[0].ok) {
-        running(false);
-        setStatus('');
-        setError(rb[1].error || ('HTTP ' + rb[0].status));
-        return;
-      }
-      state.job = rb[1].id;
-      state.jobKind = kind;
-      setStatus('queued');
-      poll(kind, rb[1].id);
-    }).catch(function (e) { running(false); setStatus(''); setError(String(e)); });
+    postJob(API[kind], fd, kind, null);
   }
 
   function stop() {
