@@ -78,8 +78,7 @@ def test_api_writes_the_cli_files(farm, tmp_path, capsys):
     dep = load_deployment(farm, range_m=600, altitude=60, start=START, end=END)
     res = solve(dep.problem, "best", stop=MaxIterations(40), seed=1)
     # plan_mission records the options it planned with (a re-plan reads them back)
-    opts = dataclasses.asdict(PlanOptions(seed=1, ideal_upload=True, margin_m=0.0,
-                                          battery_j=1e9))
+    opts = PlanOptions(seed=1, ideal_upload=True, margin_m=0.0, battery_j=1e9).to_dict()
     written = Mission.from_result(res, dep, parameters={"options": opts}).write(
         api_out, formats="all")
     assert [p.name for p in written] == ["plan.json", "plan.png", *TEXT_EXPORTS, "plan.html"]

@@ -141,8 +141,6 @@ def run(args: argparse.Namespace) -> int:
     sys.stderr.write(f"replan: {len(cont['collected'])} of {len(doc['sensors'])} sensors "
                      f"collected, {len(cont['left'])} left"
                      + (": nothing is left to collect" if not cont["left"] else "") + "\n")
-    opts = dict(mission.parameters.get("options") or {})
-    if opts.get("bases") is not None:
-        opts["bases"] = [tuple(b) for b in opts["bases"]]
-    fleet = fleet_of(mission.deployment, PlanOptions(**opts), scenario)
+    fleet = fleet_of(mission.deployment,
+                     PlanOptions.from_dict(mission.parameters.get("options") or {}), scenario)
     return write_and_report(mission, out, formats, fleet)

@@ -19,6 +19,7 @@ under ``sorties`` in ``plan.json``). Both are empty for a plan under assumption 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -93,9 +94,7 @@ class UploadModel:
         A point of the path at most ``r - V T_c / 2`` from the sensor lies on two pieces of
         path that each fly at least ``V T_c / 2`` before leaving the region.
         """
-        shrink = np.maximum(problem.radii - self.need_m / 2, 0.0)
-        h = problem.altitude
-        return problem.with_ranges(np.sqrt(shrink ** 2 + h * h))
+        return problem.with_radii(np.maximum(problem.radii - self.need_m / 2, 0.0))
 
     def to_dict(self) -> dict[str, float]:
         """The ``parameters`` entries of ``plan.json``."""
@@ -382,6 +381,11 @@ class Mission:
         less the largest UAV-sensor distance during its window (re-simulated from the path,
         holds, speed and windows; each sortie on its own clock), or less the closest approach
         for a plan without a schedule."""
+        return self._depths.copy()
+
+    @functools.cached_property
+    def _depths(self) -> np.ndarray:
+        """:meth:`depths_m`, computed once per mission (plan.json, the check, the report)."""
         from .uploads import path_depths, window_depths
 
         pr = self.problem
@@ -442,6 +446,12 @@ class Mission:
         the UAV's position in the middle of its window (the hold vertex when it uploads
         while holding); without a schedule, the first point in range and the nearer end of
         that leg. For a split mission the vertex is on the sensor's own sortie's path."""
+        at, vertex = self._served
+        return at.copy(), vertex.copy()
+
+    @functools.cached_property
+    def _served(self) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`served_at`, computed once per mission (plan.json and the exports)."""
         from .export.flightplan import nearer_end
         from .uploads import upload_points
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -182,6 +182,22 @@ class PlanOptions:
         """A copy with some options changed (checked again)."""
         return dataclasses.replace(self, **changes)
 
+    def to_dict(self) -> dict[str, Any]:
+        """The options as ``plan.json``'s ``parameters.options`` records them."""
+        d = dataclasses.asdict(self)
+        if d["bases"] is not None:
+            d["bases"] = [list(b) for b in d["bases"]]
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], **changes: Any) -> PlanOptions:
+        """The options of :meth:`to_dict` (unknown keys ignored), with ``changes``."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        values = {k: v for k, v in d.items() if k in known}
+        if values.get("bases") is not None:
+            values["bases"] = [tuple(b) for b in values["bases"]]
+        return cls(**{**values, **changes})
+
 
 @dataclass(frozen=True)
 class Fleet:
@@ -249,8 +265,7 @@ def margin_problem(problem: Problem, margin_m: float) -> Problem:
         raise InputError(f"sensor '{problem.ids[i]}': horizontal range {problem.radii[i]:g} m "
                          f"is not more than the position margin {margin_m:g} m (--margin)",
                          field="margin")
-    h = problem.altitude
-    return problem.with_ranges(np.sqrt(rho * rho + h * h))
+    return problem.with_radii(rho)
 
 
 def check_reachable(problem: Problem, fleet: Fleet) -> None:
@@ -339,10 +354,7 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
 def _with_options(mission: Mission, options: PlanOptions) -> Mission:
     """The mission with its options recorded in ``parameters.options`` (a re-plan reads
     them back)."""
-    opts = dataclasses.asdict(options)
-    if opts["bases"] is not None:
-        opts["bases"] = [list(b) for b in opts["bases"]]
-    return mission.replace(parameters={**mission.parameters, "options": opts})
+    return mission.replace(parameters={**mission.parameters, "options": options.to_dict()})
 
 
 def _plan_flight(dep: Deployment, problem: Problem, o: PlanOptions, sc: Scenario,

@@ -44,10 +44,10 @@ def _flights(doc: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
 
 def _arrivals(flight: Mapping[str, Any], speed: float) -> np.ndarray:
     """Arrival time at each vertex of a flight, from its own take-off (s)."""
+    from ..planning.uploads.timeline import arrival_times
+
     p = np.asarray(flight["path"], float).reshape(-1, 2)
-    h = np.asarray(flight.get("holds_s") or np.zeros(len(p)), float)
-    legs = np.hypot(*np.diff(p, axis=0).T) / speed if len(p) > 1 else np.zeros(0)
-    return np.concatenate([[0.0], np.cumsum(h[:-1] + legs)])
+    return arrival_times(p, flight.get("holds_s") or np.zeros(len(p)), speed)
 
 
 def collected_ids(doc: Mapping[str, Any], *, flown: Iterable[str] = (),
@@ -166,12 +166,8 @@ def replan(old: Mission | Mapping[str, Any], dep: Deployment | None = None, *,
         raise InputError("the plan's sensors differ from the deployment's", field="plan")
     done = collected_ids(doc, flown=flown, reached=reached, collected=collected)
     if options is None:
-        saved = dict(doc["parameters"].get("options") or _options_of_doc(doc, dep))
-        known = {f.name for f in dataclasses.fields(PlanOptions)}
-        saved = {k: v for k, v in saved.items() if k in known}
-        if saved.get("bases") is not None:
-            saved["bases"] = [tuple(b) for b in saved["bases"]]
-        options = PlanOptions(**{**saved, **overrides})
+        options = PlanOptions.from_dict(doc["parameters"].get("options")
+                                        or _options_of_doc(doc, dep), **overrides)
     elif overrides:
         options = options.replace(**overrides)
     rest = remaining_deployment(dep, done)

@@ -25,8 +25,9 @@ __all__ = ["window_depths", "path_depths", "upload_points"]
 def _clock(path: np.ndarray, holds: np.ndarray, speed_mps: float
            ) -> tuple[np.ndarray, np.ndarray]:
     """Arrival and departure time at each vertex."""
-    legs = np.hypot(*np.diff(path, axis=0).T) / speed_mps if len(path) > 1 else np.zeros(0)
-    arrive = np.concatenate([[0.0], np.cumsum(holds[:-1] + legs)])
+    from ..planning.uploads.timeline import arrival_times
+
+    arrive = arrival_times(path, holds, speed_mps)
     return arrive, arrive + holds
 
 

@@ -472,15 +472,11 @@ def _continue_spec(old: Mapping[str, Any], doc: Mapping[str, Any], values: Mappi
     work = {"flown": parse_list(values["flown"]), "reached": parse_list(values["reached"]),
             "collected": parse_list(values["collected"])}
     done = collected_ids(doc, **work)
-    saved = dict(doc["parameters"].get("options") or old["options"])
-    known = {f.name for f in dataclasses.fields(PlanOptions)}
-    saved = {k: v for k, v in saved.items() if k in known}
-    if saved.get("bases") is not None:
-        saved["bases"] = [(float(a), float(b)) for a, b in saved["bases"]]
     overrides = {k: values[k] for k in OVERRIDES if values[k] is not None}
     if "bases" in overrides:
         overrides["bases"] = parse_point_list(overrides["bases"], geographic=dep.geographic)
-    options = PlanOptions(**{**saved, **overrides})
+    options = PlanOptions.from_dict(doc["parameters"].get("options") or old["options"],
+                                    **overrides)
     _positive("time-limit", values["time_limit"])
     if values["max_iterations"] is not None and values["max_iterations"] < 0:
         raise InputError("--max-iterations must be >= 0", field="max-iterations")

@@ -71,18 +71,12 @@ def plan_deployment(spec: Mapping[str, Any], doc: Mapping[str, Any]) -> Deployme
 
 def options_spec(options: PlanOptions) -> dict[str, Any]:
     """PlanOptions as JSON-friendly fields (bases as lists)."""
-    out = {f.name: getattr(options, f.name) for f in dataclasses.fields(PlanOptions)}
-    if out["bases"] is not None:
-        out["bases"] = [[float(a), float(b)] for a, b in out["bases"]]
-    return out
+    return options.to_dict()
 
 
 def options_of(spec: Mapping[str, Any]) -> PlanOptions:
     """The PlanOptions of a plan spec (checked again by PlanOptions)."""
-    values = dict(spec["options"])
-    if values.get("bases") is not None:
-        values["bases"] = [(float(a), float(b)) for a, b in values["bases"]]
-    return PlanOptions(**values)
+    return PlanOptions.from_dict(spec["options"])
 
 
 def scenario_of(overrides: Mapping[str, Mapping[str, Any]]) -> Scenario:

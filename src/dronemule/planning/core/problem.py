@@ -123,6 +123,15 @@ class Problem:
         """Horizontal radii ``sqrt(r_n^2 - h^2)`` of the communication disks."""
         return self._radii  # type: ignore[attr-defined]
 
+    def with_radii(self, radii: np.ndarray) -> Problem:
+        """The same deployment with other horizontal radii (regions shrunk for uploads or a
+        position margin): slant ranges ``sqrt(rho^2 + h^2)``, a sensor whose radius is
+        unchanged keeping its range exactly."""
+        rho = np.broadcast_to(np.asarray(radii, float), (self.n,))
+        h = float(self.altitude)
+        return self.with_ranges(np.where(rho == self.radii, self.ranges,
+                                         np.sqrt(rho * rho + h * h)))
+
     def with_ranges(self, ranges: float | np.ndarray) -> Problem:
         """The same deployment with other communication ranges (used by the range sweep)."""
         r = np.broadcast_to(np.asarray(ranges, float), (self.n,)).copy()

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from .timeline import Timeline
+from .timeline import Timeline, arrival_times
 
 __all__ = ["FIRMWARE_HOLD_STEP_S", "hold_step_s", "quantise_holds", "retime"]
 
@@ -46,13 +46,11 @@ def retime(path: np.ndarray, holds_old: np.ndarray, holds_new: np.ndarray, speed
            times: np.ndarray) -> np.ndarray:
     """The instants ``times`` of a flight with ``holds_old`` on the same flight with
     ``holds_new >= holds_old`` (see the module notes)."""
-    p = np.asarray(path, float)
     h0, h1 = np.asarray(holds_old, float), np.asarray(holds_new, float)
-    legs = np.hypot(*np.diff(p, axis=0).T) / float(speed_mps) if len(p) > 1 else np.zeros(0)
-    arrive = np.concatenate([[0.0], np.cumsum(h0[:-1] + legs)])
+    arrive = arrival_times(path, h0, speed_mps)
     extra_after = np.cumsum(h1 - h0)          # D_{v+1}
     t = np.asarray(times, float)
-    v = np.clip(np.searchsorted(arrive, t, side="right") - 1, 0, len(p) - 1)
+    v = np.clip(np.searchsorted(arrive, t, side="right") - 1, 0, len(arrive) - 1)
     return t + extra_after[v]
 
 

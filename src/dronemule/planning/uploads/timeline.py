@@ -83,6 +83,7 @@ from ..core.spatial import segment_disk_candidates
 __all__ = [
     "EXACT_LIMIT",
     "Timeline",
+    "arrival_times",
     "in_range_intervals",
     "schedule",
 ]
@@ -91,6 +92,16 @@ EXACT_LIMIT = 5040
 """Largest number of chain structures of a group that :func:`schedule` enumerates exhaustively."""
 SEARCH_EVALS = 20000
 """Evaluation budget of the local search in one large group (deterministic)."""
+
+
+def arrival_times(path: ArrayLike, holds_s: ArrayLike, speed_mps: float) -> np.ndarray:
+    """When a UAV flying ``path`` at ``speed_mps`` and holding ``holds_s[i]`` at vertex ``i``
+    arrives at each vertex (s from take-off); it leaves vertex ``i`` at ``arrival + hold``."""
+    h = np.asarray(holds_s, dtype=float).reshape(-1)
+    out = np.zeros(h.shape[0])
+    legs = segment_lengths(np.asarray(path, dtype=float)) / float(speed_mps)
+    np.cumsum(legs + h[:-1], out=out[1:])
+    return out
 
 
 # --------------------------------------------------------------------------- result

@@ -133,10 +133,7 @@ def shrunk_problem(problem: Any, upload_s: ArrayLike, speed_mps: float,
     if d.dtype == bool:
         d = np.where(d, shrink_depths(rho, upload_s, speed_mps, "full"), 0.0)
     d = np.broadcast_to(d.astype(float), rho.shape)
-    new = np.maximum(rho - d, 0.0)
-    h = float(problem.altitude)
-    ranges = np.where(d > 0, np.sqrt(new ** 2 + h * h), np.asarray(problem.ranges, float))
-    return problem.with_ranges(ranges)
+    return problem.with_radii(np.where(d > 0, np.maximum(rho - d, 0.0), rho))
 
 
 def _groups(path: np.ndarray, centers: np.ndarray, radii: np.ndarray, tt: np.ndarray,
