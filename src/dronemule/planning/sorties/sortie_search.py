@@ -1123,15 +1123,15 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
             end_of_start = time.perf_counter() + share
             saved_deadline = pl.deadline
             pl.deadline = min(saved_deadline, end_of_start)
-        if kind == "vrp":
-            cands, chunks = improve_cands(start, None)
+        if kind == "vrp" and flyable(start, None):   # else routes the fleet cannot fly
+            cands, chunks = improve_cands(start, None)   # without ferries: the start is skipped
             key = pl.key(cands, chunks)
             stats.setdefault("starts", []).append((kind, key))
-            if not flyable(cands, chunks):   # routes the fleet cannot fly without ferries
-                continue
-            if best_key is None or key < best_key:
+            if flyable(cands, chunks) and (best_key is None or key < best_key):
                 best, best_key, best_chunks = cands, key, chunks
                 stats["start"] = kind
+        elif kind == "vrp":
+            stats.setdefault("starts", []).append((kind, None))
         else:
             giant = start
             local_key = None
