@@ -219,6 +219,8 @@ def test_kml_file_errors(tmp_path):
         (_write(tmp_path, poly_only, "a.kml"), "no sensor Points"),
         (_write(tmp_path, "<kml><Placemark>", "b.kml"), "invalid XML at line 1"),
         (_write(tmp_path, "", "c.kml"), "invalid XML"),
+        (_write(tmp_path, '<?xml version="1.0" encoding="UTF-6"?><kml/>', "u.kml"),
+         "cannot decode"),
         (_kmz(tmp_path, "x", member="readme.txt"), "no .kml file"),
         (tmp_path / "missing.kml", "no such file"),
     ]
@@ -258,7 +260,7 @@ def test_kml_refuses_entities_and_zip_bombs(tmp_path, monkeypatch):
     n = len(big.encode())
     data = data.replace(n.to_bytes(4, "little"), (100).to_bytes(4, "little"))
     (tmp_path / "lie.kmz").write_bytes(data)
-    with pytest.raises(InputError) as ei:
+    with pytest.raises(InputError, match="not a valid KMZ") as ei:  # read up to its size only
         read_kml_sensors(tmp_path / "lie.kmz")
     assert ei.value.file == str(tmp_path / "lie.kmz")
 

@@ -102,6 +102,8 @@ def _tree(data: bytes, name: str) -> Element:
     except expat.ExpatError as exc:
         raise InputError(f"invalid XML at line {exc.lineno} column {exc.offset + 1}: "
                          f"{expat.ErrorString(exc.code)}", file=name) from None
+    except (LookupError, UnicodeError) as exc:  # the declared encoding, unknown or wrong
+        raise InputError(f"cannot decode the XML: {exc}", file=name) from None
     root = builder.close()
     return root
 
@@ -342,7 +344,7 @@ def read_kml_sensors(path: str | PathLike[str]) -> GeoSensors:
         lon.append(x)
         extra.append({k: v for k, v in data.items() if k not in _FIELDS})
     if not ids:
-        raise InputError(f"no sensor Points in {name} (no Placemark with a Point)", file=name)
+        raise InputError("no sensor Points in the file (no Placemark has a Point)", file=name)
     seen: dict[str, int] = {}
     for r, s in zip(rows, ids):
         if s in seen:
