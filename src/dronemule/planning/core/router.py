@@ -1,0 +1,518 @@
+"""Shortest paths around no-fly zones and inside a fence: a visibility graph router.
+
+:class:`ZoneRouter` turns :class:`~dronemule.planning.core.zones.Zones` into one forbidden
+region -- the zones buffered by ``buffer_m`` (grown so that the polygon contains the exact
+buffer), united, plus the outside of the fence shrunk by ``buffer_m`` -- and answers every
+geometric question of the planners about it, many queries at a time.
+
+Shortest free paths bend only at convex corners of the obstacles, and a segment of one can
+lie on such a path only if it is tangent to the obstacle at both ends (the corner's two ring
+neighbours on one side of its line). The graph holds those corners and the unblocked tangent
+segments between them with all-pairs distances (Dijkstra); a query ``a -> b`` that is blocked
+joins ``a`` and ``b`` to the corners visible and tangent from them:
+``min |a u| + D[u, v] + |v b|``. Blocking tests use the forbidden region shrunk by
+:data:`TOL` (1 cm), so legs along its boundary or through its corners are free.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+import shapely
+from numba import njit, prange
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import shortest_path
+from shapely.geometry.base import BaseGeometry
+
+from dronemule.errors import InfeasibleError
+
+if TYPE_CHECKING:
+    from .zones import Zones
+
+__all__ = ["DISK_VERTICES", "MITRE_LIMIT", "TOL", "ZoneRouter"]
+
+#: Blocking tolerance (m): a segment is blocked when it meets the forbidden region shrunk by it.
+TOL = 1e-2
+
+#: Mitre limit of the buffers: corners turning by up to ~49 degrees get one mitre vertex, sharper
+#: ones a bevel at 1.1 buffers; both contain the exact (round) buffer with few vertices.
+MITRE_LIMIT = 1.1
+
+#: Extra buffer (m) on top of ``buffer_m`` against rounding.
+MARGIN = 1e-3
+
+#: Vertices of the polygon inscribed in a disk's circle in :meth:`ZoneRouter.free_region`.
+DISK_VERTICES = 64
+
+#: Shrink (m) of the free region before points are taken on its boundary, so that rounding
+#: cannot put them inside the forbidden region.
+EDGE_EPS = 1e-4
+
+#: Tangent test slack (m): a neighbour this close to the segment's line counts as on it.
+TANGENT_EPS = 1e-6
+
+
+def _xy(P: object, name: str = "points") -> np.ndarray:
+    """``P`` as a contiguous (m, 2) float64 array."""
+    a = np.ascontiguousarray(np.asarray(P, dtype=np.float64))
+    if a.ndim == 1:
+        a = a.reshape(-1, 2)
+    if a.ndim != 2 or a.shape[1] != 2:
+        raise ValueError(f"{name} must be an (m, 2) array, got shape {a.shape}")
+    return a
+
+
+def _pt(p: object) -> np.ndarray:
+    """``p`` as a (2,) float64 array."""
+    a = np.asarray(p, dtype=np.float64).reshape(-1)
+    if a.shape != (2,):
+        raise ValueError(f"a point must have 2 coordinates, got {a.shape}")
+    return a
+
+
+@njit(cache=True, nogil=True)
+def _tangent_at(ox: float, oy: float, dx: float, dy: float, px: float, py: float,
+                nx: float, ny: float, eps: float) -> bool:
+    """Whether the line through ``o`` with direction ``d`` has both ``p`` and ``n`` on one side
+    (non-strictly, with slack ``eps`` in metres): it supports the corner ``o``."""
+    ln = math.sqrt(dx * dx + dy * dy)
+    if ln == 0.0:
+        return True
+    s1 = (dx * (py - oy) - dy * (px - ox)) / ln
+    s2 = (dx * (ny - oy) - dy * (nx - ox)) / ln
+    return not ((s1 < -eps and s2 > eps) or (s1 > eps and s2 < -eps))
+
+
+@njit(cache=True, nogil=True)
+def _pair_count(X: np.ndarray, PX: np.ndarray, NX: np.ndarray, eps: float,
+                out: np.ndarray | None) -> int:
+    """Pairs ``i < j`` of corners with the segment tangent at both ends; written to ``out``
+    (k, 2) when given, counted otherwise."""
+    n = X.shape[0]
+    k = 0
+    for i in range(n):
+        xi, yi = X[i, 0], X[i, 1]
+        for j in range(i + 1, n):
+            dx, dy = X[j, 0] - xi, X[j, 1] - yi
+            if not _tangent_at(xi, yi, dx, dy, PX[i, 0], PX[i, 1], NX[i, 0], NX[i, 1], eps):
+                continue
+            if not _tangent_at(X[j, 0], X[j, 1], dx, dy, PX[j, 0], PX[j, 1], NX[j, 0],
+                               NX[j, 1], eps):
+                continue
+            if out is not None:
+                out[k, 0] = i
+                out[k, 1] = j
+            k += 1
+    return k
+
+
+def _tangent_pairs(X: np.ndarray, PX: np.ndarray, NX: np.ndarray) -> np.ndarray:
+    """(k, 2) int64 corner pairs ``i < j`` whose segment is tangent at both corners."""
+    k = _pair_count(X, PX, NX, TANGENT_EPS, None)
+    out = np.empty((k, 2), np.int64)
+    _pair_count(X, PX, NX, TANGENT_EPS, out)
+    return out
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _point_tangents(Q: np.ndarray, X: np.ndarray, PX: np.ndarray, NX: np.ndarray,
+                    eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """CSR ``(ptr, idx)`` of the corners ``u`` with segment ``Q[q] -> X[u]`` tangent at ``u``."""
+    nq, n = Q.shape[0], X.shape[0]
+    cnt = np.zeros(nq + 1, np.int64)
+    for q in prange(nq):
+        c = 0
+        for u in range(n):
+            dx, dy = X[u, 0] - Q[q, 0], X[u, 1] - Q[q, 1]
+            if _tangent_at(X[u, 0], X[u, 1], dx, dy, PX[u, 0], PX[u, 1], NX[u, 0], NX[u, 1],
+                           eps):
+                c += 1
+        cnt[q + 1] = c
+    ptr = np.cumsum(cnt)
+    idx = np.empty(ptr[-1], np.int64)
+    for q in prange(nq):
+        k = ptr[q]
+        for u in range(n):
+            dx, dy = X[u, 0] - Q[q, 0], X[u, 1] - Q[q, 1]
+            if _tangent_at(X[u, 0], X[u, 1], dx, dy, PX[u, 0], PX[u, 1], NX[u, 0], NX[u, 1],
+                           eps):
+                idx[k] = u
+                k += 1
+    return ptr, idx
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _combine(ia: np.ndarray, ib: np.ndarray, ptr: np.ndarray, vidx: np.ndarray,
+             vdist: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each pair ``(ia[k], ib[k])`` of query points: ``min |a u| + D[u, v] + |v b|`` over
+    the corners ``u`` visible from a and ``v`` visible from b (CSR ``ptr, vidx, vdist``), with
+    the minimising ``u`` and ``v`` (-1 and inf when there is none)."""
+    m = ia.shape[0]
+    best = np.full(m, np.inf)
+    bu = np.full(m, -1, np.int64)
+    bv = np.full(m, -1, np.int64)
+    for k in prange(m):
+        a, b = ia[k], ib[k]
+        val, su, sv = np.inf, -1, -1
+        for s in range(ptr[a], ptr[a + 1]):
+            u, du = vidx[s], vdist[s]
+            if du >= val:
+                continue
+            for t in range(ptr[b], ptr[b + 1]):
+                w = du + D[u, vidx[t]] + vdist[t]
+                if w < val:
+                    val, su, sv = w, u, vidx[t]
+        best[k], bu[k], bv[k] = val, su, sv
+    return best, bu, bv
+
+
+class ZoneRouter:
+    """Shortest free paths, free points and conflict checks for :class:`Zones` (see the module
+    docstring for the method).
+
+    Attributes
+    ----------
+    forbidden : shapely geometry
+        The zones buffered by ``buffer_m`` and united, plus the outside of the fence shrunk
+        by ``buffer_m`` (represented up to a box far around the fence): the flight never
+        enters its interior.
+    vertices : (n, 2) float array
+        The graph's corners (convex corners of the obstacles).
+    dist : (n, n) float array
+        Shortest free path lengths between corners (inf between unconnected ones).
+    """
+
+    def __init__(self, zones: Zones) -> None:
+        self.zones = zones
+        b = float(zones.buffer_m)
+        self._given = np.array([shapely.Polygon(p) for p in zones.polygons], dtype=object)
+        self._fence_given = None if zones.fence is None else shapely.Polygon(zones.fence)
+        grow = b + MARGIN if b > 0.0 else 0.0
+        if len(self._given):
+            bufd = self._given if grow == 0.0 else shapely.buffer(
+                self._given, grow, join_style="mitre", mitre_limit=MITRE_LIMIT)
+            union = shapely.unary_union(bufd)
+        else:
+            union = shapely.Polygon()
+        self._box: BaseGeometry | None = None
+        if self._fence_given is not None:
+            fence = self._fence_given if grow == 0.0 else self._fence_given.buffer(
+                -grow, join_style="mitre", mitre_limit=MITRE_LIMIT)
+            free = fence.difference(union)
+            x0, y0, x1, y1 = self._fence_given.bounds
+            pad = 10.0 * max(x1 - x0, y1 - y0) + 1e4
+            self._box = shapely.box(x0 - pad, y0 - pad, x1 + pad, y1 + pad)
+            forbidden = self._box.difference(free)
+        else:
+            forbidden = union
+        self.forbidden: BaseGeometry = forbidden
+        self._shrunk: BaseGeometry = forbidden.buffer(-TOL)
+        shapely.prepare(self.forbidden)
+        shapely.prepare(self._shrunk)
+        if self._box is not None:
+            shapely.prepare(self._box)
+        self._build_graph()
+
+    # ------------------------------------------------------------------ construction
+
+    def _rings(self) -> list[np.ndarray]:
+        """The boundary rings of ``forbidden`` as open (k, 2) arrays with the forbidden side on
+        the left (exteriors counter-clockwise, holes clockwise), without the far box."""
+        geom = shapely.orient_polygons(self.forbidden)
+        rings = []
+        for part in shapely.get_parts(geom):
+            if part.is_empty:
+                continue
+            ext = np.asarray(part.exterior.coords)[:-1]
+            if self._box is None or part.exterior.bounds != self._box.bounds:
+                rings.append(ext)
+            rings.extend(np.asarray(h.coords)[:-1] for h in part.interiors)
+        return [r for r in rings if len(r) >= 3]
+
+    def _build_graph(self) -> None:
+        """Corners, tangent unblocked edges and the all-pairs distances between corners."""
+        X, PX, NX = [], [], []
+        for ring in self._rings():
+            prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
+            e1, e2 = ring - prev, nxt - ring
+            convex = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] > 0.0
+            X.append(ring[convex])
+            PX.append(prev[convex])
+            NX.append(nxt[convex])
+        empty = np.zeros((0, 2))
+        self.vertices = np.ascontiguousarray(np.concatenate(X) if X else empty)
+        self._prev = np.ascontiguousarray(np.concatenate(PX) if PX else empty)
+        self._next = np.ascontiguousarray(np.concatenate(NX) if NX else empty)
+        n = len(self.vertices)
+        pairs = _tangent_pairs(self.vertices, self._prev, self._next)
+        ok = ~self._blocked_raw(self.vertices[pairs[:, 0]], self.vertices[pairs[:, 1]])
+        pairs = pairs[ok]
+        self.n_edges = len(pairs)
+        w = np.hypot(*(self.vertices[pairs[:, 0]] - self.vertices[pairs[:, 1]]).T)
+        # zero-length edges (coincident corners) must survive the sparse format
+        w = np.maximum(w, 1e-300)
+        graph = coo_matrix((w, (pairs[:, 0], pairs[:, 1])), shape=(n, n)).tocsr()
+        if n:
+            dist, pred = shortest_path(graph, method="D", directed=False,
+                                       return_predecessors=True)
+        else:
+            dist, pred = np.zeros((0, 0)), np.zeros((0, 0), np.int32)
+        self.dist: np.ndarray = np.ascontiguousarray(dist)
+        self._pred: np.ndarray = pred
+
+    # ------------------------------------------------------------------ points and segments
+
+    def allowed(self, P: np.ndarray) -> np.ndarray:
+        """bool[m]: the point is not in the interior of ``forbidden`` (its boundary is allowed)."""
+        P = _xy(P)
+        ok = ~shapely.contains_xy(self.forbidden, P[:, 0], P[:, 1])
+        if self._box is not None:
+            ok &= shapely.contains_xy(self._box, P[:, 0], P[:, 1])
+        return np.asarray(ok, dtype=bool)
+
+    def _blocked_raw(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """bool[m]: segment ``A[i] B[i]`` meets ``forbidden`` shrunk by :data:`TOL`."""
+        if len(A) == 0:
+            return np.zeros(0, dtype=bool)
+        lines = shapely.linestrings(np.stack([A, B], axis=1))
+        hit = np.asarray(shapely.intersects(self._shrunk, lines), dtype=bool)
+        if self._box is not None:
+            hit |= ~shapely.contains_xy(self._box, A[:, 0], A[:, 1])
+            hit |= ~shapely.contains_xy(self._box, B[:, 0], B[:, 1])
+        return hit
+
+    def blocked(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """bool[m]: segment ``A[i] -> B[i]`` enters the interior of ``forbidden`` (segments along
+        or touching its boundary are not blocked: the test is against ``forbidden`` shrunk by
+        :data:`TOL`)."""
+        A, B = _xy(A, "A"), _xy(B, "B")
+        if A.shape != B.shape:
+            raise ValueError(f"A and B differ in shape: {A.shape} and {B.shape}")
+        return self._blocked_raw(A, B)
+
+    def _visible(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """CSR ``(ptr, idx, dist)`` of the corners tangent-visible from each point ``Q[q]``."""
+        ptr, idx = _point_tangents(Q, self.vertices, self._prev, self._next, TANGENT_EPS)
+        owner = np.repeat(np.arange(len(Q)), np.diff(ptr))
+        ok = ~self._blocked_raw(Q[owner], self.vertices[idx])
+        owner, idx = owner[ok], idx[ok]
+        ptr = np.zeros(len(Q) + 1, np.int64)
+        np.cumsum(np.bincount(owner, minlength=len(Q)), out=ptr[1:])
+        d = np.hypot(*(Q[owner] - self.vertices[idx]).T)
+        return ptr, idx, np.ascontiguousarray(d)
+
+    def _solve(self, A: np.ndarray, B: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Graph distances of the pairs ``A[i] -> B[i]`` (assumed blocked) with the first and
+        last corner of each path (-1 when no path exists)."""
+        if len(A) == 0 or len(self.vertices) == 0:
+            m = len(A)
+            return np.full(m, np.inf), np.full(m, -1, np.int64), np.full(m, -1, np.int64)
+        Q, inv = np.unique(np.concatenate([A, B]), axis=0, return_inverse=True)
+        inv = inv.reshape(-1)
+        ptr, idx, vd = self._visible(np.ascontiguousarray(Q))
+        m = len(A)
+        return _combine(inv[:m], inv[m:], ptr, idx, vd, self.dist)
+
+    def distances(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """float[m]: shortest free path length ``A[i] -> B[i]`` (the Euclidean distance when the
+        segment is not blocked, inf when no free path exists)."""
+        A, B = _xy(A, "A"), _xy(B, "B")
+        if A.shape != B.shape:
+            raise ValueError(f"A and B differ in shape: {A.shape} and {B.shape}")
+        d = np.hypot(*(B - A).T)
+        blk = self._blocked_raw(A, B)
+        if blk.any():
+            d[blk] = self._solve(A[blk], B[blk])[0]
+        return d
+
+    def _corner_path(self, u: int, v: int) -> np.ndarray:
+        """The corners of the shortest graph path ``u -> v`` (both included)."""
+        path = [v]
+        row = self._pred[u]
+        while path[-1] != u:
+            path.append(int(row[path[-1]]))
+        return self.vertices[path[::-1]]
+
+    def _polyline(self, a: np.ndarray, b: np.ndarray, u: int, v: int) -> np.ndarray:
+        """``a``, the corners ``u .. v``, ``b``, without repeated points."""
+        pts = np.vstack([a, self._corner_path(u, v), b])
+        keep = np.ones(len(pts), dtype=bool)
+        keep[1:] = np.any(pts[1:] != pts[:-1], axis=1)
+        keep[-1] = True
+        out = pts[keep]
+        if len(out) > 2 and np.array_equal(out[-1], out[-2]):
+            out = out[:-1]
+        return out
+
+    def route(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """(k, 2): the shortest free polyline from ``a`` to ``b`` (``[a, b]`` when not blocked);
+        InfeasibleError when no free path exists."""
+        a, b = _pt(a), _pt(b)
+        if not self._blocked_raw(a[None], b[None])[0]:
+            return np.vstack([a, b])
+        d, u, v = self._solve(a[None], b[None])
+        if not np.isfinite(d[0]):
+            raise InfeasibleError(f"no flight path from {a.tolist()} to {b.tolist()} avoids "
+                                  "the no-fly zones")
+        return self._polyline(a, b, int(u[0]), int(v[0]))
+
+    def route_path(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Route every leg of polyline ``P``: ``(Q, idx)`` with ``Q`` the routed polyline (leg
+        joints not repeated) and ``Q[idx[j]] == P[j]``; InfeasibleError when a leg has no path."""
+        P = _xy(P, "P")
+        if len(P) < 2:
+            return P.copy(), np.arange(len(P))
+        blk = self._blocked_raw(P[:-1], P[1:])
+        legs = np.flatnonzero(blk)
+        d, u, v = self._solve(P[:-1][legs], P[1:][legs])
+        bad = np.flatnonzero(~np.isfinite(d))
+        if len(bad):
+            j = int(legs[bad[0]])
+            raise InfeasibleError(f"no flight path for leg {j} from {P[j].tolist()} to "
+                                  f"{P[j + 1].tolist()} avoids the no-fly zones")
+        pieces = [P[:1]]
+        idx = np.zeros(len(P), np.int64)
+        n = 1
+        k = 0
+        for j in range(len(P) - 1):
+            if blk[j]:
+                inner = self._polyline(P[j], P[j + 1], int(u[k]), int(v[k]))[1:-1]
+                k += 1
+                pieces.append(inner)
+                n += len(inner)
+            pieces.append(P[j + 1:j + 2])
+            idx[j + 1] = n
+            n += 1
+        return np.vstack(pieces), idx
+
+    # ------------------------------------------------------------------ disks
+
+    def disk_blocked(self, C: np.ndarray, R: np.ndarray | float) -> np.ndarray:
+        """bool[n]: disk ``(C[i], R[i])`` meets the interior of ``forbidden``."""
+        C = _xy(C, "C")
+        R = np.broadcast_to(np.asarray(R, dtype=np.float64), (len(C),))
+        pts = shapely.points(C)
+        near = np.asarray(shapely.dwithin(self.forbidden, pts, R), dtype=bool)
+        if near.any():
+            i = np.flatnonzero(near)
+            near[i] = shapely.distance(self.forbidden, pts[i]) < R[i]
+        if self._box is not None:
+            near |= ~shapely.contains_xy(self._box, C[:, 0], C[:, 1])
+        return near
+
+    def _disk(self, c: np.ndarray, r: float) -> shapely.Polygon:
+        """The polygon of :data:`DISK_VERTICES` vertices inscribed in the circle ``(c, r)``."""
+        t = np.linspace(0.0, 2.0 * np.pi, DISK_VERTICES, endpoint=False)
+        return shapely.Polygon(c + r * np.c_[np.cos(t), np.sin(t)])
+
+    def free_region(self, c: np.ndarray, r: float) -> BaseGeometry:
+        """The disk ``(c, r)`` minus ``forbidden``: the disk is the polygon inscribed in its
+        circle, so every point of the region is within ``r`` of ``c``. May be empty."""
+        c, r = _pt(c), float(r)
+        disk = self._disk(c, r)
+        if not self.disk_blocked(c[None], r)[0]:
+            return disk
+        near = shapely.clip_by_rect(self.forbidden, c[0] - 2 * r, c[1] - 2 * r,
+                                    c[0] + 2 * r, c[1] + 2 * r)
+        region = disk.difference(near)
+        polys = [g for g in shapely.get_parts(region)
+                 if isinstance(g, shapely.Polygon) and not g.is_empty]
+        if len(polys) == 1:
+            return polys[0]
+        return shapely.MultiPolygon(polys)
+
+    def inscribed_disk(self, c: np.ndarray, r: float) -> tuple[np.ndarray, float] | None:
+        """A disk inside :meth:`free_region` (about the largest): ``(c, r)`` itself when the disk
+        is not blocked; None when the free region is empty or its inscribed radius < 1 cm."""
+        c, r = _pt(c), float(r)
+        if not self.disk_blocked(c[None], r)[0]:
+            return c.copy(), r
+        region = self.free_region(c, r)
+        if region.is_empty:
+            return None
+        tol = r / 100.0
+        line = shapely.maximum_inscribed_circle(region, tol)
+        xy = np.asarray(line.coords)
+        rad = float(line.length) - tol
+        if rad < 1e-2:
+            return None
+        return xy[0].copy(), rad
+
+    def boundary_points(self, c: np.ndarray, r: float, k: int) -> np.ndarray:
+        """(m, 2), m ~ k: points spread evenly along the boundary of :meth:`free_region` (taken
+        on the region shrunk by :data:`EDGE_EPS`, so each is allowed and within ``r`` of c)."""
+        region = self.free_region(c, r)
+        if region.is_empty or k <= 0:
+            return np.zeros((0, 2))
+        inner = region.buffer(-EDGE_EPS)
+        if inner.is_empty:
+            inner = region
+        rings = shapely.get_parts(shapely.get_rings(shapely.get_parts(inner)))
+        lengths = shapely.length(rings)
+        step = float(lengths.sum()) / k
+        out = []
+        for ring, ln in zip(rings, lengths):
+            n = max(1, round(ln / step))
+            out.append(shapely.get_coordinates(
+                shapely.line_interpolate_point(ring, np.arange(n) * (ln / n))))
+        return np.concatenate(out)
+
+    def nearest_free(self, c: np.ndarray, r: float, p: np.ndarray) -> np.ndarray:
+        """The point of :meth:`free_region` nearest to ``p`` (``p`` itself when it lies there);
+        InfeasibleError when the region is empty."""
+        c, p = _pt(c), _pt(p)
+        region = self.free_region(c, r)
+        if region.is_empty:
+            raise InfeasibleError(f"the disk at {c.tolist()} of radius {r} lies in the no-fly "
+                                  "zones")
+        pt = shapely.Point(p)
+        if region.intersects(pt) and self.allowed(p[None])[0]:
+            return p.copy()
+        inner = region.buffer(-EDGE_EPS)
+        if inner.is_empty:
+            inner = region
+        return np.asarray(shapely.shortest_line(inner, pt).coords[0])
+
+    # ------------------------------------------------------------------ checks
+
+    def conflicts(self, P: np.ndarray, polygons_shrink_m: float = 0.5
+                  ) -> list[tuple[int, str, float]]:
+        """Independent check of a final plan: ``(leg, zone name or "fence", length inside)`` for
+        each leg of polyline ``P`` meeting a zone as given shrunk by ``polygons_shrink_m`` or
+        leaving the fence as given grown by it; [] when the plan is clean."""
+        P = _xy(P, "P")
+        if len(P) < 2:
+            return []
+        s = float(polygons_shrink_m)
+        legs = shapely.linestrings(np.stack([P[:-1], P[1:]], axis=1))
+        out: list[tuple[int, str, float]] = []
+        if len(self._given):
+            zones = shapely.buffer(self._given, -s)
+            tree = shapely.STRtree(zones)
+            li, zi = tree.query(legs, predicate="intersects")
+            inside = shapely.length(shapely.intersection(legs[li], zones[zi]))
+            out.extend((int(i), self.zones.names[int(z)], float(x))
+                       for i, z, x in zip(li, zi, inside))
+        if self._fence_given is not None:
+            fence = self._fence_given.buffer(s)
+            shapely.prepare(fence)
+            li = np.flatnonzero(~shapely.covered_by(legs, fence))
+            outside = shapely.length(shapely.difference(legs[li], fence))
+            out.extend((int(i), "fence", float(x)) for i, x in zip(li, outside))
+        out.sort(key=lambda t: (t[0], t[1] == "fence"))
+        return out
+
+    def zone_at(self, p: np.ndarray) -> str | None:
+        """Name of the zone (as given) containing ``p``, ``"fence"`` when ``p`` is outside the
+        fence as given, else None."""
+        pt = shapely.Point(_pt(p))
+        if len(self._given):
+            hit = np.flatnonzero(shapely.intersects(self._given, pt))
+            if len(hit):
+                return self.zones.names[int(hit[0])]
+        if self._fence_given is not None and not self._fence_given.intersects(pt):
+            return "fence"
+        return None
