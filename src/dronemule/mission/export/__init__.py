@@ -5,6 +5,13 @@ bytes, ``write`` to a path). :func:`parse_export_list` reads a ``--export`` valu
 :func:`export_all` writes the chosen files. Every file is written atomically (temporary file
 in the same directory, then ``os.replace``); all formats are rendered before the first file
 is written, and nothing temporary is left behind on error.
+
+A format may write extra files beside its main one (:attr:`ExportFormat.extras`): the
+``waypoints`` format adds Mission Planner's ``<stem>.fence.waypoints`` when the plan has a
+fence or a no-fly area and ``<stem>.rally.waypoints`` when it has rally points (see
+:mod:`.fence_files`: extra files of ``waypoints`` rather than formats of their own, so the
+format list, ``all`` included, is the same for every plan). They are rendered and written
+with the rest, each right after its format's main file.
 """
 
 from __future__ import annotations
@@ -16,26 +23,43 @@ from typing import NamedTuple
 
 from ...errors import InputError
 from ...io.atomic import remove_quietly, write_temp
-from . import csv_writer, geojson_writer, kml, qgc_plan, wpl
-from .flightplan import FlightPlan, FlightPlanSensor
+from . import csv_writer, fence_files, geojson_writer, kml, qgc_plan, wpl
+from .flightplan import FlightPlan, FlightPlanArea, FlightPlanSensor
 
-__all__ = ["ExportFormat", "FORMATS", "FlightPlan", "FlightPlanSensor", "parse_export_list",
-           "export_all"]
+__all__ = ["ExportFormat", "FORMATS", "FlightPlan", "FlightPlanArea", "FlightPlanSensor",
+           "parse_export_list", "export_all", "rendered_files"]
+
+
+def _no_extras(_m: FlightPlan) -> list[tuple[str, bytes]]:
+    return []
 
 
 class ExportFormat(NamedTuple):
+    """One export format.
+
+    ``render`` gives the main file's bytes, ``write`` writes it alone; ``extras`` gives the
+    ``(suffix, bytes)`` of the files that go with it for this plan (none for most formats).
+    """
+
     name: str
     suffix: str
     render: Callable[[FlightPlan], bytes]
     write: Callable[[FlightPlan, str | Path], Path]
     description: str
+    extras: Callable[[FlightPlan], list[tuple[str, bytes]]] = _no_extras
+
+    def rendered(self, m: FlightPlan) -> list[tuple[str, bytes]]:
+        """``(suffix, bytes)`` of every file of this format for ``m``: the main one first."""
+        return [(self.suffix, self.render(m)), *self.extras(m)]
 
 
 FORMATS: dict[str, ExportFormat] = {
     "plan": ExportFormat("plan", qgc_plan.SUFFIX, qgc_plan.render, qgc_plan.write,
                          "QGroundControl .plan (JSON)"),
     "waypoints": ExportFormat("waypoints", wpl.SUFFIX, wpl.render, wpl.write,
-                              "Mission Planner / QGC WPL 110 text"),
+                              "Mission Planner / QGC WPL 110 text (with .fence.waypoints and "
+                              ".rally.waypoints when the plan has a geofence / rally points)",
+                              fence_files.extra_files),
     "kml": ExportFormat("kml", kml.SUFFIX, kml.render, kml.write, "KML 2.2 (Google Earth)"),
     "geojson": ExportFormat("geojson", geojson_writer.SUFFIX, geojson_writer.render,
                             geojson_writer.write, "GeoJSON (RFC 7946)"),
@@ -95,9 +119,18 @@ def write_rendered(data: Sequence[tuple[Path, bytes]]) -> list[Path]:
                 remove_quietly(tmp)
 
 
+def rendered_files(mission: FlightPlan, names: Iterable[str], stem: str
+                   ) -> list[tuple[str, bytes]]:
+    """``(file name, bytes)`` of every file of the formats ``names``, in order (each format's
+    main file, then its extras)."""
+    return [(f"{stem}{suffix}", blob) for n in names
+            for suffix, blob in FORMATS[n].rendered(mission)]
+
+
 def export_all(mission: FlightPlan, outdir: str | os.PathLike[str],
                formats: str | Iterable[str] = "all", *, stem: str = "mission") -> list[Path]:
-    """Write ``<outdir>/<stem><suffix>`` for each format; return the paths written.
+    """Write ``<outdir>/<stem><suffix>`` for each format (and its extra files); return the
+    paths written.
 
     ``outdir`` is created if missing. Every format is rendered first, then each file goes
     to a temporary file beside its target and is renamed over it; on any error the
@@ -114,5 +147,5 @@ def export_all(mission: FlightPlan, outdir: str | os.PathLike[str],
                          file=str(out)) from None
     if not out.is_dir():
         raise InputError("output path is not a directory", file=str(out))
-    data = [(out / f"{stem}{FORMATS[n].suffix}", FORMATS[n].render(mission)) for n in names]
-    return write_rendered(data)
+    return write_rendered([(out / name, blob)
+                           for name, blob in rendered_files(mission, names, stem)])

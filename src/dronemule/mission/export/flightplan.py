@@ -39,8 +39,8 @@ import numpy as np
 from ...errors import InputError
 from ...planning.core.geometry import point_segment_distances
 
-__all__ = ["FlightPlanSensor", "FlightPlan", "nearer_end", "ROLE_TAKEOFF", "ROLE_WAYPOINT",
-           "ROLE_LAND", "ROLE_RETURN"]
+__all__ = ["FlightPlanArea", "FlightPlanSensor", "FlightPlan", "nearer_end", "ROLE_TAKEOFF",
+           "ROLE_WAYPOINT", "ROLE_LAND", "ROLE_RETURN"]
 
 ROLE_TAKEOFF, ROLE_WAYPOINT, ROLE_LAND, ROLE_RETURN = "takeoff", "waypoint", "land", "return"
 
@@ -95,6 +95,66 @@ class FlightPlanSensor:
 
 
 @dataclass(frozen=True, eq=False)
+class FlightPlanArea:
+    """A named polygon in WGS84 degrees: a no-fly area or the operating fence.
+
+    Parameters
+    ----------
+    name : str
+        Shown by the exports (KML and GeoJSON names, the map's tooltip).
+    lat, lon : arrays (k,)
+        The vertices in order, an open ring (the first vertex is not repeated at the end; a
+        repeated one is dropped here, so every exporter can close the ring itself where its
+        format wants it closed). At least 3 vertices, each a valid WGS84 latitude/longitude.
+        Stored as read-only float arrays; the orientation is kept as given (the ``.plan`` and
+        the Mission Planner files take the vertices as they are; GeoJSON reorients).
+    """
+
+    name: str
+    lat: np.ndarray
+    lon: np.ndarray
+
+    def __post_init__(self) -> None:
+        name = str(self.name)
+        lat, lon = _ro(self.lat, f"area {name} lat"), _ro(self.lon, f"area {name} lon")
+        if lat.size != lon.size:
+            raise InputError(f"area {name}: {lat.size} latitudes for {lon.size} longitudes",
+                             field="polygon")
+        bad = np.flatnonzero(~(np.isfinite(lat) & np.isfinite(lon)))
+        if bad.size:
+            raise InputError(f"area {name}: vertex {int(bad[0])} is not finite",
+                             field="polygon")
+        bad = np.flatnonzero((np.abs(lat) > 90) | (np.abs(lon) > 180))
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(f"area {name}: vertex {i} ({lat[i]}, {lon[i]}) is not a WGS84 "
+                             f"latitude/longitude", field="polygon")
+        if lat.size > 1 and abs(lat[-1] - lat[0]) <= _SAME_DEG and \
+                abs(lon[-1] - lon[0]) <= _SAME_DEG:
+            lat, lon = lat[:-1].copy(), lon[:-1].copy()   # a closed ring: make it open
+            lat.setflags(write=False)
+            lon.setflags(write=False)
+        if lat.size < 3:
+            raise InputError(f"area {name}: a polygon needs at least 3 vertices, got "
+                             f"{lat.size}", field="polygon")
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "lat", lat)
+        object.__setattr__(self, "lon", lon)
+
+    @property
+    def n(self) -> int:
+        """Number of vertices (of the open ring)."""
+        return int(self.lat.size)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, FlightPlanArea) and self.name == other.name and \
+            np.array_equal(self.lat, other.lat) and np.array_equal(self.lon, other.lon)
+
+    def __hash__(self) -> int:
+        return hash((self.name, self.lat.tobytes(), self.lon.tobytes()))
+
+
+@dataclass(frozen=True, eq=False)
 class FlightPlan:
     """A flight path with the sensors it serves, ready for export.
 
@@ -128,6 +188,13 @@ class FlightPlan:
         Waypoint acceptance radius of the mission items (``NAV_WAYPOINT`` param2, metres;
         0: the autopilot's default). A plan with a position margin carries the margin, so the
         autopilot never counts a waypoint reached farther off than the plan allows.
+    no_fly : tuple of FlightPlanArea
+        Areas the path keeps out of: the exclusion polygons of the geofence.
+    fence : FlightPlanArea, optional
+        The operating area the path stays inside: the inclusion polygon of the geofence.
+    rally : tuple of (lat, lon)
+        Rally points (the landing bases), WGS84 degrees; their altitude is ``altitude_m``
+        above home, the flight altitude.
     """
 
     x: np.ndarray
@@ -148,6 +215,9 @@ class FlightPlan:
     holds_s: Any = None
     windows: Mapping[str, tuple[float, float, int]] = field(default_factory=dict)
     accept_radius_m: float = 0.0
+    no_fly: tuple[FlightPlanArea, ...] = ()
+    fence: FlightPlanArea | None = None
+    rally: tuple[tuple[float, float], ...] = ()
     _served_by: Mapping[str, int] = field(default_factory=dict, init=False, repr=False,
                                           compare=False)
 
@@ -247,6 +317,25 @@ class FlightPlan:
             wins[str(sid)] = (_finite(t0, f"window of {sid}"), _finite(t1, f"window of {sid}"),
                               int(ch))
         object.__setattr__(self, "windows", wins)
+        no_fly = tuple(self.no_fly or ())
+        for area in no_fly + ((self.fence,) if self.fence is not None else ()):
+            if not isinstance(area, FlightPlanArea):
+                raise InputError(f"no-fly areas and the fence must be FlightPlanArea, got "
+                                 f"{type(area).__name__}", field="airspace")
+        object.__setattr__(self, "no_fly", no_fly)
+        rally: list[tuple[float, float]] = []
+        for j, pt in enumerate(self.rally or ()):
+            try:
+                la, lo = pt
+            except (TypeError, ValueError):
+                raise InputError(f"rally point {j} must be (lat, lon), got {pt!r}",
+                                 field="rally") from None
+            la, lo = _finite(la, f"rally point {j} lat"), _finite(lo, f"rally point {j} lon")
+            if not (-90 <= la <= 90 and -180 <= lo <= 180):
+                raise InputError(f"rally point {j}: ({la}, {lo}) is not a WGS84 "
+                                 f"latitude/longitude", field="rally")
+            rally.append((la, lo))
+        object.__setattr__(self, "rally", tuple(rally))
 
     # ------------------------------------------------------------------ derived values
     @property
@@ -311,6 +400,16 @@ class FlightPlan:
         """Flight altitude above mean sea level (home AMSL + altitude above home)."""
         return self.home_amsl_m + self.altitude_m
 
+    @property
+    def has_geofence(self) -> bool:
+        """Whether the plan has a fence or a no-fly area (a geofence to export)."""
+        return self.fence is not None or bool(self.no_fly)
+
+    @property
+    def has_airspace(self) -> bool:
+        """Whether the plan has a fence, a no-fly area or a rally point."""
+        return self.has_geofence or bool(self.rally)
+
     def served_by(self, sensor_id: str) -> int | None:
         """Index of the path point serving this sensor, or None."""
         return self._served_by.get(str(sensor_id))
@@ -337,13 +436,16 @@ class FlightPlan:
     def from_plan(cls, plan: Mapping[str, Any], projection: Any, *,
                   altitude_m: float | None = None, home_amsl_m: float = 0.0,
                   cruise_speed_mps: float | None = None, name: str | None = None,
-                  firmware_type: int = 3, vehicle_type: int = 2) -> FlightPlan:
+                  firmware_type: int = 3, vehicle_type: int = 2,
+                  no_fly: Sequence[FlightPlanArea] = (), fence: FlightPlanArea | None = None,
+                  rally: Sequence[tuple[float, float]] = ()) -> FlightPlan:
         """Build a mission from dronemule's plan.json dict and the plan's LocalProjection.
 
         ``altitude_m`` and ``cruise_speed_mps`` default to the plan's ``parameters``
         (``altitude_m``/``altitude``, ``cruise_speed_mps``/``speed_mps``/``speed``); the speed
         falls back to 10 m/s, a missing altitude is an error. ``path`` is completed with
         ``start`` / ``end`` if it does not begin / finish there (segment numbers shift along).
+        ``no_fly``, ``fence`` and ``rally`` are passed on as they are (see the class).
         """
         if not isinstance(plan, Mapping):
             raise InputError("plan must be a JSON object", field="plan")
@@ -437,7 +539,8 @@ class FlightPlan:
                    name=name or f"dronemule {plan.get('method', 'mission')}",
                    method=str(plan.get("method", "")), firmware_type=firmware_type,
                    vehicle_type=vehicle_type, holds_s=holds, windows=windows,
-                   accept_radius_m=float(params.get("margin_m") or 0.0))
+                   accept_radius_m=float(params.get("margin_m") or 0.0),
+                   no_fly=tuple(no_fly), fence=fence, rally=tuple(rally))
 
 
 def nearer_end(path: np.ndarray, k: int, centre: np.ndarray) -> int:

@@ -7,6 +7,16 @@
 * one ``Point`` Feature per sensor, ``kind: "sensor"``, with ``id``, ``range_m`` and
   ``served_by`` (the seq of its waypoint, or null).
 
+Then, only when the plan has them (a plan without them renders exactly as before):
+
+* one ``Polygon`` Feature per no-fly area, ``kind: "no_fly"``, with ``name``;
+* one ``Polygon`` Feature for the operating fence, ``kind: "fence"``, with ``name``;
+* one ``Point`` Feature per rally point, ``kind: "rally"``, with ``seq`` and
+  ``alt_rel_home_m`` (the flight altitude).
+
+Polygon rings are closed and the exterior counter-clockwise (RFC 7946), whatever the
+orientation the area was given in (its vertices are otherwise kept, in order).
+
 Positions are 2D ``[lon, lat]`` in WGS84 degrees (8 decimals): the mission altitude is above
 home, not above the ellipsoid, so it lives in ``properties``. No ``crs`` member.
 
@@ -20,10 +30,12 @@ import json
 from pathlib import Path
 from typing import Any
 
-from ...io.atomic import atomic_write_bytes
-from .flightplan import FlightPlan
+import numpy as np
 
-__all__ = ["SUFFIX", "render", "write", "to_dict"]
+from ...io.atomic import atomic_write_bytes
+from .flightplan import FlightPlan, FlightPlanArea
+
+__all__ = ["SUFFIX", "airspace_features", "flight_features", "render", "write", "to_dict"]
 
 SUFFIX = ".geojson"
 
@@ -36,8 +48,41 @@ def _feature(geom: dict[str, Any], props: dict[str, Any], fid: str) -> dict[str,
     return {"type": "Feature", "id": fid, "geometry": geom, "properties": props}
 
 
+def _ring(a: FlightPlanArea) -> list[list[float]]:
+    """The closed exterior ring, counter-clockwise in lon/lat (shoelace sign)."""
+    lon, lat = a.lon, a.lat
+    area2 = float(np.dot(lon, np.roll(lat, -1)) - np.dot(np.roll(lon, -1), lat))
+    order = range(a.n) if area2 >= 0 else range(a.n - 1, -1, -1)
+    pts = [_pos(lon[i], lat[i]) for i in order]
+    return pts + pts[:1]
+
+
+def airspace_features(no_fly: tuple[FlightPlanArea, ...], fence: FlightPlanArea | None,
+                      rally: tuple[tuple[float, float], ...],
+                      altitude_m: float) -> list[dict[str, Any]]:
+    """The no-fly, fence and rally Features (``altitude_m``: the rally points' altitude
+    above home)."""
+    feats = [_feature({"type": "Polygon", "coordinates": [_ring(a)]},
+                      {"kind": "no_fly", "name": a.name}, f"nofly-{k}")
+             for k, a in enumerate(no_fly)]
+    if fence is not None:
+        feats.append(_feature({"type": "Polygon", "coordinates": [_ring(fence)]},
+                              {"kind": "fence", "name": fence.name}, "fence"))
+    feats += [_feature({"type": "Point", "coordinates": _pos(lo, la)},
+                       {"kind": "rally", "seq": k, "alt_rel_home_m": altitude_m},
+                       f"rally-{k}") for k, (la, lo) in enumerate(rally)]
+    return feats
+
+
 def to_dict(m: FlightPlan) -> dict[str, Any]:
-    """The FeatureCollection: the path, its waypoints and the sensors."""
+    """The FeatureCollection: the path, its waypoints, the sensors, then the airspace."""
+    return {"type": "FeatureCollection",
+            "features": flight_features(m) + airspace_features(m.no_fly, m.fence, m.rally,
+                                                               m.altitude_m)}
+
+
+def flight_features(m: FlightPlan) -> list[dict[str, Any]]:
+    """The path, its waypoints and the sensors, as Features."""
     cum = m.cumulative_distance_m()
     roles = m.roles
     feats = [_feature(
@@ -66,7 +111,7 @@ def to_dict(m: FlightPlan) -> dict[str, Any]:
             props.update(t_start_s=w[0], t_end_s=w[1], channel=w[2])
         feats.append(_feature({"type": "Point", "coordinates": _pos(s.lon, s.lat)}, props,
                               f"sensor-{s.id}"))
-    return {"type": "FeatureCollection", "features": feats}
+    return feats
 
 
 def render(m: FlightPlan) -> bytes:

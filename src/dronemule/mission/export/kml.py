@@ -11,6 +11,13 @@ at sea level, as the Document's description says). Element ids are valid ``xs:ID
 Written with the standard library (:mod:`xml.etree.ElementTree`), so a plain install exports
 KML; text XML 1.0 cannot hold (control characters) is an :class:`~dronemule.errors.InputError`.
 
+Airspace, only when the plan has it (a plan without it renders exactly as before): a Folder
+``No-fly zones`` with one Polygon Placemark per no-fly area (red, semi-transparent fill), a
+Folder ``Fence`` with the operating fence as an outline (a Polygon without fill), both
+``clampToGround`` (the areas are ground areas, whatever the flight altitude), and a Folder
+``Rally points`` with one Point Placemark per rally point at the flight altitude (``absolute``,
+as the waypoints). KML rings are closed, so each ring repeats its first vertex at the end.
+
 Upload-aware plans (:attr:`FlightPlan.timed`) add ``hold_s`` and ``t_arrive_s`` to each
 waypoint's ExtendedData (and the hold to its description), and ``t_start_s``, ``t_end_s`` and
 ``channel`` (its upload window) to each sensor's.
@@ -24,9 +31,10 @@ from pathlib import Path
 
 from ...errors import InputError
 from ...io.atomic import atomic_write_bytes
-from .flightplan import FlightPlan
+from .flightplan import FlightPlan, FlightPlanArea
 
-__all__ = ["SUFFIX", "KML_NS", "build", "render", "write", "xml_id"]
+__all__ = ["SUFFIX", "KML_NS", "airspace_folders", "airspace_styles", "build", "is_airspace",
+           "render", "write", "xml_id"]
 
 SUFFIX = ".kml"
 KML_NS = "http://www.opengis.net/kml/2.2"
@@ -75,7 +83,9 @@ def _data(parent: ET.Element, pairs: list[tuple[str, str]]) -> None:
 
 
 def _style(doc: ET.Element, sid: str, colour: str, *, line_width: float | None = None,
-           scale: float | None = None) -> None:
+           scale: float | None = None, fill: str | None = None) -> ET.Element:
+    """A Style: IconStyle (``scale``), LineStyle (``line_width``) and PolyStyle (``fill``:
+    the fill colour, ``"none"`` for an outline only), in the schema's order."""
     st = _el(doc, "Style", id=sid)
     if scale is not None:
         ic = _el(st, "IconStyle")
@@ -85,6 +95,94 @@ def _style(doc: ET.Element, sid: str, colour: str, *, line_width: float | None =
         ls = _el(st, "LineStyle")
         _el(ls, "color", colour)
         _el(ls, "width", f"{line_width:g}")
+    if fill is not None:
+        ps = _el(st, "PolyStyle")
+        if fill == "none":
+            _el(ps, "fill", "0")
+            _el(ps, "outline", "1")
+        else:
+            _el(ps, "color", fill)
+            _el(ps, "fill", "1")
+            _el(ps, "outline", "1")
+    return st
+
+
+#: ids of the airspace Styles and Folders (the sortie KML moves them out of the sorties)
+_AIRSPACE_IDS = frozenset({"style-nofly", "style-fence", "style-rally", "folder-nofly",
+                           "folder-fence", "folder-rally"})
+
+
+def is_airspace(e: ET.Element) -> bool:
+    """Whether ``e`` (a child of :func:`build`'s Document) is an airspace Style or Folder."""
+    return e.get("id") in _AIRSPACE_IDS
+
+
+def airspace_styles(no_fly: tuple[FlightPlanArea, ...], fence: FlightPlanArea | None,
+                    rally: tuple[tuple[float, float], ...]) -> list[ET.Element]:
+    """The Styles the airspace Placemarks use (KML colours are ``aabbggrr``)."""
+    holder = ET.Element("holder")
+    if no_fly:
+        _style(holder, "style-nofly", "ff0000ff", line_width=2, fill="660000ff")
+    if fence is not None:
+        _style(holder, "style-fence", "ff00a5ff", line_width=3, fill="none")
+    if rally:
+        _style(holder, "style-rally", "ff00d7ff", scale=1.0)
+    return list(holder)
+
+
+def _ring(a: FlightPlanArea) -> str:
+    pts = [_coord(float(lo), float(la)) for la, lo in zip(a.lat, a.lon)]
+    return " ".join(pts + pts[:1])
+
+
+def _area(parent: ET.Element, a: FlightPlanArea, pid: str, style: str,
+          pairs: list[tuple[str, str]]) -> None:
+    pm = _el(parent, "Placemark", id=pid)
+    _el(pm, "name", a.name)
+    _el(pm, "styleUrl", style)
+    _data(pm, pairs + [("vertices", str(a.n))])
+    poly = _el(pm, "Polygon")
+    _el(poly, "altitudeMode", "clampToGround")
+    outer = _el(poly, "outerBoundaryIs")
+    ring = _el(outer, "LinearRing")
+    _el(ring, "coordinates", _ring(a))
+
+
+def airspace_folders(no_fly: tuple[FlightPlanArea, ...], fence: FlightPlanArea | None,
+                     rally: tuple[tuple[float, float], ...], altitude_m: float,
+                     altitude_amsl_m: float, used: set[str]) -> list[ET.Element]:
+    """The Folders ``No-fly zones``, ``Fence`` and ``Rally points`` (those not empty).
+
+    ``altitude_m`` / ``altitude_amsl_m``: the rally points' altitude above home (in their
+    data) and above mean sea level (their coordinates); ``used`` collects the ids given.
+    """
+    out: list[ET.Element] = []
+    if no_fly:
+        folder = ET.Element("Folder", id="folder-nofly")
+        _el(folder, "name", "No-fly zones")
+        for k, a in enumerate(no_fly):
+            _area(folder, a, xml_id("nofly", str(k), used), "#style-nofly",
+                  [("kind", "no_fly")])
+        out.append(folder)
+    if fence is not None:
+        folder = ET.Element("Folder", id="folder-fence")
+        _el(folder, "name", "Fence")
+        _area(folder, fence, xml_id("fence", "", used), "#style-fence", [("kind", "fence")])
+        out.append(folder)
+    if rally:
+        folder = ET.Element("Folder", id="folder-rally")
+        _el(folder, "name", "Rally points")
+        for k, (la, lo) in enumerate(rally):
+            pm = _el(folder, "Placemark", id=xml_id("rally", str(k), used))
+            _el(pm, "name", f"rally {k + 1}")
+            _el(pm, "styleUrl", "#style-rally")
+            _data(pm, [("kind", "rally"), ("alt_rel_home_m", f"{altitude_m:g}")])
+            pt = _el(pm, "Point")
+            _el(pt, "altitudeMode", "absolute")
+            _el(pt, "coordinates", _coord(lo, la, altitude_amsl_m))
+        out.append(folder)
+    used.update(e.get("id", "") for e in out)
+    return out
 
 
 def build(m: FlightPlan) -> ET.Element:
@@ -106,6 +204,7 @@ def build(m: FlightPlan) -> ET.Element:
     _style(doc, "style-path", "ff00aaff", line_width=3)
     _style(doc, "style-waypoint", "ff00ffff", scale=0.8)
     _style(doc, "style-sensor", "ff0000ff", scale=0.6)
+    doc.extend(airspace_styles(m.no_fly, m.fence, m.rally))
 
     folder = _el(doc, "Folder", id=xml_id("folder", "path", used))
     _el(folder, "name", "Flight path")
@@ -160,6 +259,8 @@ def build(m: FlightPlan) -> ET.Element:
         pt = _el(pm, "Point")
         _el(pt, "altitudeMode", "clampToGround")
         _el(pt, "coordinates", _coord(s.lon, s.lat))
+    doc.extend(airspace_folders(m.no_fly, m.fence, m.rally, m.altitude_m, m.altitude_amsl_m,
+                                used))
     return root
 
 

@@ -6,7 +6,15 @@ end of an open path or ``NAV_RETURN_TO_LAUNCH`` (20) for a closed tour. Position
 3 (``GLOBAL_RELATIVE_ALT``, AltitudeMode 1: altitude above home); commands without a position
 use frame 2. Home is only ``plannedHomePosition`` ``[lat, lon, AMSL]``, never an item. Every
 item has exactly 7 params (``null`` = NaN, e.g. yaw "auto"), ``doJumpId`` runs 1..n, and
-``geoFence`` / ``rallyPoints`` are present (empty), as QGC and MAVSDK require.
+``geoFence`` / ``rallyPoints`` are present (empty without airspace), as QGC and MAVSDK require.
+
+Airspace (:attr:`FlightPlan.fence`, :attr:`FlightPlan.no_fly`, :attr:`FlightPlan.rally`):
+``geoFence`` (version 2) holds the fence as one inclusion polygon first, then one exclusion
+polygon per no-fly area, in the plan's order; each polygon is its own vertices as given,
+``[lat, lon]``, an open ring (QGC closes it), ``version`` 1. No ``circles`` and no
+``breachReturn``: the autopilot's fence action (RTL, land) decides what a breach does.
+``rallyPoints`` (version 2) holds one ``[lat, lon, alt]`` per rally point, alt = the flight
+altitude above home (a UAV sent to a base arrives at the altitude it flies at).
 
 Holds of an upload-aware plan are each ``NAV_WAYPOINT``'s param1 (hold time in seconds, the
 unrounded value of ``plan.json``'s ``holds_s``). ``NAV_TAKEOFF`` and ``NAV_LAND`` have no hold
@@ -27,7 +35,7 @@ from typing import Any
 from ...io.atomic import atomic_write_bytes
 from .flightplan import FlightPlan
 
-__all__ = ["SUFFIX", "render", "write", "items"]
+__all__ = ["SUFFIX", "render", "write", "items", "geofence", "rally_points"]
 
 SUFFIX = ".plan"
 
@@ -85,12 +93,28 @@ def items(m: FlightPlan) -> list[dict[str, Any]]:
     return out
 
 
+def geofence(m: FlightPlan) -> dict[str, Any]:
+    """The ``geoFence`` object: the fence (inclusion), then the no-fly areas (exclusion)."""
+    areas = ([(True, m.fence)] if m.fence is not None else []) + [(False, a) for a in m.no_fly]
+    polygons = [{"inclusion": inc,
+                 "polygon": [[_num(la, _DEG), _num(lo, _DEG)] for la, lo in zip(a.lat, a.lon)],
+                 "version": 1} for inc, a in areas]
+    return {"circles": [], "polygons": polygons, "version": 2}
+
+
+def rally_points(m: FlightPlan) -> dict[str, Any]:
+    """The ``rallyPoints`` object: ``[lat, lon, alt above home]`` per rally point."""
+    alt = _num(m.altitude_m, _ALT)
+    return {"points": [[_num(la, _DEG), _num(lo, _DEG), alt] for la, lo in m.rally],
+            "version": 2}
+
+
 def render(m: FlightPlan) -> bytes:
     """The QGroundControl ``.plan`` file as bytes (JSON)."""
     speed = _num(m.cruise_speed_mps, 3)
     doc = {
         "fileType": "Plan",
-        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "geoFence": geofence(m),
         "groundStation": "dronemule",
         "mission": {
             "cruiseSpeed": speed,
@@ -103,7 +127,7 @@ def render(m: FlightPlan) -> bytes:
             "vehicleType": m.vehicle_type,
             "version": 2,
         },
-        "rallyPoints": {"points": [], "version": 2},
+        "rallyPoints": rally_points(m),
         "version": 1,
     }
     return (json.dumps(doc, indent=4, allow_nan=False) + "\n").encode("utf-8")

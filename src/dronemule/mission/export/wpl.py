@@ -11,6 +11,9 @@ Mission Planner does: the autopilot's yaw behaviour applies). No comment lines.
 Holds are each ``NAV_WAYPOINT``'s param1 (seconds), rounded *up* to the file's 6 decimals (a
 hold may never shrink, or a window could end before its upload); holds at take-off and landing
 are extra waypoints, as in the ``.plan`` (see :mod:`.qgc_plan`).
+
+A plan's geofence and rally points go into files of their own beside this one
+(``.fence.waypoints``, ``.rally.waypoints``, see :mod:`.fence_files`).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from .qgc_plan import (
     SPEED_TYPE_GROUND,
 )
 
-__all__ = ["SUFFIX", "HEADER", "render", "write"]
+__all__ = ["SUFFIX", "HEADER", "render", "row", "rows", "write"]
 
 SUFFIX = ".waypoints"
 HEADER = "QGC WPL 110"
@@ -43,8 +46,10 @@ def _p(v: float) -> str:
     return "0" if s in ("-0", "") else s
 
 
-def _row(i: int, current: int, frame: int, cmd: int, p: tuple[float, float, float, float],
-         lat: float, lon: float, alt: float) -> str:
+def row(i: int, current: int, frame: int, cmd: int, p: tuple[float, float, float, float],
+        lat: float, lon: float, alt: float) -> str:
+    """One TAB-separated row: index, current, frame, command, param1-4, lat, lon, alt,
+    autocontinue (1)."""
     fields = [str(i), str(current), str(frame), str(cmd), *(_p(v) for v in p),
               f"{lat:.8f}", f"{lon:.8f}", f"{alt:.6f}", "1"]
     return "\t".join(fields)
@@ -52,20 +57,20 @@ def _row(i: int, current: int, frame: int, cmd: int, p: tuple[float, float, floa
 
 def rows(m: FlightPlan) -> list[str]:
     """The WPL rows: home, take-off, speed, waypoints and the land / RTL row."""
-    out = [_row(0, 1, FRAME_GLOBAL, CMD_WAYPOINT, (0, 0, 0, 0), m.home_lat, m.home_lon,
-                m.home_amsl_m)]
+    out = [row(0, 1, FRAME_GLOBAL, CMD_WAYPOINT, (0, 0, 0, 0), m.home_lat, m.home_lon,
+               m.home_amsl_m)]
     rel = FRAME_GLOBAL_RELATIVE_ALT
-    out.append(_row(1, 0, rel, CMD_TAKEOFF, (0, 0, 0, 0), m.lat[0], m.lon[0], m.altitude_m))
-    out.append(_row(2, 0, FRAME_MISSION, CMD_CHANGE_SPEED,
-                    (SPEED_TYPE_GROUND, m.cruise_speed_mps, -1, 0), 0.0, 0.0, 0.0))
+    out.append(row(1, 0, rel, CMD_TAKEOFF, (0, 0, 0, 0), m.lat[0], m.lon[0], m.altitude_m))
+    out.append(row(2, 0, FRAME_MISSION, CMD_CHANGE_SPEED,
+                   (SPEED_TYPE_GROUND, m.cruise_speed_mps, -1, 0), 0.0, 0.0, 0.0))
     for _, i, hold in m.mission_points()[1:-1]:
         p1 = math.ceil(hold * 1e6) / 1e6 if hold > 0 else 0.0
-        out.append(_row(len(out), 0, rel, CMD_WAYPOINT, (p1, m.accept_radius_m, 0, 0), m.lat[i],
-                        m.lon[i], m.altitude_m))
+        out.append(row(len(out), 0, rel, CMD_WAYPOINT, (p1, m.accept_radius_m, 0, 0), m.lat[i],
+                       m.lon[i], m.altitude_m))
     if m.closed:
-        out.append(_row(len(out), 0, FRAME_MISSION, CMD_RTL, (0, 0, 0, 0), 0.0, 0.0, 0.0))
+        out.append(row(len(out), 0, FRAME_MISSION, CMD_RTL, (0, 0, 0, 0), 0.0, 0.0, 0.0))
     else:
-        out.append(_row(len(out), 0, rel, CMD_LAND, (0, 0, 0, 0), m.lat[-1], m.lon[-1], 0.0))
+        out.append(row(len(out), 0, rel, CMD_LAND, (0, 0, 0, 0), m.lat[-1], m.lon[-1], 0.0))
     return out
 
 
