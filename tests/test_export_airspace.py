@@ -431,3 +431,60 @@ def test_combined_kml_without_airspace_unchanged():
     bare = [(1, 1, _airspace_mission(False)[1]), (2, 1, _airspace_mission(True)[1])]
     text = render_kml(bare)
     assert b"style-nofly" not in text and b"Rally" not in text
+
+
+# --------------------------------------------------------------------------- plan.png, plan.html
+
+
+def test_plan_png_draws_no_fly_and_fence(tmp_path):
+    from matplotlib.image import imread
+
+    from dronemule import Problem, solve
+    from dronemule.plotting.plan_figure import plot_plan
+
+    pr = Problem.from_points(np.array([[1000.0, 1000], [3000, 500], [2000, 2500]]), 300.0,
+                             start=(0, 0), end=(4000, 0))
+    res = solve(pr, "exact")
+    box = np.array([[1500.0, 1200], [2500, 1200], [2500, 2000], [1500, 2000]])
+    fence = np.array([[-500.0, -800], [4500, -800], [4500, 3200], [-500, 3200]])
+    a = plot_plan(res, tmp_path / "a.png")
+    b = plot_plan(res, tmp_path / "b.png", no_fly=(), fence=None)
+    assert a.read_bytes() == b.read_bytes()     # the call without airspace is unchanged
+    c = plot_plan(res, tmp_path / "c.png", geographic=True, no_fly=[box], fence=fence)
+    img = imread(c)[..., :3]
+    red = (img[..., 0] > 0.7) & (img[..., 1] < 0.3) & (img[..., 2] < 0.3)
+    assert red.sum() > 200                       # the hatch and the outline of the no-fly area
+    with pytest.raises(ValueError, match="no-fly area 0"):
+        plot_plan(res, tmp_path / "d.png", no_fly=[box[:2]])
+
+
+def test_map_data_airspace():
+    from dronemule.plotting.html import map_data
+
+    doc = {"method": "best", "path": [[0, 0], [1000, 50], [2000, 0]], "length_m": 2000.0,
+           "sensors": [{"id": "s1", "x": 1000, "y": 100, "range_m": 80, "segment": 0}],
+           "parameters": {"altitude_m": 0}}
+    assert map_data(doc)["airspace"] is None
+    assert map_data(dict(doc, airspace=None))["airspace"] is None
+    air = {"buffer_m": 5.0,
+           "no_fly": [{"name": "A", "polygon": [[1, 2], [1, 3], [2, 3]],
+                       "polygon_xy": [[100, 0], [200, 0], [200, 100]]},
+                      {"name": "bad", "polygon": [[1, 2], [1, 3]]},            # 2 vertices
+                      {"name": "off", "polygon": [[1, 2], [95, 3], [2, 3]]}],  # not WGS84
+           "fence": {"name": "fence", "polygon": [[0, 0], [0, 4], [4, 4], [4, 0]],
+                     "polygon_xy": [[-10, -10], [3000, -10], [3000, 500], [-10, 500]]}}
+    data = map_data(dict(doc, airspace=air))
+    a = data["airspace"]
+    assert [z["name"] for z in a["no_fly"]] == ["A"] and a["buffer_m"] == 5.0
+    assert a["no_fly"][0]["points"] == [[0, 100], [0, 200], [100, 200]]   # metric: [y, x]
+    assert a["fence"]["points"][0] == [-10, -10]
+    assert ["no-fly zones", "1 (buffer 5 m)"] in data["summary"]
+    assert ["fence", "fence"] in data["summary"]
+    geo = map_data(dict(doc, airspace=air), geographic=True)["airspace"]
+    assert geo["no_fly"][0]["points"] == [[1, 2], [1, 3], [2, 3]]           # [lat, lon]
+    # a metric plan with a CRS projects degrees; without one (and no polygon_xy) it drops them
+    proj_doc = dict(doc, crs="EPSG:32755", airspace={"no_fly": [
+        {"name": "B", "polygon": [[-38.15, 144.36], [-38.15, 144.37], [-38.14, 144.37]]}]})
+    pts = np.array(map_data(proj_doc)["airspace"]["no_fly"][0]["points"])
+    assert pts.shape == (3, 2) and np.all(pts[:, 0] > 5e6) and np.all(pts[:, 1] > 2e5)
+    assert map_data(dict(proj_doc, crs=None))["airspace"] is None

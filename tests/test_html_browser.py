@@ -295,3 +295,87 @@ def test_sorties_one_line_per_sortie_coloured_per_uav(tmp_path):
         legend = d.find_element("css selector", ".dm-legend").text
         assert "UAV 1" in legend and "UAV 2" in legend
         assert console_errors(d) == []
+
+
+def _square(lat, lon, d):
+    return [[lat - d, lon - d], [lat - d, lon + d], [lat + d, lon + d], [lat + d, lon - d]]
+
+
+def test_airspace_no_fly_zones_and_fence(tmp_path, capsys):
+    """plan.json's ``airspace``: red no-fly polygons named in their tooltips and the fence as a
+    dashed outline, in a layer the legend toggles; the page logs no error of its own."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    from dronemule.plotting.html import map_data, write_plan_html
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_geo_cli import geojson_deployment
+
+    f = tmp_path / "farm.geojson"
+    geojson_deployment(f)
+    out = tmp_path / "m"
+    _run(["plan", f, "--range", 600, "--altitude", 60, "--start", "-38.15,144.30", "--end",
+          "-38.10,144.42", "--method", "exact", "--output", out], capsys)
+    doc = json.loads((out / "plan.json").read_text())
+    ll = np.array(doc["path_latlon"] + [[s["lat"], s["lon"]] for s in doc["sensors"]])
+    (la0, lo0), (la1, lo1) = ll.min(axis=0) - 0.03, ll.max(axis=0) + 0.03
+    # the no-fly squares lie in the fence's empty southern strip: nothing else drawn there
+    doc["airspace"] = {"buffer_m": 5.0,
+                       "no_fly": [{"name": "Airfield " + XSS, "polygon": _square(la0 + 0.012,
+                                                                                lo0 + 0.012,
+                                                                                0.006)},
+                                  {"name": "Homestead", "polygon": _square(
+                                      la0 + 0.012, (lo0 + lo1) / 2, 0.006)}],
+                       "fence": {"name": "fence", "polygon": [[la0, lo0], [la0, lo1],
+                                                              [la1, lo1], [la1, lo0]]}}
+    write_plan_html(doc, tmp_path / "plan.html")
+    with chromium() as d:
+        _open(d, tmp_path / "plan.html", "dm-nofly")
+        nofly = overlay_paths(d, "dm-nofly")
+        fence = overlay_paths(d, "dm-fence")
+        assert len(nofly) == 2 and len(fence) == 1
+        assert all(len(polyline_points(p)) == 4 and p.rstrip().endswith("z") for p in nofly)
+        styles = d.execute_script(
+            "return ['dm-nofly', 'dm-fence'].map(c => { var e = document.querySelector("
+            "'path.' + c); return [e.getAttribute('stroke'), e.getAttribute('fill'),"
+            " e.getAttribute('stroke-dasharray')]; });")
+        assert styles[0][0] == "#c62828" and styles[0][1] == "#e53935" and not styles[0][2]
+        assert styles[1][1] == "none" and styles[1][2] == "8 6"
+        # the rest of the plan is drawn as without airspace
+        assert len(overlay_paths(d, "dm-sensor")) == len(doc["sensors"])
+        assert len(overlay_paths(d, "dm-track")) == len(map_data(doc)["tracks"])
+        # the fence holds every other shape: it is the outermost (the map fits it)
+        fx = np.array(polyline_points(fence[0]))
+        for p in nofly + overlay_paths(d, "dm-track"):
+            q = np.array(polyline_points(p))
+            assert np.all(q.min(axis=0) >= fx.min(axis=0) - 1)
+            assert np.all(q.max(axis=0) <= fx.max(axis=0) + 1)
+        # tooltips: each no-fly zone's name (as text), its kind and the buffer
+        texts = []
+        for el in d.find_elements("css selector", ".leaflet-overlay-pane path.dm-nofly"):
+            ActionChains(d).move_to_element(el).perform()
+            texts.append(wait_for(lambda: [t for t in _tooltips(d) if "no-fly" in t], 10,
+                                  "a no-fly tooltip")[-1])
+            ActionChains(d).move_to_element(
+                d.find_element("css selector", ".dm-summary")).perform()
+            wait_for(lambda: not [t for t in _tooltips(d) if "no-fly" in t], 10,
+                     "the tooltip closed")
+        assert any(t.startswith("Airfield " + XSS) for t in texts), texts
+        assert any(t.startswith("Homestead") for t in texts), texts
+        assert all("no-fly zone" in t and "5 m" in t for t in texts), texts
+        assert d.execute_script("return document.querySelectorAll('img').length") == 0
+        # the summary counts them; the legend's entry toggles the layer
+        summary = d.find_element("css selector", ".dm-summary").text
+        assert "no-fly zones" in summary and "buffer 5 m" in summary
+        row = next(r for r in d.find_elements("css selector", ".dm-legend-row")
+                   if "no-fly zones, fence" in r.text)
+        row.find_element("css selector", "input").click()
+        wait_for(lambda: not overlay_paths(d, "dm-nofly") and not overlay_paths(d, "dm-fence"),
+                 10, "the airspace layer hidden")
+        assert overlay_paths(d, "dm-track")
+        row.find_element("css selector", "input").click()
+        wait_for(lambda: len(overlay_paths(d, "dm-nofly")) == 2, 10, "the layer shown again")
+        # offline, only the map tiles fail to load; nothing else is logged as an error
+        errors = [e for e in console_errors(d) if "tile.openstreetmap.org" not in
+                  e.get("message", "")]
+        assert errors == []

@@ -5,6 +5,10 @@ Leaflet's ``[lat, lng]`` order: degrees for geographic plans, ``[y, x]`` metres 
 and :func:`plan_html` wraps it with the vendored Leaflet and ``plan_map.js``, the drawing code
 that ``dronemule serve`` uses too. Every string from the input travels as JSON data and is
 put on the page as text, never as markup.
+
+A plan's ``airspace`` (``{"buffer_m", "no_fly": [{"name", "polygon"}], "fence": {"name",
+"polygon"} | null}``, polygons as ``[lat, lon]`` vertices) becomes red no-fly polygons (their
+names as tooltips) and the fence as a dashed outline, in a layer of their own.
 """
 
 from __future__ import annotations
@@ -201,6 +205,60 @@ def _tracks(doc: Mapping[str, Any], geographic: bool) -> list[dict[str, Any]]:
     return out
 
 
+def _from_latlon(crs: Any, ll: list[tuple[float, float]]) -> list[tuple[float, float]] | None:
+    """Degrees ``(lat, lon)`` to the plan's metric ``(x, y)`` (for a metric map of a plan
+    whose airspace is in degrees); None when that is not possible."""
+    if not ll or not isinstance(crs, str):
+        return None
+    try:
+        from pyproj import Transformer
+
+        tr = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+        x, y = tr.transform([p[1] for p in ll], [p[0] for p in ll])
+    except Exception:  # noqa: BLE001 - an unusable CRS only loses the area's drawing
+        return None
+    out = [(float(a), float(b)) for a, b in zip(x, y)]
+    return out if all(math.isfinite(a) and math.isfinite(b) for a, b in out) else None
+
+
+def _area(doc: Mapping[str, Any], a: Any, geographic: bool,
+          default_name: str) -> dict[str, Any] | None:
+    """One airspace polygon as map data (``pos`` list in Leaflet's order), or None when it
+    cannot be drawn: ``polygon`` is ``[lat, lon]`` vertices; a metric map uses
+    ``polygon_xy`` (``[x, y]`` metres) when given, else projects ``polygon`` with the plan's
+    CRS."""
+    if not isinstance(a, Mapping):
+        return None
+    ll = [p for p in _pairs(a.get("polygon")) if -90 <= p[0] <= 90 and -180 <= p[1] <= 180]
+    if len(ll) != len(_pairs(a.get("polygon"))):
+        ll = []
+    if geographic:
+        pts = ll
+    else:
+        xy = _pairs(a.get("polygon_xy")) or _from_latlon(doc.get("crs"), ll) or []
+        pts = [(y, x) for x, y in xy]
+    if len(pts) < 3:
+        return None
+    name = a.get("name")
+    return {"name": str(name) if name not in (None, "") else default_name,
+            "points": [[p[0], p[1]] for p in pts]}
+
+
+def _airspace(doc: Mapping[str, Any], geographic: bool) -> dict[str, Any] | None:
+    """The plan's no-fly areas and fence as map data, or None when it has neither."""
+    air = doc.get("airspace")
+    if not isinstance(air, Mapping):
+        return None
+    raw = air.get("no_fly")
+    raw = raw if isinstance(raw, Sequence) and not isinstance(raw, (str, bytes)) else []
+    no_fly = [a for a in (_area(doc, v, geographic, f"no-fly zone {k + 1}")
+                          for k, v in enumerate(raw)) if a is not None]
+    fence = _area(doc, air.get("fence"), geographic, "fence")
+    if not no_fly and fence is None:
+        return None
+    return {"buffer_m": _num(air.get("buffer_m")), "no_fly": no_fly, "fence": fence}
+
+
 def _is_served(s: Mapping[str, Any]) -> bool:
     """A sensor is served unless its segment is negative or its ``served_at`` is null."""
     seg = _num(s.get("segment"))
@@ -221,7 +279,8 @@ def map_data(doc: Mapping[str, Any], title: str | None = None,
     """The plain data ``plan_map.js`` draws, from a ``plan.json`` document.
 
     Optional fields (``holds_s``, ``schedule``, ``duration_s``, ``energy_j``, ``sorties``,
-    ``speed_mps``, ``channels``, per-sensor ``data_bits``) are used when present.
+    ``speed_mps``, ``channels``, per-sensor ``data_bits``, ``airspace``) are used when
+    present.
     ``geographic`` overrides the detection (lat/lon on every sensor and ``path_latlon``).
     """
     if not isinstance(doc, Mapping):
@@ -315,8 +374,10 @@ def map_data(doc: Mapping[str, Any], title: str | None = None,
                            "length_m": tr["length_m"], "duration_s": tr["duration_s"],
                            "energy": _fmt_energy(tr["energy"])})
 
+    airspace = _airspace(doc, geographic)
     return {"geographic": geographic, "title": title or _title(doc),
-            "summary": _summary(doc, raw, tracks), "sensors": sensors, "tracks": out_tracks,
+            "summary": _summary(doc, raw, tracks, airspace), "sensors": sensors,
+            "tracks": out_tracks, "airspace": airspace,
             "altitude_m": h, "tiles": {"url": TILE_ORIGIN + "/{z}/{x}/{y}.png",
                                         "max_zoom": 19}}
 
@@ -344,7 +405,8 @@ def _fmt_base(b: Any) -> str:
 
 
 def _summary(doc: Mapping[str, Any], sensors: list[Mapping[str, Any]],
-             tracks: list[dict[str, Any]]) -> list[list[str]]:
+             tracks: list[dict[str, Any]],
+             airspace: Mapping[str, Any] | None = None) -> list[list[str]]:
     rows: list[list[str]] = []
     params = _table(doc, "parameters")
 
@@ -397,6 +459,13 @@ def _summary(doc: Mapping[str, Any], sensors: list[Mapping[str, Any]],
         add("A1 short", f"{int(doc['a1_flagged'])} sensors")
     if _num(params.get("altitude_m")):
         add("altitude", f"{float(params['altitude_m']):g} m")
+    if airspace:
+        buf = airspace.get("buffer_m")
+        if airspace["no_fly"]:
+            add("no-fly zones", f"{len(airspace['no_fly'])}"
+                + (f" (buffer {buf:g} m)" if buf else ""))
+        if airspace["fence"] is not None:
+            add("fence", airspace["fence"]["name"])
     stats = _table(doc, "stats")
     if _num(stats.get("seconds")) is not None:
         add("search time", f"{float(stats['seconds']):.1f} s"

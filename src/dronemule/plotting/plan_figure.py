@@ -4,6 +4,9 @@ With an upload schedule the holds are circles at their path points (area proport
 seconds held, the longest one labelled) and the sensors are coloured by the start of their
 upload window (colour bar in seconds from take-off).
 
+No-fly areas are red hatched polygons and the operating fence a dashed outline, both under the
+path, in the figure's plane coordinates (the planner's metres); the map's extent takes them in.
+
 Kept apart from solving; uses matplotlib's Agg canvas directly (no pyplot global state).
 """
 
@@ -16,6 +19,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
 from numpy.typing import ArrayLike
 
 from ..io.atomic import atomic_write
@@ -33,11 +37,21 @@ def _nice_length(span: float) -> float:
     return float(10 * e)
 
 
+def _ring(a: ArrayLike, what: str) -> np.ndarray:
+    """A polygon as a (k, 2) float array with k >= 3 finite vertices, else a ValueError."""
+    v = np.asarray(a, float)
+    if v.ndim != 2 or v.shape[1] != 2 or v.shape[0] < 3 or not np.all(np.isfinite(v)):
+        raise ValueError(f"{what} must be (k, 2) finite plane coordinates with k >= 3, "
+                         f"got shape {v.shape}")
+    return v
+
+
 def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
               geographic: bool = False, dpi: int = 130, holds_s: ArrayLike | None = None,
               upload_start_s: ArrayLike | None = None,
               sorties: Sequence[tuple[int, np.ndarray]] | None = None,
-              bases: ArrayLike | None = None) -> Path:
+              bases: ArrayLike | None = None, no_fly: Sequence[ArrayLike] = (),
+              fence: ArrayLike | None = None) -> Path:
     """Draw the plan and write it as a PNG (atomically).
 
     With ``geographic`` the axes are metres of the local projection and the map gets a scale
@@ -45,7 +59,9 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
     ``result.path``) marks the holds, ``upload_start_s`` (one per sensor) colours the sensors
     by the time their upload starts. ``sorties`` (``(uav, path)`` per sortie of a
     multi-sortie plan) draws each sortie instead of ``result.path``, coloured per UAV, and
-    ``bases`` marks the bases.
+    ``bases`` marks the bases. ``no_fly`` (one (k, 2) array of vertices per no-fly area) and
+    ``fence`` (a (k, 2) array: the operating area) are in the same plane coordinates as
+    ``result`` (open or closed rings); they are drawn under everything else.
     """
     pr = result.problem
     fig = Figure(figsize=(7.5, 7.0))
@@ -53,6 +69,15 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
     ax = fig.add_subplot(1, 1, 1)
     c, r = pr.centers, pr.radii
     served = result.segment >= 0
+    areas = [_ring(a, f"no-fly area {k}") for k, a in enumerate(no_fly)]
+    outline = None if fence is None else _ring(fence, "fence")
+    for k, a in enumerate(areas):
+        ax.add_patch(Polygon(a, closed=True, facecolor=(0.85, 0.1, 0.1, 0.12),
+                             edgecolor=(0.8, 0.05, 0.05, 0.85), hatch="///", lw=0.9,
+                             zorder=0.8, label="no-fly zone" if k == 0 else None))
+    if outline is not None:
+        ax.add_patch(Polygon(outline, closed=True, fill=False, edgecolor="0.25", ls="--",
+                             lw=1.2, zorder=0.9, label="fence"))
     if pr.n:
         d = 2 * r
         ax.add_collection(EllipseCollection(d, d, np.zeros(pr.n), units="xy", offsets=c,
@@ -120,6 +145,7 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
         ax.scatter([pr.end[0]], [pr.end[1]], marker="s", s=70, c="tab:red", edgecolors="k",
                    zorder=7, label="end")
     pts = np.vstack([c - r[:, None], c + r[:, None], p_draw]) if pr.n else p_draw
+    pts = np.vstack([pts, *areas] + ([outline] if outline is not None else []))
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     pad = 0.04 * max(float((hi - lo).max()), 1.0)
     ax.set_xlim(lo[0] - pad, hi[0] + pad)

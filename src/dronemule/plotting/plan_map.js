@@ -61,6 +61,16 @@
     return s;
   }
 
+  /* the no-fly areas and the fence of data.airspace (absent or null: none), as
+     {kind: 'nofly' | 'fence', area: {name, points}} */
+  function airspaceAreas(data) {
+    var air = data.airspace;
+    if (!air) { return []; }
+    var out = (air.no_fly || []).map(function (a) { return {kind: 'nofly', area: a}; });
+    if (air.fence) { out.push({kind: 'fence', area: air.fence}); }
+    return out;
+  }
+
   function boundsOf(data) {
     var pts = [];
     var metric = !data.geographic;
@@ -71,6 +81,9 @@
       pts.push([s.pos[0] - dlat, s.pos[1] - dlng], [s.pos[0] + dlat, s.pos[1] + dlng]);
     });
     data.tracks.forEach(function (t) { t.points.forEach(function (p) { pts.push(p); }); });
+    airspaceAreas(data).forEach(function (a) {
+      a.area.points.forEach(function (p) { pts.push(p); });
+    });
     return pts.length ? L.latLngBounds(pts) : null;
   }
 
@@ -130,9 +143,26 @@
     data.tracks.forEach(function (t) { if (uavs.indexOf(t.uav) < 0) { uavs.push(t.uav); } });
 
     var groups = {
-      regions: L.featureGroup(), sensors: L.featureGroup(), path: L.featureGroup(),
-      waypoints: L.featureGroup(), ends: L.featureGroup()
+      airspace: L.featureGroup(), regions: L.featureGroup(), sensors: L.featureGroup(),
+      path: L.featureGroup(), waypoints: L.featureGroup(), ends: L.featureGroup()
     };
+
+    var areas = airspaceAreas(data);
+    var buffer = data.airspace ? data.airspace.buffer_m : null;
+    areas.forEach(function (a) {
+      var nofly = a.kind === 'nofly';
+      L.polygon(a.area.points, nofly ? {
+        className: 'dm-nofly', color: '#c62828', weight: 1.5, opacity: 0.9,
+        fillColor: '#e53935', fillOpacity: 0.25
+      } : {
+        className: 'dm-fence', color: '#37474f', weight: 2, opacity: 0.9, dashArray: '8 6',
+        fill: false
+      }).bindTooltip(tip(a.area.name, [
+        ['kind', nofly ? 'no-fly zone' : 'fence (operating area)'],
+        ['vertices', String(a.area.points.length)],
+        ['buffer', nofly && buffer ? fmt(buffer, 1) + ' m' : null]
+      ]), {sticky: true}).addTo(groups.airspace);
+    });
 
     data.sensors.forEach(function (s) {
       var cls = s.served ? '' : ' dm-unserved';
@@ -198,7 +228,7 @@
       });
     });
 
-    ['regions', 'path', 'sensors', 'waypoints', 'ends'].forEach(function (k) {
+    ['airspace', 'regions', 'path', 'sensors', 'waypoints', 'ends'].forEach(function (k) {
       groups[k].addTo(map);
     });
 
@@ -243,6 +273,12 @@
         row.appendChild(el('span', null, label));
         box.appendChild(row);
         return row;
+      }
+      if (areas.length) {
+        var hasNoFly = areas.some(function (a) { return a.kind === 'nofly'; });
+        var hasFence = areas.some(function (a) { return a.kind === 'fence'; });
+        entry('airspace', hasNoFly && hasFence ? 'no-fly zones, fence (dashed)' :
+          hasNoFly ? 'no-fly zones' : 'fence (dashed)', hasNoFly ? 'dm-sw-nofly' : 'dm-sw-fence');
       }
       entry('regions', 'regions (range at altitude)', 'dm-sw-region');
       entry('sensors', 'sensors', 'dm-sw-sensor');
