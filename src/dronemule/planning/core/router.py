@@ -53,6 +53,9 @@ EDGE_EPS = 1e-4
 #: Tangent test slack (m): a neighbour this close to the segment's line counts as on it.
 TANGENT_EPS = 1e-6
 
+#: Work items from which the kernels run in parallel (below, thread start-up dominates).
+PARALLEL_MIN = 512
+
 
 def _xy(P: object, name: str = "points") -> np.ndarray:
     """``P`` as a contiguous (m, 2) float64 array."""
@@ -77,20 +80,21 @@ def _tangent_at(ox: float, oy: float, dx: float, dy: float, px: float, py: float
                 nx: float, ny: float, eps: float) -> bool:
     """Whether the line through ``o`` with direction ``d`` has both ``p`` and ``n`` on one side
     (non-strictly, with slack ``eps`` in metres): it supports the corner ``o``."""
-    ln = math.sqrt(dx * dx + dy * dy)
-    if ln == 0.0:
+    s1 = dx * (py - oy) - dy * (px - ox)
+    s2 = dx * (ny - oy) - dy * (nx - ox)
+    if s1 * s2 >= 0.0:
         return True
-    s1 = (dx * (py - oy) - dy * (px - ox)) / ln
-    s2 = (dx * (ny - oy) - dy * (nx - ox)) / ln
-    return not ((s1 < -eps and s2 > eps) or (s1 > eps and s2 < -eps))
+    t = eps * eps * (dx * dx + dy * dy)
+    return s1 * s1 <= t or s2 * s2 <= t
 
 
 @njit(cache=True, nogil=True)
 def _pair_count(X: np.ndarray, PX: np.ndarray, NX: np.ndarray, eps: float,
-                out: np.ndarray | None) -> int:
+                out: np.ndarray) -> int:
     """Pairs ``i < j`` of corners with the segment tangent at both ends; written to ``out``
-    (k, 2) when given, counted otherwise."""
+    (k, 2) when it has rows, only counted otherwise."""
     n = X.shape[0]
+    write = out.shape[0] > 0
     k = 0
     for i in range(n):
         xi, yi = X[i, 0], X[i, 1]
@@ -101,7 +105,7 @@ def _pair_count(X: np.ndarray, PX: np.ndarray, NX: np.ndarray, eps: float,
             if not _tangent_at(X[j, 0], X[j, 1], dx, dy, PX[j, 0], PX[j, 1], NX[j, 0],
                                NX[j, 1], eps):
                 continue
-            if out is not None:
+            if write:
                 out[k, 0] = i
                 out[k, 1] = j
             k += 1
@@ -110,61 +114,299 @@ def _pair_count(X: np.ndarray, PX: np.ndarray, NX: np.ndarray, eps: float,
 
 def _tangent_pairs(X: np.ndarray, PX: np.ndarray, NX: np.ndarray) -> np.ndarray:
     """(k, 2) int64 corner pairs ``i < j`` whose segment is tangent at both corners."""
-    k = _pair_count(X, PX, NX, TANGENT_EPS, None)
-    out = np.empty((k, 2), np.int64)
+    k = _pair_count(X, PX, NX, TANGENT_EPS, np.zeros((0, 2), np.int64))
+    out = np.empty((max(k, 1), 2), np.int64)
     _pair_count(X, PX, NX, TANGENT_EPS, out)
-    return out
+    return out[:k]
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _point_tangents(Q: np.ndarray, X: np.ndarray, PX: np.ndarray, NX: np.ndarray,
-                    eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """CSR ``(ptr, idx)`` of the corners ``u`` with segment ``Q[q] -> X[u]`` tangent at ``u``."""
-    nq, n = Q.shape[0], X.shape[0]
-    cnt = np.zeros(nq + 1, np.int64)
-    for q in prange(nq):
-        c = 0
-        for u in range(n):
-            dx, dy = X[u, 0] - Q[q, 0], X[u, 1] - Q[q, 1]
-            if _tangent_at(X[u, 0], X[u, 1], dx, dy, PX[u, 0], PX[u, 1], NX[u, 0], NX[u, 1],
-                           eps):
-                c += 1
-        cnt[q + 1] = c
-    ptr = np.cumsum(cnt)
+@njit(cache=True, nogil=True)
+def _tangent_count(qx: float, qy: float, K: np.ndarray, eps2: float) -> int:
+    """How many corners ``u`` (rows of ``K``: x, y, prev - u, next - u) have the segment
+    ``q -> u`` tangent at ``u`` (branch-free, so the loop vectorises)."""
+    c = 0
+    for u in range(K.shape[1]):
+        dx, dy = K[0, u] - qx, K[1, u] - qy
+        s1 = dx * K[3, u] - dy * K[2, u]
+        s2 = dx * K[5, u] - dy * K[4, u]
+        t = eps2 * (dx * dx + dy * dy)
+        c += (s1 * s2 >= 0.0) | (s1 * s1 <= t) | (s2 * s2 <= t)
+    return c
+
+
+@njit(cache=True, nogil=True)
+def _tangent_fill(qx: float, qy: float, K: np.ndarray, eps2: float, mask: np.ndarray,
+                  idx: np.ndarray, k: int) -> None:
+    """Write the corners counted by :func:`_tangent_count` to ``idx[k:]`` (through ``mask``,
+    a scratch bool[n]: the flags vectorise, the scan is cheap)."""
+    for u in range(K.shape[1]):
+        dx, dy = K[0, u] - qx, K[1, u] - qy
+        s1 = dx * K[3, u] - dy * K[2, u]
+        s2 = dx * K[5, u] - dy * K[4, u]
+        t = eps2 * (dx * dx + dy * dy)
+        mask[u] = (s1 * s2 >= 0.0) | (s1 * s1 <= t) | (s2 * s2 <= t)
+    for u in range(K.shape[1]):
+        if mask[u]:
+            idx[k] = u
+            k += 1
+
+
+@njit(cache=True, nogil=True)
+def _point_tangents_ser(Q: np.ndarray, K: np.ndarray, eps2: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """CSR ``(ptr, idx)`` of the corners ``u`` with segment ``Q[q] -> u`` tangent at ``u``."""
+    nq = Q.shape[0]
+    ptr = np.zeros(nq + 1, np.int64)
+    for q in range(nq):
+        ptr[q + 1] = ptr[q] + _tangent_count(Q[q, 0], Q[q, 1], K, eps2)
     idx = np.empty(ptr[-1], np.int64)
-    for q in prange(nq):
-        k = ptr[q]
-        for u in range(n):
-            dx, dy = X[u, 0] - Q[q, 0], X[u, 1] - Q[q, 1]
-            if _tangent_at(X[u, 0], X[u, 1], dx, dy, PX[u, 0], PX[u, 1], NX[u, 0], NX[u, 1],
-                           eps):
-                idx[k] = u
-                k += 1
+    mask = np.empty(K.shape[1], np.bool_)
+    for q in range(nq):
+        _tangent_fill(Q[q, 0], Q[q, 1], K, eps2, mask, idx, ptr[q])
     return ptr, idx
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _combine(ia: np.ndarray, ib: np.ndarray, ptr: np.ndarray, vidx: np.ndarray,
-             vdist: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For each pair ``(ia[k], ib[k])`` of query points: ``min |a u| + D[u, v] + |v b|`` over
-    the corners ``u`` visible from a and ``v`` visible from b (CSR ``ptr, vidx, vdist``), with
-    the minimising ``u`` and ``v`` (-1 and inf when there is none)."""
+def _point_tangents_par(Q: np.ndarray, K: np.ndarray, eps2: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_point_tangents_ser` in parallel over the points (in chunks of 64)."""
+    nq = Q.shape[0]
+    cnt = np.zeros(nq + 1, np.int64)
+    for q in prange(nq):
+        cnt[q + 1] = _tangent_count(Q[q, 0], Q[q, 1], K, eps2)
+    ptr = np.cumsum(cnt)
+    idx = np.empty(ptr[-1], np.int64)
+    for c in prange((nq + 63) // 64):
+        mask = np.empty(K.shape[1], np.bool_)
+        for q in range(64 * c, min(nq, 64 * c + 64)):
+            _tangent_fill(Q[q, 0], Q[q, 1], K, eps2, mask, idx, ptr[q])
+    return ptr, idx
+
+
+@njit(cache=True, nogil=True)
+def _cells(ax: float, ay: float, bx: float, by: float, x0: float, y0: float, h: float,
+           nx: int, ny: int, out: np.ndarray) -> int:
+    """The grid cells (``iy * nx + ix``) the segment ``a b`` may touch, written to ``out``
+    (returns how many; -1 when ``out`` is too short): column by column, each column's y-range of
+    the segment padded by ``1e-6 h`` against rounding, so the cover is conservative."""
+    pad = 1e-6 * h
+    xl, xr = min(ax, bx), max(ax, bx)
+    if xr + pad < x0 or xl - pad > x0 + nx * h:
+        return 0
+    ix0 = max(0, min(nx - 1, int(math.floor((xl - pad - x0) / h))))
+    ix1 = max(0, min(nx - 1, int(math.floor((xr + pad - x0) / h))))
+    dx = bx - ax
+    k = 0
+    for ix in range(ix0, ix1 + 1):
+        if dx != 0.0:
+            c0 = min(max(x0 + ix * h, xl), xr)
+            c1 = min(max(x0 + (ix + 1) * h, xl), xr)
+            ya = ay + (c0 - ax) * (by - ay) / dx
+            yb = ay + (c1 - ax) * (by - ay) / dx
+            ylo, yhi = min(ya, yb), max(ya, yb)
+        else:
+            ylo, yhi = min(ay, by), max(ay, by)
+        if yhi + pad < y0 or ylo - pad > y0 + ny * h:
+            continue
+        iy0 = max(0, min(ny - 1, int(math.floor((ylo - pad - y0) / h))))
+        iy1 = max(0, min(ny - 1, int(math.floor((yhi + pad - y0) / h))))
+        for iy in range(iy0, iy1 + 1):
+            if k >= out.shape[0]:
+                return -1
+            out[k] = iy * nx + ix
+            k += 1
+    return k
+
+
+@njit(cache=True, nogil=True)
+def _grid_build(E: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """CSR ``(ptr, edges)`` of the edges ``E[e] = (x1, y1, x2, y2)`` registered in every cell
+    they may touch (see :func:`_cells`)."""
+    ne = E.shape[0]
+    buf = np.empty(nx * ny + nx + ny + 8, np.int64)
+    cnt = np.zeros(nx * ny + 1, np.int64)
+    for e in range(ne):
+        k = _cells(E[e, 0], E[e, 1], E[e, 2], E[e, 3], x0, y0, h, nx, ny, buf)
+        for i in range(k):
+            cnt[buf[i] + 1] += 1
+    ptr = np.cumsum(cnt)
+    fill = ptr[:-1].copy()
+    edges = np.empty(ptr[-1], np.int64)
+    for e in range(ne):
+        k = _cells(E[e, 0], E[e, 1], E[e, 2], E[e, 3], x0, y0, h, nx, ny, buf)
+        for i in range(k):
+            edges[fill[buf[i]]] = e
+            fill[buf[i]] += 1
+    return ptr, edges
+
+
+@njit(cache=True, nogil=True)
+def _seg_meets(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, dx: float,
+               dy: float) -> bool:
+    """Whether the closed segments ``a b`` and ``c d`` share a point (orientation tests)."""
+    ux, uy = bx - ax, by - ay
+    o1 = ux * (cy - ay) - uy * (cx - ax)
+    o2 = ux * (dy - ay) - uy * (dx - ax)
+    if (o1 > 0.0 and o2 > 0.0) or (o1 < 0.0 and o2 < 0.0):
+        return False
+    vx, vy = dx - cx, dy - cy
+    o3 = vx * (ay - cy) - vy * (ax - cx)
+    o4 = vx * (by - cy) - vy * (bx - cx)
+    if (o3 > 0.0 and o4 > 0.0) or (o3 < 0.0 and o4 < 0.0):
+        return False
+    if o1 == 0.0 and o2 == 0.0:
+        # collinear (or degenerate): the bounding boxes must overlap
+        return (min(ax, bx) <= max(cx, dx) and min(cx, dx) <= max(ax, bx)
+                and min(ay, by) <= max(cy, dy) and min(cy, dy) <= max(ay, by))
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _crosses(ax: float, ay: float, bx: float, by: float, E: np.ndarray, x0: float, y0: float,
+             h: float, nx: int, ny: int, gptr: np.ndarray, gedge: np.ndarray) -> int:
+    """The first grid edge segment ``a b`` meets (-1 for none): the cells it may touch (as in
+    :func:`_cells`), walked from ``a``."""
+    pad = 1e-6 * h
+    xl, xr = min(ax, bx), max(ax, bx)
+    if xr + pad < x0 or xl - pad > x0 + nx * h:
+        return -1
+    ix0 = max(0, min(nx - 1, int(math.floor((xl - pad - x0) / h))))
+    ix1 = max(0, min(nx - 1, int(math.floor((xr + pad - x0) / h))))
+    dx = bx - ax
+    fwd = ax <= bx
+    up = ay <= by
+    for t in range(ix1 - ix0 + 1):
+        ix = ix0 + t if fwd else ix1 - t
+        if dx != 0.0:
+            c0 = min(max(x0 + ix * h, xl), xr)
+            c1 = min(max(x0 + (ix + 1) * h, xl), xr)
+            ya = ay + (c0 - ax) * (by - ay) / dx
+            yb = ay + (c1 - ax) * (by - ay) / dx
+            ylo, yhi = min(ya, yb), max(ya, yb)
+        else:
+            ylo, yhi = min(ay, by), max(ay, by)
+        if yhi + pad < y0 or ylo - pad > y0 + ny * h:
+            continue
+        iy0 = max(0, min(ny - 1, int(math.floor((ylo - pad - y0) / h))))
+        iy1 = max(0, min(ny - 1, int(math.floor((yhi + pad - y0) / h))))
+        for r in range(iy1 - iy0 + 1):
+            c = (iy0 + r if up else iy1 - r) * nx + ix
+            for s in range(gptr[c], gptr[c + 1]):
+                e = gedge[s]
+                if _seg_meets(ax, ay, bx, by, E[e, 0], E[e, 1], E[e, 2], E[e, 3]):
+                    return e
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def _crosses_ser(A: np.ndarray, B: np.ndarray, E: np.ndarray, x0: float, y0: float, h: float,
+                 nx: int, ny: int, gptr: np.ndarray, gedge: np.ndarray) -> np.ndarray:
+    """bool[m]: segment ``A[i] B[i]`` meets one of the grid's edges."""
+    out = np.zeros(A.shape[0], np.bool_)
+    for i in range(A.shape[0]):
+        out[i] = _crosses(A[i, 0], A[i, 1], B[i, 0], B[i, 1], E, x0, y0, h, nx, ny, gptr,
+                          gedge) >= 0
+    return out
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _crosses_par(A: np.ndarray, B: np.ndarray, E: np.ndarray, x0: float, y0: float, h: float,
+                 nx: int, ny: int, gptr: np.ndarray, gedge: np.ndarray) -> np.ndarray:
+    """:func:`_crosses_ser` in parallel."""
+    out = np.zeros(A.shape[0], np.bool_)
+    for i in prange(A.shape[0]):
+        out[i] = _crosses(A[i, 0], A[i, 1], B[i, 0], B[i, 1], E, x0, y0, h, nx, ny, gptr,
+                          gedge) >= 0
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _visible_point(Q: np.ndarray, q: int, ptr: np.ndarray, idx: np.ndarray, X: np.ndarray,
+                   E: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int,
+                   gptr: np.ndarray, gedge: np.ndarray, ok: np.ndarray) -> None:
+    """``ok[s]`` for ``ptr[q] <= s < ptr[q + 1]``: segment ``Q[q] -> X[idx[s]]`` meets no grid
+    edge. The last two blocking edges are tried first: they often block the next segment."""
+    ax, ay = Q[q, 0], Q[q, 1]
+    e0, e1 = -1, -1
+    for s in range(ptr[q], ptr[q + 1]):
+        bx, by = X[idx[s], 0], X[idx[s], 1]
+        if e0 >= 0 and _seg_meets(ax, ay, bx, by, E[e0, 0], E[e0, 1], E[e0, 2], E[e0, 3]):
+            continue
+        if e1 >= 0 and _seg_meets(ax, ay, bx, by, E[e1, 0], E[e1, 1], E[e1, 2], E[e1, 3]):
+            continue
+        e = _crosses(ax, ay, bx, by, E, x0, y0, h, nx, ny, gptr, gedge)
+        if e >= 0:
+            e0, e1 = e, e0
+        else:
+            ok[s] = True
+
+
+@njit(cache=True, nogil=True)
+def _visible_ser(Q: np.ndarray, ptr: np.ndarray, idx: np.ndarray, X: np.ndarray,
+                 E: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int,
+                 gptr: np.ndarray, gedge: np.ndarray) -> np.ndarray:
+    """bool[len(idx)]: segment ``Q[q] -> X[idx[s]]`` (``ptr[q] <= s < ptr[q + 1]``) meets no
+    edge of the grid."""
+    ok = np.zeros(idx.shape[0], np.bool_)
+    for q in range(Q.shape[0]):
+        _visible_point(Q, q, ptr, idx, X, E, x0, y0, h, nx, ny, gptr, gedge, ok)
+    return ok
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _visible_par(Q: np.ndarray, ptr: np.ndarray, idx: np.ndarray, X: np.ndarray,
+                 E: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int,
+                 gptr: np.ndarray, gedge: np.ndarray) -> np.ndarray:
+    """:func:`_visible_ser` in parallel over the points."""
+    ok = np.zeros(idx.shape[0], np.bool_)
+    for q in prange(Q.shape[0]):
+        _visible_point(Q, q, ptr, idx, X, E, x0, y0, h, nx, ny, gptr, gedge, ok)
+    return ok
+
+
+@njit(cache=True, nogil=True)
+def _combine_one(a: int, b: int, ptr: np.ndarray, vidx: np.ndarray, vdist: np.ndarray,
+                 D: np.ndarray) -> tuple[float, int, int]:
+    """``min |a u| + D[u, v] + |v b|`` over the corners ``u`` visible from query point a and
+    ``v`` visible from b (CSR ``ptr, vidx, vdist``), with the minimising u and v."""
+    val, su, sv = np.inf, -1, -1
+    for s in range(ptr[a], ptr[a + 1]):
+        u, du = vidx[s], vdist[s]
+        if du >= val:
+            continue
+        for t in range(ptr[b], ptr[b + 1]):
+            w = du + D[u, vidx[t]] + vdist[t]
+            if w < val:
+                val, su, sv = w, u, vidx[t]
+    return val, su, sv
+
+
+@njit(cache=True, nogil=True)
+def _combine_ser(ia: np.ndarray, ib: np.ndarray, ptr: np.ndarray, vidx: np.ndarray,
+                 vdist: np.ndarray, D: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_combine_one` for the pairs ``(ia[k], ib[k])`` (inf and -1 without a path)."""
+    m = ia.shape[0]
+    best = np.full(m, np.inf)
+    bu = np.full(m, -1, np.int64)
+    bv = np.full(m, -1, np.int64)
+    for k in range(m):
+        best[k], bu[k], bv[k] = _combine_one(ia[k], ib[k], ptr, vidx, vdist, D)
+    return best, bu, bv
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _combine_par(ia: np.ndarray, ib: np.ndarray, ptr: np.ndarray, vidx: np.ndarray,
+                 vdist: np.ndarray, D: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_combine_ser` in parallel."""
     m = ia.shape[0]
     best = np.full(m, np.inf)
     bu = np.full(m, -1, np.int64)
     bv = np.full(m, -1, np.int64)
     for k in prange(m):
-        a, b = ia[k], ib[k]
-        val, su, sv = np.inf, -1, -1
-        for s in range(ptr[a], ptr[a + 1]):
-            u, du = vidx[s], vdist[s]
-            if du >= val:
-                continue
-            for t in range(ptr[b], ptr[b + 1]):
-                w = du + D[u, vidx[t]] + vdist[t]
-                if w < val:
-                    val, su, sv = w, u, vidx[t]
-        best[k], bu[k], bv[k] = val, su, sv
+        best[k], bu[k], bv[k] = _combine_one(ia[k], ib[k], ptr, vidx, vdist, D)
     return best, bu, bv
 
 
@@ -213,6 +455,7 @@ class ZoneRouter:
         shapely.prepare(self._shrunk)
         if self._box is not None:
             shapely.prepare(self._box)
+        self._build_grid()
         self._build_graph()
 
     # ------------------------------------------------------------------ construction
@@ -231,6 +474,31 @@ class ZoneRouter:
             rings.extend(np.asarray(h.coords)[:-1] for h in part.interiors)
         return [r for r in rings if len(r) >= 3]
 
+    def _build_grid(self) -> None:
+        """The edges of ``forbidden`` shrunk by :data:`TOL` (but the far box) in a uniform grid:
+        the blocking test of :meth:`blocked` and the visibility queries."""
+        rings = shapely.get_rings(shapely.get_parts(self._shrunk))
+        if self._box is not None and len(rings):
+            # the far box's ring (shrunk): it reaches within a metre of the box's left side
+            rings = rings[shapely.bounds(rings)[:, 0] > self._box.bounds[0] + 1.0]
+        segs = []
+        for ring in rings:
+            c = shapely.get_coordinates(ring)
+            segs.append(np.hstack([c[:-1], c[1:]]))
+        E = np.ascontiguousarray(np.vstack(segs) if segs else np.zeros((0, 4)))
+        self._edges = E
+        if len(E):
+            lo = np.minimum(E[:, :2].min(axis=0), E[:, 2:].min(axis=0))
+            hi = np.maximum(E[:, :2].max(axis=0), E[:, 2:].max(axis=0))
+        else:
+            lo, hi = np.zeros(2), np.ones(2)
+        span = np.maximum(hi - lo, 1e-3)
+        h = max(math.sqrt(span[0] * span[1] / max(1, 2 * len(E))), float(span.max()) / 4096,
+                1e-3)
+        nx, ny = (int(v) for v in np.ceil(span / h) + 1)
+        self._grid = (float(lo[0] - h / 2), float(lo[1] - h / 2), float(h), nx, ny)
+        self._gptr, self._gedge = _grid_build(E, *self._grid)
+
     def _build_graph(self) -> None:
         """Corners, tangent unblocked edges and the all-pairs distances between corners."""
         X, PX, NX = [], [], []
@@ -245,6 +513,8 @@ class ZoneRouter:
         self.vertices = np.ascontiguousarray(np.concatenate(X) if X else empty)
         self._prev = np.ascontiguousarray(np.concatenate(PX) if PX else empty)
         self._next = np.ascontiguousarray(np.concatenate(NX) if NX else empty)
+        self._corners = np.ascontiguousarray(np.vstack(
+            [self.vertices.T, (self._prev - self.vertices).T, (self._next - self.vertices).T]))
         n = len(self.vertices)
         pairs = _tangent_pairs(self.vertices, self._prev, self._next)
         ok = ~self._blocked_raw(self.vertices[pairs[:, 0]], self.vertices[pairs[:, 1]])
@@ -276,8 +546,11 @@ class ZoneRouter:
         """bool[m]: segment ``A[i] B[i]`` meets ``forbidden`` shrunk by :data:`TOL`."""
         if len(A) == 0:
             return np.zeros(0, dtype=bool)
-        lines = shapely.linestrings(np.stack([A, B], axis=1))
-        hit = np.asarray(shapely.intersects(self._shrunk, lines), dtype=bool)
+        A, B = np.ascontiguousarray(A), np.ascontiguousarray(B)
+        crosses = _crosses_par if len(A) >= PARALLEL_MIN else _crosses_ser
+        hit = crosses(A, B, self._edges, *self._grid, self._gptr, self._gedge)
+        hit |= shapely.intersects_xy(self._shrunk, A[:, 0], A[:, 1])
+        hit |= shapely.intersects_xy(self._shrunk, B[:, 0], B[:, 1])
         if self._box is not None:
             hit |= ~shapely.contains_xy(self._box, A[:, 0], A[:, 1])
             hit |= ~shapely.contains_xy(self._box, B[:, 0], B[:, 1])
@@ -293,10 +566,19 @@ class ZoneRouter:
         return self._blocked_raw(A, B)
 
     def _visible(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """CSR ``(ptr, idx, dist)`` of the corners tangent-visible from each point ``Q[q]``."""
-        ptr, idx = _point_tangents(Q, self.vertices, self._prev, self._next, TANGENT_EPS)
+        """CSR ``(ptr, idx, dist)`` of the corners tangent-visible from each point ``Q[q]``
+        (none from points inside ``forbidden`` shrunk by :data:`TOL`)."""
+        par = len(Q) >= PARALLEL_MIN // 16
+        tangents = _point_tangents_par if par else _point_tangents_ser
+        visible = _visible_par if par else _visible_ser
+        ptr, idx = tangents(Q, self._corners, TANGENT_EPS ** 2)
+        ok = visible(Q, ptr, idx, self.vertices, self._edges, *self._grid, self._gptr,
+                     self._gedge)
+        inside = shapely.intersects_xy(self._shrunk, Q[:, 0], Q[:, 1])
+        if self._box is not None:
+            inside |= ~shapely.contains_xy(self._box, Q[:, 0], Q[:, 1])
         owner = np.repeat(np.arange(len(Q)), np.diff(ptr))
-        ok = ~self._blocked_raw(Q[owner], self.vertices[idx])
+        ok &= ~inside[owner]
         owner, idx = owner[ok], idx[ok]
         ptr = np.zeros(len(Q) + 1, np.int64)
         np.cumsum(np.bincount(owner, minlength=len(Q)), out=ptr[1:])
@@ -314,7 +596,8 @@ class ZoneRouter:
         inv = inv.reshape(-1)
         ptr, idx, vd = self._visible(np.ascontiguousarray(Q))
         m = len(A)
-        return _combine(inv[:m], inv[m:], ptr, idx, vd, self.dist)
+        combine = _combine_par if m >= PARALLEL_MIN else _combine_ser
+        return combine(inv[:m], inv[m:], ptr, idx, vd, self.dist)
 
     def distances(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """float[m]: shortest free path length ``A[i] -> B[i]`` (the Euclidean distance when the
