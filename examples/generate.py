@@ -2,7 +2,8 @@
 
     python examples/generate.py          # rewrites examples/*.csv, *.geojson, *.toml, *.cetsp
 
-The files are committed; this script only documents how they were made. Needs numpy only.
+The files are committed; this script only documents how they were made. Needs numpy (and
+shapely for the airfield).
 
 * ``sensors.csv``: 40 sensors uniform in the paper's 20 x 20 km square (metric ``id,x,y``).
   From each of the bases (5000,5000) and (15000,15000), every sensor at a 2 km range is
@@ -17,6 +18,12 @@ The files are committed; this script only documents how they were made. Needs nu
 * ``farm.geojson``: LoRa soil-moisture probes on four farms west of
   Geelong (Victoria, Australia), GeoJSON ``[lon, lat]``; the creek gauges have a longer range
   (``range_m``) and the weather stations upload more (``data_bits``).
+* ``airfield*``: an airspace example west of Geelong: ``airfield.geojson`` (40 LoRa probes
+  on a 16 x 11 km farm, the same sensors as KML Placemarks in ``airfield.kml``),
+  ``airfield-no-fly.geojson`` (an airfield strip 9 km x 1.2 km across the middle and five
+  smaller restricted areas: the homestead, a wind farm, a substation, a quarry, a school),
+  ``airfield-fence.geojson`` (the operating area, with a notch) and ``airfield-bases.csv``.
+  Four probes stand inside a zone with a range that reaches out of it.
 * ``scenario.toml``: radio and UAV parameters (a ``--scenario`` file).
 * ``random100.cetsp``: a 100-disk instance of the CETSP benchmark generator's random family
   (``benchmarks/gen_instances.py random 100 --seed 1`` writes the same disks).
@@ -119,6 +126,100 @@ def farm() -> None:
                                       indent=1) + "\n")
 
 
+AIRFIELD_LAT0, AIRFIELD_LON0 = -38.10, 144.05   # south-west corner of the farm
+
+
+def _airfield_ll(x: float, y: float) -> tuple[float, float]:
+    """Local metres (east, north of the farm's corner) to (lon, lat), 7 decimals."""
+    lat = AIRFIELD_LAT0 + y / 111_320.0
+    lon = AIRFIELD_LON0 + x / (111_320.0 * math.cos(math.radians(AIRFIELD_LAT0)))
+    return round(lon, 7), round(lat, 7)
+
+
+def _ring(pts: list[tuple[float, float]]) -> list[list[float]]:
+    ring = [list(_airfield_ll(x, y)) for x, y in pts]
+    return ring + [ring[0]]
+
+
+def _circle(cx: float, cy: float, r: float, k: int, turn: float = 0.0
+            ) -> list[tuple[float, float]]:
+    return [(cx + r * math.cos(turn + 2 * math.pi * i / k),
+             cy + r * math.sin(turn + 2 * math.pi * i / k)) for i in range(k)]
+
+
+def airfield_zones() -> dict[str, list[tuple[float, float]]]:
+    """The six no-fly zones in local metres."""
+    a = math.radians(8.0)
+    ca, sa = math.cos(a), math.sin(a)
+    strip = [(8000 + ca * u - sa * v, 5500 + sa * u + ca * v)
+             for u, v in ((-4500, -600), (4500, -600), (4500, 600), (-4500, 600))]
+    return {"Airfield": strip,
+            "Homestead": _circle(3000, 8600, 400, 32),
+            "Wind farm": _circle(13000, 8500, 700, 5, 0.3),
+            "Substation": [(12300, 2300), (12700, 2300), (12700, 2700), (12300, 2700)],
+            "Quarry": [(4000, 1500), (5200, 1800), (4400, 2700)],
+            "School": _circle(14500, 5200, 300, 24)}
+
+
+AIRFIELD_FENCE = [(0, 0), (16000, 0), (16000, 11000), (9000, 11000), (8000, 9500),
+                  (7000, 11000), (0, 11000)]
+
+
+def airfield() -> None:
+    zones = airfield_zones()
+    import shapely
+
+    polys = {k: shapely.Polygon(v) for k, v in zones.items()}
+    fence = shapely.Polygon(AIRFIELD_FENCE)
+    rng = np.random.default_rng(21)
+    pts: list[tuple[str, float, float, float | None]] = []
+    while len(pts) < 36:
+        x, y = rng.uniform(600, 15400), rng.uniform(600, 10400)
+        p = shapely.Point(x, y)
+        if fence.buffer(-600).contains(p) and all(q.distance(p) > 100 for q in polys.values()):
+            pts.append((f"probe-{len(pts) + 1:02d}", round(x, 1), round(y, 1), None))
+    # inside a zone, 300 m from its edge, with a range that reaches 300 m out of it
+    a = math.radians(8.0)
+    for k, (u, v) in enumerate(((-2500, 300), (1000, -300), (3500, 300))):
+        x, y = 8000 + math.cos(a) * u - math.sin(a) * v, 5500 + math.sin(a) * u + \
+            math.cos(a) * v
+        pts.append((f"strip-{k + 1}", round(x, 1), round(y, 1), 600.0))
+    pts.append(("windfarm-1", 13000.0, 8500.0 - 350.0, 600.0))
+    feats, marks = [], []
+    for name, x, y, r in pts:
+        lon, lat = _airfield_ll(x, y)
+        props: dict = {"id": name}
+        if r is not None:
+            props["range_m"] = r
+        feats.append({"type": "Feature", "geometry": {"type": "Point",
+                                                      "coordinates": [lon, lat]},
+                      "properties": props})
+        ext = "" if r is None else (f"<ExtendedData><Data name=\"range_m\"><value>{r:g}"
+                                    f"</value></Data></ExtendedData>")
+        marks.append(f"  <Placemark><name>{name}</name>{ext}<Point><coordinates>{lon},{lat}"
+                     f"</coordinates></Point></Placemark>\n")
+    _write("airfield.geojson", json.dumps({"type": "FeatureCollection", "features": feats},
+                                          indent=1) + "\n")
+    _write("airfield.kml", '<?xml version="1.0" encoding="UTF-8"?>\n'
+           '<kml xmlns="http://www.opengis.net/kml/2.2"><Document>\n'
+           '  <name>airfield probes</name>\n' + "".join(marks) + "</Document></kml>\n")
+    zf = [{"type": "Feature", "properties": {"name": k},
+           "geometry": {"type": "Polygon", "coordinates": [_ring(v)]}}
+          for k, v in zones.items()]
+    _write("airfield-no-fly.geojson", json.dumps({"type": "FeatureCollection",
+                                                  "features": zf}, indent=1) + "\n")
+    ff = [{"type": "Feature", "properties": {"name": "farm"},
+           "geometry": {"type": "Polygon", "coordinates": [_ring(AIRFIELD_FENCE)]}}]
+    _write("airfield-fence.geojson", json.dumps({"type": "FeatureCollection",
+                                                 "features": ff}, indent=1) + "\n")
+    bases = [("home", 1000.0, 1000.0), ("north shed", 14500.0, 10000.0)]
+    rows = []
+    for name, x, y in bases:
+        lon, lat = _airfield_ll(x, y)
+        rows.append((name, lat, lon))
+    _write("airfield-bases.csv", _csv(rows, "name,lat,lon"))
+
+
 def scenario() -> None:
     _write("scenario.toml", """\
 # radio and UAV parameters of a deployment (dronemule plan/optimize-range --scenario FILE)
@@ -144,5 +245,6 @@ def cetsp() -> None:
 
 
 if __name__ == "__main__":
-    for make in (field, paper8, sensors, clustered, uniform60, farm, scenario, cetsp):
+    for make in (field, paper8, sensors, clustered, uniform60, farm, airfield, scenario,
+                 cetsp):
         make()

@@ -104,7 +104,8 @@ def _geojson(path: Path) -> None:
 def test_extras_only_modules_cover_the_known_ones():
     """The derived block list holds what a plain install must do without (not vacuous)."""
     mods = set(_extras_only_modules())
-    assert {"lxml", "shapely", "distributed", "dask", "fastkml", "pytest"} <= mods
+    assert {"lxml", "distributed", "dask", "fastkml", "pytest"} <= mods
+    assert "shapely" not in mods   # the zones need it at run time
     assert not {"numpy", "scipy", "matplotlib", "pyproj", "numba", "ortools"} & mods
 
 
@@ -166,7 +167,8 @@ def test_kml_refuses_text_xml_cannot_hold(tmp_path, capsys):
 def test_pyproject_dependencies_and_license():
     default = {canonicalize_name(Requirement(r).name) for r in PYPROJECT["dependencies"]}
     extras = PYPROJECT["optional-dependencies"]
-    assert "shapely" not in default and "dask" not in default and "lxml" not in default
+    assert "dask" not in default and "lxml" not in default
+    assert "shapely" in default                          # the no-fly zones and the fence
     assert any(Requirement(r).name == "dask" and "distributed" in Requirement(r).extras
                for r in extras["dask"])
     assert "shapely" in {canonicalize_name(Requirement(r).name) for r in extras["test"]}

@@ -17,7 +17,8 @@ from ..io.bases import parse_point
 def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) -> None:
     """Options that describe the deployment: sensors file, range, altitude, start, end."""
     p.add_argument("sensors", metavar="SENSORS",
-                   help="sensors: CSV (id,x,y[,range_m] or id,lat,lon), GeoJSON or .cetsp")
+                   help="sensors: CSV (id,x,y[,range_m] or id,lat,lon), GeoJSON, KML / KMZ "
+                        "Placemarks or .cetsp")
     if need_range:
         p.add_argument("--range", type=float, default=None, metavar="M",
                        help="communication range in metres (a range_m column overrides it)")
@@ -30,6 +31,13 @@ def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) 
     p.add_argument("--closed", action="store_true", help="closed tour that ends at the start")
     p.add_argument("--crs", default=None, metavar="EPSG:XXXX",
                    help="projected CRS for geographic input (default: UTM zone of the centre)")
+    p.add_argument("--no-fly", dest="no_fly", action="append", default=[], metavar="FILE",
+                   help="no-fly zones: GeoJSON Polygon / MultiPolygon features or KML / KMZ "
+                        "polygons (lon/lat; x/y metres for metric input); repeatable. Every "
+                        "leg routes around them, keeping --zone-buffer from them")
+    p.add_argument("--fence", default=None, metavar="FILE",
+                   help="operating fence: one inclusion polygon (GeoJSON, KML or KMZ); every "
+                        "leg stays inside it, and it must contain the start, end and bases")
 
 
 def load_from_args(args: argparse.Namespace, range_m: float | None = None) -> Any:
@@ -40,7 +48,9 @@ def load_from_args(args: argparse.Namespace, range_m: float | None = None) -> An
     r = getattr(args, "range", None) if range_m is None else range_m
     dep = load_deployment(args.sensors, range_m=r, altitude=args.altitude,
                           start=parse_point(args.start, "start"),
-                          end=parse_point(args.end, "end"), closed=args.closed, crs=args.crs)
+                          end=parse_point(args.end, "end"), closed=args.closed, crs=args.crs,
+                          no_fly=tuple(getattr(args, "no_fly", ()) or ()),
+                          fence=getattr(args, "fence", None))
     for line in getattr(dep, "warnings", ()):
         warn(line)
     return dep

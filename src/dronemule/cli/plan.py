@@ -103,6 +103,10 @@ def register(sub: Any) -> None:
                         "its sensor's range, so a flight within M of the plan at every instant "
                         "(GNSS error, waypoint radius, corner cutting) still collects every "
                         "sensor (default 5; 0: the ideal plan on the edge of every region)")
+    p.add_argument("--zone-buffer", "--zone-buffer-m", dest="zone_buffer_m", type=float,
+                   default=None, metavar="M",
+                   help="distance every leg keeps from the no-fly zones and inside the fence "
+                        "(default the --margin)")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress line")
     p.set_defaults(func=run)
 

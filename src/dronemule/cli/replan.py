@@ -88,6 +88,14 @@ def _ids(path: str) -> list[str]:
     return [ln.strip() for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
 
 
+def _here(path: str, what: str) -> str:
+    """A file the plan names (its no-fly zones, its fence), which must still be there."""
+    if not Path(path).is_file():
+        raise InputError(f"the plan's {what} file {path!r} is not here (re-plan from the "
+                         f"folder the plan was made in)", field="plan")
+    return path
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``replan``; returns the exit code."""
     from ..energy.model import Scenario, load_scenario
@@ -114,7 +122,9 @@ def run(args: argparse.Namespace) -> int:
                           altitude=float(par.get("altitude_m") or 0.0),
                           start=parse_point(par.get("start"), "start"),
                           end=None if closed else parse_point(par.get("end"), "end"),
-                          closed=closed, crs=doc.get("crs"))
+                          closed=closed, crs=doc.get("crs"),
+                          no_fly=tuple(_here(f, "no-fly zones") for f in par.get("no_fly") or ()),
+                          fence=None if not par.get("fence") else _here(par["fence"], "fence"))
     positive("time-limit", args.time_limit)
     if args.max_iterations is not None and args.max_iterations < 0:
         raise InputError("--max-iterations must be >= 0", field="max-iterations")

@@ -2,7 +2,9 @@
 :class:`~dronemule.planning.core.problem.Problem`.
 
 Formats: metric CSV (``id,x,y[,range_m]``), geographic CSV (``id,lat,lon``), GeoJSON
-FeatureCollection of Points, and Mennell ``.cetsp`` (its depot is start and end). A CSV is
+FeatureCollection of Points, KML / KMZ Placemarks with Points, and Mennell ``.cetsp`` (its
+depot is start and end). No-fly zones and an operating fence come from their own files
+(:mod:`dronemule.mission.airspace`) and travel with the problem (``Problem.zones``). A CSV is
 metric or geographic by its header (``x,y`` or ``lat,lon`` columns, under the readers' names,
 :data:`~dronemule.io.geojson_reader.CSV_COLUMNS`; both pairs is an error). With
 geographic input the points are projected to a local metric CRS and the projection is kept
@@ -58,6 +60,9 @@ class Deployment:
     warnings : tuple of str
         Things about the input the user should know that are not errors, one line each
         without the ``warning:`` prefix (the CLI prints them).
+    airspace : Airspace or None
+        The no-fly zones and the fence as read (``problem.zones`` holds them in the plane,
+        without a buffer; the planner adds it).
     """
 
     problem: Problem
@@ -71,6 +76,7 @@ class Deployment:
     data_bits: np.ndarray | None = None
     elevation_m: np.ndarray | None = None
     warnings: tuple[str, ...] = ()
+    airspace: Any = None
 
     def bits(self, default: float) -> np.ndarray:
         """Bits per sensor: its own ``data_bits`` where given, else ``default``."""
@@ -139,10 +145,12 @@ def _file_kind(path: Path) -> str:
         return "cetsp"
     if suf in (".geojson", ".json"):
         return "geojson"
+    if suf in (".kml", ".kmz"):
+        return "kml"
     if suf in (".csv", ".txt"):
         return csv_kind(path)
-    raise InputError(f"unknown file type '{suf or '(none)'}': expected .csv, .geojson, .json "
-                     "or .cetsp", file=str(path))
+    raise InputError(f"unknown file type '{suf or '(none)'}': expected .csv, .geojson, .json, "
+                     ".kml, .kmz or .cetsp", file=str(path))
 
 
 def _ranges(given: np.ndarray, default: float | None, ids: Sequence[str], src: str) -> np.ndarray:
@@ -159,7 +167,9 @@ def _ranges(given: np.ndarray, default: float | None, ids: Sequence[str], src: s
 
 def load_deployment(path: str | Path, *, range_m: float | None = None, altitude: float = 0.0,
                     start: Sequence[float] | None = None, end: Sequence[float] | None = None,
-                    closed: bool = False, crs: str | None = None) -> Deployment:
+                    closed: bool = False, crs: str | None = None,
+                    no_fly: Sequence[str | Path] = (), fence: str | Path | None = None
+                    ) -> Deployment:
     """Read a sensors file and build the problem.
 
     Parameters
@@ -171,7 +181,36 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         when ``start`` is omitted.
     crs : str, optional
         Projected CRS for geographic input (default: UTM zone of the deployment's centre).
+    no_fly : sequence of paths
+        Files of no-fly zones (GeoJSON Polygon / MultiPolygon features, KML or KMZ
+        polygons; lon/lat for geographic input, x/y metres for a metric one).
+    fence : path, optional
+        File with the one inclusion polygon of the operating area.
     """
+    dep = _load(path, range_m=range_m, altitude=altitude, start=start, end=end, closed=closed,
+                crs=crs)
+    from .airspace import check_outside_zones, load_airspace
+
+    air = load_airspace(tuple(no_fly), fence, geographic=dep.geographic)
+    if air is None:
+        return dep
+    proj = dep.projection
+    zones = air.zones(proj.to_xy if dep.geographic else None)
+    pr = dep.problem
+    ends = {"--start": pr.start} if pr.closed else {"--start": pr.start, "--end": pr.end}
+    shown = {k: f"{k} {dep.inputs[k[2:]]}" for k in ends if dep.inputs.get(k[2:])}
+    check_outside_zones(zones, ends, shown)
+    import dataclasses
+
+    return dataclasses.replace(dep, problem=pr.with_zones(zones), airspace=air,
+                               inputs={**dep.inputs, "no_fly": [str(q) for q in no_fly],
+                                       "fence": None if fence is None else str(fence)})
+
+
+def _load(path: str | Path, *, range_m: float | None, altitude: float,
+          start: Sequence[float] | None, end: Sequence[float] | None, closed: bool,
+          crs: str | None) -> Deployment:
+    """:func:`load_deployment` without the airspace."""
     p = Path(path)
     if range_m is not None and not (np.isfinite(range_m) and range_m >= 0):
         raise InputError(f"--range must be a finite number >= 0, got {range_m}", field="range")
@@ -216,7 +255,12 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
     from ..io.geojson_reader import read_geojson, read_latlon_csv
     from .projection import LocalProjection
 
-    gs = read_geojson(p) if kind == "geojson" else read_latlon_csv(p)
+    if kind == "kml":
+        from ..io.kml_reader import read_kml_sensors
+
+        gs = read_kml_sensors(p)
+    else:
+        gs = read_geojson(p) if kind == "geojson" else read_latlon_csv(p)
     _check_latlon(start, "start")
     if not is_closed:
         _check_latlon(end, "end")

@@ -425,6 +425,7 @@ class Mission:
             raise TimelineCheckError(f"internal error: sensor '{self.problem.ids[i]}' uploads "
                                      f"{depth[i]:.3f} m inside its range, less than the "
                                      f"{self.margin_m:g} m margin")
+        self._verify_airspace()
         if self.schedule is None:
             return
         pr = self.problem
@@ -440,6 +441,29 @@ class Mission:
             more = f" (and {len(probs) - 1} more)" if len(probs) > 1 else ""
             raise TimelineCheckError(f"internal error: the plan's upload schedule fails its "
                                      f"independent check: {probs[0]}{more}")
+
+    @property
+    def zone_buffer_m(self) -> float:
+        """The distance every leg keeps from the no-fly zones and inside the fence (m)."""
+        return float(self.parameters.get("zone_buffer_m", 0.0))
+
+    def _verify_airspace(self) -> None:
+        """Every leg of every flight checked against the zones as given, independently of the
+        router (shapely): it keeps :attr:`zone_buffer_m` from every zone and stays inside the
+        fence (TimelineCheckError, an internal error, otherwise)."""
+        zones = self.problem.zones
+        if zones is None:
+            return
+        from ..planning.uploads.timeline_check import TimelineCheckError
+        from .airspace import leg_conflicts
+
+        flights = [("the flight", self.result.path)] if not self.sorties else \
+            [(f"sortie u{s.uav} s{s.index}", s.path) for s in self.sorties]
+        for name, path in flights:
+            bad = leg_conflicts(np.asarray(path, float), zones, self.zone_buffer_m)
+            if bad:
+                more = f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""
+                raise TimelineCheckError(f"internal error: {name}: {bad[0]}{more}")
 
     def served_at(self) -> tuple[np.ndarray, np.ndarray]:
         """Per sensor, where its upload happens and the path vertex it is attributed to:
@@ -525,6 +549,8 @@ class Mission:
         if self.schedule is not None:
             doc.update(self.schedule.to_dict(list(self.problem.ids)))
             doc["energy_j"] = self.energy_j()
+        if dep.airspace is not None:
+            doc["airspace"] = dep.airspace.to_dict(self.zone_buffer_m)
         if self.sorties:
             doc.update(self.sortie_totals)
             doc["duration_s"] = self.duration_s    # the makespan, not the flights' sum
@@ -542,7 +568,7 @@ class Mission:
 
     def _flight_plan(self, path: np.ndarray, holds: np.ndarray | None, idx: np.ndarray,
                      vertex: np.ndarray, windows: Mapping[str, tuple[float, float, int]],
-                     closed: bool) -> FlightPlan:
+                     closed: bool, bases: np.ndarray | None = None) -> FlightPlan:
         """The :class:`~dronemule.mission.export.flightplan.FlightPlan` of one flight: ``path``
         with its ``holds``, the sensors ``idx`` (deployment indices) served at the path
         vertices ``vertex`` (where their uploads happen), their windows."""
@@ -562,6 +588,12 @@ class Mission:
         for i, v in zip(idx, vertex):
             serves[int(v)].append(str(pr.ids[i]))
         method = str(self.result.method)
+        no_fly, fence = self._areas()
+        ends = [path[0]] if closed or np.allclose(path[0], path[-1]) else [path[0], path[-1]]
+        if bases is not None:   # a split mission: a rally point at every base
+            ends = list(np.asarray(bases, float).reshape(-1, 2))
+        rl = [proj.to_latlon(float(q[0]), float(q[1])) for q in ends]
+        rally = tuple((float(a), float(b)) for a, b in rl) if dep.airspace is not None else ()
         return FlightPlan(path[:, 0], path[:, 1], np.atleast_1d(np.asarray(lat, float)),
                           np.atleast_1d(np.asarray(lon, float)),
                           tuple(tuple(v) for v in serves), sensors,
@@ -570,7 +602,29 @@ class Mission:
                           crs=str(getattr(proj, "crs", "")), name=f"dronemule {method}",
                           method=method, firmware_type=FIRMWARE[self.firmware],
                           holds_s=None if holds is None else np.asarray(holds, float),
-                          windows=windows, accept_radius_m=self.margin_m)
+                          windows=windows, accept_radius_m=self.margin_m,
+                          no_fly=no_fly, fence=fence, rally=rally)
+
+    def _areas(self) -> tuple[tuple[Any, ...], Any]:
+        """The no-fly areas and the fence as the exports write them (WGS84, as given)."""
+        air = self.deployment.airspace
+        if air is None or not air.geographic:
+            return (), None
+        from .export.flightplan import FlightPlanArea
+
+        def area(a: Any) -> Any:
+            r = np.asarray(a.ring, float)
+            return FlightPlanArea(a.name, r[:, 1].copy(), r[:, 0].copy())
+
+        return (tuple(area(a) for a in air.no_fly),
+                None if air.fence is None else area(air.fence))
+
+    def plane_areas(self) -> dict[str, Any]:
+        """``no_fly`` (rings) and ``fence`` in the planning plane, for ``plan.png``."""
+        z = self.problem.zones
+        if z is None:
+            return {}
+        return {"no_fly": [np.asarray(p, float) for p in z.polygons], "fence": z.fence}
 
     def flight_plan(self) -> FlightPlan:
         """The :class:`~dronemule.mission.export.flightplan.FlightPlan` of a single flight,
@@ -598,8 +652,9 @@ class Mission:
             idx = np.array([where[i] for i in s.sensors], np.int64)
             windows = {i: (float(w[0]), float(w[1]), int(c))
                        for i, w, c in zip(s.sensors, s.windows, s.channel)}
+            bases = None if self.sortie_plan is None else np.asarray(self.sortie_plan.bases)
             out.append((s.uav, s.index, self._flight_plan(s.path, s.holds_s, idx, vertex[idx],
-                                                          windows, s.closed)))
+                                                          windows, s.closed, bases)))
         return out
 
     def write(self, out_dir: str | Path, formats: str | Iterable[str] = (), *,
@@ -644,7 +699,7 @@ class Mission:
         doc = self.to_dict()
         self.verify(doc)
         exports: list[Path] = []
-        plot_kw = self._plot_schedule()
+        plot_kw = {**self._plot_schedule(), **self.plane_areas()}
         if self.sorties:
             if "upload_start_s" in plot_kw:   # colour by mission time (take-off + window)
                 at = {i: s.t_takeoff_s + float(w[0]) for s in self.sorties

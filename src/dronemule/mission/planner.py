@@ -40,7 +40,7 @@ from .mission import FIRMWARE, Mission, UploadModel
 
 __all__ = ["PlanOptions", "plan_mission", "Fleet", "fleet_of", "check_reachable",
            "run_budget", "MAX_SOLVES", "METHODS", "OBJECTIVES", "TSP_BACKENDS", "DEFAULT_MARGIN_M",
-           "margin_problem"]
+           "margin_problem", "airspace_problem"]
 
 #: most planner calls of the upload-aware ``best`` search (the ideal plan included)
 MAX_SOLVES = 8
@@ -126,6 +126,10 @@ class PlanOptions:
         horizontal range, so a flight that stays within ``margin_m`` of the plan at every
         instant still collects every sensor (default :data:`DEFAULT_MARGIN_M`; 0 is the ideal
         point-mass plan on the edge of every region).
+    zone_buffer_m : float, optional
+        Distance every leg keeps from the no-fly zones and inside the fence (the deployment's
+        ``problem.zones``); default ``margin_m``, so that a flight within the margin of the
+        plan never enters a zone.
     """
 
     method: str = "best"
@@ -147,6 +151,7 @@ class PlanOptions:
     objective: str = "energy"
     dask: str | None = None
     margin_m: float = DEFAULT_MARGIN_M
+    zone_buffer_m: float | None = None
 
     def __post_init__(self) -> None:
         for name, value, choices in (("method", self.method, METHODS),
@@ -167,6 +172,7 @@ class PlanOptions:
         _finite("reserve", self.reserve, strict=False, below=1.0)
         _finite("swap-s", self.swap_s, strict=False)
         _finite("margin", self.margin_m, strict=False)
+        _finite("zone-buffer", self.zone_buffer_m, strict=False)
         if self.bases is not None:
             pts = tuple((float(a), float(b)) for a, b in self.bases)
             if not pts or not all(math.isfinite(a) and math.isfinite(b) for a, b in pts):
@@ -177,6 +183,11 @@ class PlanOptions:
             from ..experiments.runner import check_dask_address
 
             check_dask_address(self.dask)
+
+    @property
+    def buffer_m(self) -> float:
+        """The buffer kept from the zones: ``zone_buffer_m``, else the margin."""
+        return float(self.margin_m if self.zone_buffer_m is None else self.zone_buffer_m)
 
     def replace(self, **changes: Any) -> PlanOptions:
         """A copy with some options changed (checked again)."""
@@ -327,7 +338,11 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
     sc = Scenario() if scenario is None else scenario
     budget = Budget.of(stop)
     fleet = fleet_of(dep, options, sc)
-    planned = margin_problem(dep.problem, options.margin_m)
+    planned = margin_problem(airspace_problem(dep, options, fleet), options.margin_m)
+    if planned.zones is not None:   # a sensor whose region lies inside zones: exit 3 now
+        from ..planning.flight.zoned import free_problem
+
+        free_problem(planned)
     check_reachable(planned, fleet)
     single = _plan_flight(dep, planned, options, sc, budget, progress,
                           over=lambda r: fleet.flight_energy(r.length)
@@ -351,10 +366,39 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
                                                          else budget.iterations)), options)
 
 
+def airspace_problem(dep: Deployment, options: PlanOptions, fleet: Fleet) -> Problem:
+    """The deployment's problem with the buffer kept from its zones (unchanged in open
+    airspace); InputError for a start, end or base inside a zone, outside the fence or
+    within the buffer of either."""
+    pr = dep.problem
+    if pr.zones is None:
+        return pr
+    from .airspace import check_clear_of_buffer, check_outside_zones
+
+    zones = pr.zones.with_buffer(options.buffer_m)
+    pts: dict[str, np.ndarray] = {"--start": pr.start}
+    if not pr.closed:
+        pts["--end"] = pr.end
+    if fleet.bases is not None:
+        for k, b in enumerate(fleet.bases):
+            pts[f"--bases #{k + 1}"] = np.asarray(b, float)
+    shown: dict[str, str] = {k: f"{k} {dep.inputs[k[2:]]}" for k in ("--start", "--end")
+                             if k in pts and dep.inputs.get(k[2:])}
+    if options.bases is not None:
+        shown.update({f"--bases #{k + 1}": f"base #{k + 1} ({a:g}, {b:g})"
+                      for k, (a, b) in enumerate(options.bases)})
+    check_outside_zones(zones, pts, shown)
+    check_clear_of_buffer(zones, pts, shown)
+    return pr.with_zones(zones)
+
+
 def _with_options(mission: Mission, options: PlanOptions) -> Mission:
     """The mission with its options recorded in ``parameters.options`` (a re-plan reads
-    them back)."""
-    return mission.replace(parameters={**mission.parameters, "options": options.to_dict()})
+    them back), and the buffer kept from the zones."""
+    params = {**mission.parameters, "options": options.to_dict()}
+    if mission.problem.zones is not None:
+        params["zone_buffer_m"] = options.buffer_m
+    return mission.replace(parameters=params)
 
 
 def _plan_flight(dep: Deployment, problem: Problem, o: PlanOptions, sc: Scenario,

@@ -202,26 +202,35 @@ def plan_split_mission(dep: Any, problem: Problem, options: Any, scenario: Any, 
               objective=options.objective, seed=options.seed,
               hover_power_w=fleet.hover_power_w)
     client = None if options.dask is None else dask_client(options.dask)
+    if problem.zones is not None:
+        # with zones the sorties are planned on the free disks (outside every zone) and
+        # their legs routed; the giant tour is planned on those disks too
+        from ..planning.flight.zoned import free_problem
+
+        plan_pr, giant = free_problem(problem), None
+    else:
+        plan_pr, giant = problem, single
     try:
         if options.objective == "time":
             # the energy objective's plan is a candidate, so the least makespan never loses
             # to it (with an iteration budget both runs are those of the two objectives)
             budget = Budget.of(stop)
-            sp_e = plan_sorties(problem, stop=budget.share(2), single=single, client=client,
+            sp_e = plan_sorties(plan_pr, stop=budget.share(2), single=giant, client=client,
                                 **{**kw, "objective": "energy"})
-            sp = plan_sorties(problem, stop=budget.share(1), single=single, client=client,
+            sp = plan_sorties(plan_pr, stop=budget.share(1), single=giant, client=client,
                               **kw)
             if (sp_e.makespan_s, sp_e.total_energy_j) < (sp.makespan_s, sp.total_energy_j):
                 sp = dataclasses.replace(sp_e, objective="time",
                                          stats={**sp_e.stats, "start": "energy plan"})
         else:
-            sp = plan_sorties(problem, stop=stop, single=single, client=client, **kw)
+            sp = plan_sorties(plan_pr, stop=stop, single=giant, client=client, **kw)
     except KeyboardInterrupt:
         # Ctrl-C during the split: the plain optimal split of the tour found so far (no
         # search; fast), so the plan written is still one that fits the battery
         single = single.with_path(single.path, single.order, interrupted=True)
-        sp = plan_sorties(problem, stop=MaxIterations(0), single=single, improve=False,
-                          vrp=False, **kw)
+        sp = plan_sorties(plan_pr, stop=MaxIterations(0),
+                          single=None if problem.zones is not None else single,
+                          improve=False, vrp=False, **kw)
     finally:
         if client is not None:
             client.close()

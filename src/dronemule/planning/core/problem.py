@@ -7,10 +7,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...errors import InputError
+
+if TYPE_CHECKING:
+    from .zones import Zones
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -41,6 +45,9 @@ class Problem:
         Flight altitude ``h`` above the sensors in metres; must not exceed any range.
     ids : sequence of str
         Sensor identifiers (default ``"0"``, ``"1"``, ...).
+    zones : Zones, optional
+        No-fly polygons and an operating fence (with the buffer kept from them): every leg
+        of a plan for this problem avoids them; None (default) is open airspace.
     """
 
     centers: np.ndarray
@@ -50,6 +57,7 @@ class Problem:
     closed: bool = False
     altitude: float = 0.0
     ids: tuple[str, ...] = field(default=())
+    zones: Zones | None = None
 
     def __post_init__(self) -> None:
         c = np.asarray(self.centers, dtype=np.float64)
@@ -94,6 +102,8 @@ class Problem:
         object.__setattr__(self, "end", _frozen(s if self.closed else e))
         object.__setattr__(self, "altitude", h)
         object.__setattr__(self, "ids", ids)
+        if self.zones is not None and not self.zones:
+            object.__setattr__(self, "zones", None)   # no polygon and no fence: open airspace
         rad = np.sqrt(np.maximum((r - h) * (r + h), 0.0))  # no overflow of r * r
         object.__setattr__(self, "_radii", _frozen(rad))
 
@@ -136,8 +146,15 @@ class Problem:
         """The same deployment with other communication ranges (used by the range sweep)."""
         r = np.broadcast_to(np.asarray(ranges, float), (self.n,)).copy()
         return Problem(self.centers, r, self.start, self.end, closed=self.closed,
-                       altitude=self.altitude, ids=self.ids)
+                       altitude=self.altitude, ids=self.ids, zones=self.zones)
+
+    def with_zones(self, zones: Zones | None) -> Problem:
+        """The same deployment in other airspace (zones with another buffer, or none)."""
+        return Problem(self.centers, self.ranges, self.start, self.end, closed=self.closed,
+                       altitude=self.altitude, ids=self.ids, zones=zones)
 
     def __repr__(self) -> str:
         return (f"Problem(n={self.n}, closed={self.closed}, start={self.start.tolist()}, "
-                f"end={self.end.tolist()}, altitude={self.altitude})")
+                f"end={self.end.tolist()}, altitude={self.altitude}"
+                + (f", zones={len(self.zones.polygons)}" if self.zones is not None else "")
+                + ")")

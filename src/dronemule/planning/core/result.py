@@ -160,8 +160,12 @@ class Result:
 
     @property
     def feasible(self) -> bool:
-        """Whether the path comes within range of every sensor."""
-        return bool(np.all(self.segment >= 0))
+        """Whether the path comes within range of every sensor (and, with zones, no leg
+        enters a buffered zone or leaves the fence)."""
+        if not np.all(self.segment >= 0):
+            return False
+        z = self.problem.zones
+        return z is None or not bool(np.any(z.router.blocked(self.path[:-1], self.path[1:])))
 
     @property
     def waypoints(self) -> np.ndarray:

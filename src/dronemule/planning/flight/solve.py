@@ -196,6 +196,9 @@ def solve(problem: Problem, method: str = "best", *, stop: StoppingCriterion | N
         if not isinstance(params, SearchParams):
             raise InputError(f"params must be a SearchParams, got {type(params).__name__}",
                              field="params")
+    if problem.zones is not None:
+        return _solve_zoned(problem, method, stop=stop, seed=seed, params=params,
+                            candidates=candidates, progress=progress, tsp_backend=tsp_backend)
     t0 = time.perf_counter()
     if stop is not None:
         stop.start()  # set-up (order, exact points) counts against a time limit
@@ -227,6 +230,39 @@ def solve(problem: Problem, method: str = "best", *, stop: StoppingCriterion | N
     if stop is None:
         stop = MaxRuntime(max(0.0, DEFAULT_SECONDS - (time.perf_counter() - t0)))
     return _solve_best(problem, exact, t0, seed, stop, params, warm, progress, record)
+
+
+#: share of the time left that the search in open airspace gets when there are zones (the
+#: rest goes to the routing and the local search with routed distances)
+ZONED_SEARCH_SHARE = 0.7
+
+
+def _solve_zoned(problem: Problem, method: str, *, stop: StoppingCriterion | None, seed: int,
+                 params: SearchParams | None, candidates: int,
+                 progress: Callable[[float, float, int], None] | None,
+                 tsp_backend: str) -> Result:
+    """``solve`` with no-fly zones: the search on the free disks in open airspace, then every
+    leg routed around the zones and a local search with routed distances
+    (:mod:`dronemule.planning.flight.zoned`)."""
+    from ..core.stop import Budget
+    from .zoned import free_problem, zoned_path
+
+    t0 = time.perf_counter()
+    budget = Budget.of(MaxRuntime(DEFAULT_SECONDS) if stop is None else stop)
+    free = free_problem(problem)   # InfeasibleError: a sensor with nothing left of its region
+    seconds = None
+    if budget.deadline is not None:
+        seconds = ZONED_SEARCH_SHARE * budget.seconds_left()
+    sub = criterion_of(seconds, budget.iterations)
+    res = solve(free.with_zones(None), method, stop=sub, seed=seed, params=params,
+                candidates=candidates, progress=progress, tsp_backend=tsp_backend)
+    path, order, routing = zoned_path(problem, free, res.path,
+                                      deadline=budget.deadline or math.inf,
+                                      improve=method != "paper")
+    stats = dataclasses.replace(res.stats, seconds=time.perf_counter() - t0)
+    record = {**res.parameters, "zones": len(problem.zones.polygons) if problem.zones else 0,
+              "routing": routing}
+    return Result.from_path(method, problem, path, order, stats=stats, parameters=record)
 
 
 def _check_setup_fits(problem: Problem, seconds: float) -> None:

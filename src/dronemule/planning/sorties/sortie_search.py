@@ -298,6 +298,8 @@ class _Model:
         self.cj, self.c0 = uav.coefficients()
         self.ph = p_hover
         self.holds_fn = holds_fn
+        # no-fly zones: every sortie flies through its service points with routed legs
+        self.router = None if problem.zones is None else problem.zones.router
         self.step = 0.0            # the hold resolution of the autopilot (s; 0: exact holds)
         half = 0.5 * self.V * self.T * (1.0 + CHORD_MARGIN)
         self.rp = planning_radii(self.r, self.T, self.V) if shrink else self.r.copy()
@@ -368,11 +370,33 @@ class _Model:
                 * int(np.count_nonzero(deficit > 0))) / self.K
 
     def make(self, idx: np.ndarray, bs: int, be: int, path: np.ndarray) -> _Cand:
-        """A candidate with the estimated hold of ``path``."""
+        """A candidate with the estimated hold of ``path`` (with zones: ``path`` through its
+        service points, every leg routed around them)."""
+        if self.router is not None:
+            path = self.routed(path, idx)
         length = polyline_length(path)
         hold = self.hold_estimate(path, idx)
         return _Cand(np.asarray(idx, np.int64), int(bs), int(be), path, length, hold,
                      self.energy(length, hold), length / self.V + hold)
+
+    def routed(self, path: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """``path`` as the flight through its service points of the sensors ``idx`` (planning
+        radii, else real: points of the free disks, so outside every zone) with every leg
+        routed around the zones."""
+        from ..flight.zoned import route_visits
+
+        p = np.asarray(path, float)
+        idx = np.asarray(idx, np.int64)
+        seg, at = first_service(p, self.c[idx], self.rp[idx])
+        miss = seg < 0
+        if np.any(miss):
+            s2, a2 = first_service(p, self.c[idx][miss], self.r[idx][miss])
+            seg[miss], at[miss] = s2, a2
+        if np.any(seg < 0):
+            raise RuntimeError("a sortie path misses one of its sensors")  # pragma: no cover
+        s = _arc_of(p, seg, at)
+        at = at[np.lexsort((np.arange(len(idx)), s))]
+        return route_visits(self.router, p[0], at, p[-1])
 
     def points(self, idx: np.ndarray, bs: int, be: int) -> _Cand:
         """The sortie through the sensors ``idx`` in this order with exact collection points."""
@@ -1014,7 +1038,7 @@ def plan_sorties(problem: Problem, *, budget_j: float, bases: np.ndarray | None 
     # 1. the single best tour, and whether it fits
     plan_problem = problem if np.array_equal(model.rp, model.r) else \
         Problem(problem.centers, model.rp, problem.start, problem.end, closed=problem.closed,
-                altitude=0.0, ids=problem.ids)
+                altitude=0.0, ids=problem.ids, zones=problem.zones)
     if single is None:
         fn = _giant_solve if solve_fn is None else solve_fn
         secs = 0.4 * tl_total if timed else None

@@ -16,6 +16,8 @@ PyVRP is missing).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 __all__ = ["MAX_N", "vrp_routes", "available"]
@@ -89,7 +91,9 @@ def vrp_routes(centers: np.ndarray, radii: np.ndarray, upload_s: np.ndarray,
     data = pyvrp.ProblemData(locs, clients, depots, vts, [dist], [np.zeros_like(dist)])
     stop = MaxIterations(int(iterations)) if iterations is not None else \
         MaxRuntime(max(0.5, float(seconds or 1.0)))
-    res = pyvrp.solve(data, stop=stop, seed=int(seed), display=False)
+    with warnings.catch_warnings():   # a hard start is skipped, not reported (it is one of two)
+        warnings.simplefilter("ignore")
+        res = pyvrp.solve(data, stop=stop, seed=int(seed), display=False)
     sol = res.best
     if not sol.is_complete():
         return None

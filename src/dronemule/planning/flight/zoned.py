@@ -1,0 +1,382 @@
+"""Plans in airspace with no-fly zones and an operating fence.
+
+The search works in open airspace; here it is given a problem it can solve and the result is
+turned into one that flies around the zones:
+
+1. *Free disks.* A sensor whose disk meets a (buffered) zone or the fence is planned on a
+   disk inside the part of its region that is left (the largest inscribed one); a sensor
+   with nothing left is :class:`~dronemule.errors.InfeasibleError`, named.
+2. *Search.* ``solve`` on the free disks, in open airspace (the order and points).
+3. *Visits.* The path becomes the sequence of its service points (start, the first point of
+   every sensor's region on it in flight order, end): a shortcut of the path, so never
+   longer, and every sensor stays collected whatever each leg becomes.
+4. *Routing and local search with routed distances.* Every leg is the shortest path around
+   the zones (:class:`~dronemule.planning.core.router.ZoneRouter`, a visibility graph);
+   2-opt and or-opt moves of the visits and moves of each point inside its free region
+   (the best point between the routes' last bends, its region's boundary, or a pass-through
+   where the routed leg of its neighbours already crosses its region) are evaluated with
+   those routed distances until none improves or the time is up.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ...errors import InfeasibleError
+from ..core.geometry import cumulative_length, polyline_length
+from ..core.problem import Problem
+from ..core.served import first_service, simplify_path
+from .points_exact import solve_points
+
+__all__ = ["free_problem", "visits_of", "route_visits", "improve_visits", "zoned_path",
+           "unreachable_message"]
+
+#: neighbours of a visit considered by the 2-opt and or-opt moves
+NEIGHBOURS = 8
+#: boundary points tried per sensor whose region a zone clips
+BOUNDARY_K = 48
+#: rounds of (points, or-opt, 2-opt) at most; each round stops early when nothing improves
+MAX_ROUNDS = 60
+#: relative improvement a move must bring (below: rounding noise)
+REL_GAIN = 1e-9
+
+
+def unreachable_message(problem: Problem, i: int) -> str:
+    """Why sensor ``i`` cannot be collected: its region lies inside zones or outside the
+    fence (with the buffer)."""
+    z = problem.zones
+    assert z is not None
+    where = z.router.zone_at(problem.centers[i])
+    rad = float(problem.radii[i])
+    buf = f" (with the {z.buffer_m:g} m buffer kept from zones)" if z.buffer_m > 0 else ""
+    if where == "fence":
+        place = "outside the operating fence"
+    elif where is not None:
+        place = f"inside no-fly zone '{where}'"
+    else:
+        place = "inside no-fly zones"
+    return (f"sensor {problem.ids[i]}: its whole region (horizontal radius {rad:,.0f} m) lies "
+            f"{place}{buf}, so no flight can collect it")
+
+
+def free_problem(problem: Problem) -> Problem:
+    """The problem in open airspace the search plans on: every disk a zone meets replaced by
+    a disk inside what is left of it (InfeasibleError naming a sensor with nothing left).
+
+    The zones stay attached, so a caller that routes (sorties) still has them.
+    """
+    z = problem.zones
+    if z is None or problem.n == 0:
+        return problem
+    router = z.router
+    c, rad = problem.centers.copy(), problem.radii.copy()
+    hit = np.flatnonzero(router.disk_blocked(c, rad))
+    bad: list[int] = []
+    for i in hit:
+        d = router.inscribed_disk(problem.centers[i], float(problem.radii[i]))
+        if d is None:
+            bad.append(int(i))
+            continue
+        c[i], rad[i] = np.asarray(d[0], float), float(d[1])
+    if bad:
+        more = f" (and {len(bad) - 1} more sensors)" if len(bad) > 1 else ""
+        raise InfeasibleError(unreachable_message(problem, bad[0]) + more)
+    if hit.size == 0:
+        return problem
+    h = problem.altitude
+    same = rad == problem.radii
+    ranges = np.where(same, problem.ranges, np.sqrt(rad * rad + h * h))
+    return Problem(c, ranges, problem.start, problem.end, closed=problem.closed, altitude=h,
+                   ids=problem.ids, zones=problem.zones)
+
+
+def visits_of(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The service points of ``path`` in flight order: ``(sensors, points)``, each sensor at
+    the first point of its disk on the path (every sensor must be served)."""
+    p = np.asarray(path, float)
+    seg, at = first_service(p, centers, radii)
+    if np.any(seg < 0):
+        raise RuntimeError("the path misses a sensor")  # pragma: no cover
+    cum = cumulative_length(p)
+    s = cum[seg] + np.hypot(*(at - p[seg]).T) if len(seg) else np.zeros(0)
+    order = np.lexsort((np.arange(len(seg)), s))
+    return order.astype(np.int64), inside(np.asarray(at, float), centers, radii)[order]
+
+
+def inside(points: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """``points[i]`` pulled into its disk by a hair (to ``(1 - 2e-9) r``): a point found
+    within the coverage tolerance on one segment stays served as a vertex of another."""
+    v = np.asarray(points, float) - centers
+    d = np.hypot(v[:, 0], v[:, 1])
+    lim = np.asarray(radii, float) * (1.0 - 2.0 * 1e-9)
+    f = np.where(d > lim, lim / np.where(d > 0, d, 1.0), 1.0)
+    return centers + v * f[:, None]
+
+
+def route_visits(router: Any, start: np.ndarray, points: np.ndarray, end: np.ndarray
+                 ) -> np.ndarray:
+    """The flight through ``points``: every leg routed around the zones."""
+    z = np.vstack([np.asarray(start, float)[None, :], np.asarray(points, float).reshape(-1, 2),
+                   np.asarray(end, float)[None, :]])
+    keep = np.ones(len(z), bool)
+    keep[1:] = np.any(z[1:] != z[:-1], axis=1)   # repeated visits at one point
+    keep[-1] = True
+    z = z[keep]
+    if len(z) == 1:
+        z = np.vstack([z, z])
+    q, _ = router.route_path(z)
+    return simplify_path(np.asarray(q, float))
+
+
+class _Visits:
+    """The visits of a plan and its routed distances, improved in place."""
+
+    def __init__(self, router: Any, c: np.ndarray, r: np.ndarray, start: np.ndarray,
+                 end: np.ndarray, sensors: np.ndarray, points: np.ndarray) -> None:
+        self.router = router
+        self.c, self.r = c, r
+        self.s = np.asarray(sensors, np.int64).copy()
+        self.z = np.vstack([start[None, :], np.asarray(points, float).reshape(-1, 2),
+                            end[None, :]])
+        self.clipped = np.zeros(len(c), bool)
+        if len(c):
+            self.clipped = np.asarray(router.disk_blocked(c, r), bool)
+        self._bnd: dict[int, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ distances
+    def d(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Routed distances ``a[i] -> b[i]``."""
+        if len(a) == 0:
+            return np.zeros(0)
+        return np.asarray(self.router.distances(np.asarray(a, float), np.asarray(b, float)),
+                          float)
+
+    def legs(self) -> np.ndarray:
+        return self.d(self.z[:-1], self.z[1:])
+
+    def length(self) -> float:
+        return float(np.sum(self.legs()))
+
+    def boundary(self, j: int) -> np.ndarray:
+        """Points spread on the boundary of sensor ``j``'s free region (cached)."""
+        if j not in self._bnd:
+            pts = np.asarray(self.router.boundary_points(self.c[j], float(self.r[j]),
+                                                         BOUNDARY_K), float).reshape(-1, 2)
+            self._bnd[j] = pts
+        return self._bnd[j]
+
+    # ------------------------------------------------------------------ moves
+    def points_round(self) -> float:
+        """Move every visit to the best point of its region given its neighbours; the gain."""
+        m = len(self.s)
+        if m == 0:
+            return 0.0
+        z, rt = self.z, self.router
+        blk = np.asarray(rt.blocked(z[:-1], z[1:]), bool)   # blk[t]: leg z[t] -> z[t+1]
+        gain = 0.0
+        for k in range(1, m + 1):
+            j = int(self.s[k - 1])
+            a, p, b = z[k - 1], z[k], z[k + 1]
+            # the last bend before p and the first after it (the neighbours when unblocked)
+            u = rt.route(a, p)[-2] if blk[k - 1] else a
+            w = rt.route(p, b)[1] if blk[k] else b
+            cands = [p]
+            q = self._pass_through(a, b, j)
+            if q is not None:
+                cands.append(q)
+            if not (np.allclose(u, p) or np.allclose(w, p)):
+                pts, _ = solve_points(np.asarray(u, float), np.asarray(w, float),
+                                      self.c[j:j + 1], self.r[j:j + 1] * (1 - 1e-12))
+                star = np.asarray(pts, float).reshape(-1, 2)[0]
+                cands.append(star)
+            if self.clipped[j]:
+                cands.extend(self.boundary(j))
+            cand = np.asarray(cands, float).reshape(-1, 2)
+            cand[1:] = inside(cand[1:], self.c[j][None, :], self.r[j:j + 1])
+            ok = np.hypot(*(cand - self.c[j]).T) <= self.r[j]
+            if self.clipped[j]:
+                ok &= np.asarray(rt.allowed(cand), bool)
+            ok[0] = True
+            cand = cand[ok]
+            na = len(cand)
+            cost = self.d(np.repeat(a[None, :], na, 0), cand) + \
+                self.d(cand, np.repeat(b[None, :], na, 0))
+            i = int(np.argmin(cost))
+            if cost[i] < cost[0] - REL_GAIN * max(1.0, cost[0]):
+                gain += float(cost[0] - cost[i])
+                z[k] = cand[i]
+                blk[k - 1:k + 1] = np.asarray(rt.blocked(z[k - 1:k + 1], z[k:k + 2]), bool)
+        return gain
+
+    def _pass_through(self, a: np.ndarray, b: np.ndarray, j: int) -> np.ndarray | None:
+        """A point of the routed leg ``a -> b`` inside sensor ``j``'s disk (the visit then
+        costs nothing), or None."""
+        line = np.asarray(self.router.route(a, b), float)
+        c, r = self.c[j], float(self.r[j])
+        p0, p1 = line[:-1], line[1:]
+        dv = p1 - p0
+        ll = np.einsum("ij,ij->i", dv, dv)
+        t = np.clip(np.einsum("ij,ij->i", c - p0, dv) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
+        q = p0 + t[:, None] * dv
+        dist = np.hypot(*(q - c).T)
+        i = int(np.argmin(dist))
+        if dist[i] <= r * (1 - 1e-9):
+            return np.asarray(q[i], float)
+        return None
+
+    def _neighbours(self) -> np.ndarray:
+        from scipy.spatial import cKDTree
+
+        pts = self.z[1:-1]
+        m = len(pts)
+        kk = min(NEIGHBOURS + 1, m)
+        _, nb = cKDTree(pts).query(pts, k=kk)
+        return np.asarray(nb, np.int64).reshape(m, kk)[:, 1:] + 1   # indices into z
+
+    def two_opt_round(self) -> float:
+        """Reverse the visits between non-overlapping pairs of legs that gain most."""
+        m = len(self.s)
+        if m < 2:
+            return 0.0
+        z = self.z
+        leg = self.legs()
+        nb = self._neighbours()
+        i = np.repeat(np.arange(1, m + 1), nb.shape[1])
+        j = nb.reshape(-1)
+        # reversal of z[a+1 .. b] for the legs (a, a+1) and (b, b+1), a < b
+        a = np.minimum(i, j) - 1
+        b = np.maximum(i, j) - 1
+        a2 = np.minimum(i, j)
+        b2 = np.maximum(i, j)
+        # two variants: legs before both (a = min-1, b = max-1) and after both (min, max)
+        A = np.concatenate([a, a2])
+        B = np.concatenate([b, b2])
+        ok = (A < B) & (B <= m) & (A >= 0)
+        A, B = A[ok], B[ok]
+        if len(A) == 0:
+            return 0.0
+        key = np.unique(A * (m + 2) + B)
+        A, B = key // (m + 2), key % (m + 2)
+        new = self.d(z[A], z[B]) + self.d(z[A + 1], z[B + 1])
+        delta = new - leg[A] - leg[B]
+        return self._apply(delta, A, B, lambda lo, hi: self._reverse(lo + 1, hi))
+
+    def _reverse(self, lo: int, hi: int) -> None:
+        self.z[lo:hi + 1] = self.z[lo:hi + 1][::-1].copy()
+        self.s[lo - 1:hi] = self.s[lo - 1:hi][::-1].copy()
+
+    def or_opt_round(self) -> float:
+        """Move single visits between two others where that gains most."""
+        m = len(self.s)
+        if m < 2:
+            return 0.0
+        z = self.z
+        leg = self.legs()
+        nb = self._neighbours()
+        k = np.repeat(np.arange(1, m + 1), 2 * nb.shape[1])
+        j = np.concatenate([nb, nb - 1], axis=1).reshape(-1)   # insert after j: (j, j+1)
+        ok = (j >= 0) & (j <= m) & (j != k) & (j != k - 1)
+        k, j = k[ok], j[ok]
+        if len(k) == 0:
+            return 0.0
+        close = self.d(z[k - 1], z[k + 1])
+        removed = leg[k - 1] + leg[k] - close
+        added = self.d(z[j], z[k]) + self.d(z[k], z[j + 1]) - leg[j]
+        delta = added - removed
+        lo = np.minimum(k - 1, j)
+        hi = np.maximum(k + 1, j + 1)
+        return self._apply(delta, lo, hi, None, moves=(k, j))
+
+    def _apply(self, delta: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+               fn: Callable[[int, int], None] | None,
+               moves: tuple[np.ndarray, np.ndarray] | None = None) -> float:
+        """Apply the improving moves in order of gain whose spans ``[lo, hi]`` do not overlap
+        a move applied before; the gain."""
+        tot = float(np.sum(self.legs())) if len(delta) else 0.0
+        order = np.argsort(delta, kind="stable")
+        taken: list[tuple[int, int]] = []
+        gain = 0.0
+        relocs: list[tuple[int, int]] = []
+        for t in order:
+            if delta[t] >= -REL_GAIN * max(1.0, tot):
+                break
+            a, b = int(lo[t]), int(hi[t])
+            if any(not (b < x or a > y) for x, y in taken):
+                continue
+            taken.append((a, b))
+            gain -= float(delta[t])
+            if fn is not None:
+                fn(a, b)
+            else:
+                assert moves is not None
+                relocs.append((int(moves[0][t]), int(moves[1][t])))
+        if relocs:   # relocations change indices: apply them on a list, spans disjoint
+            items = list(range(len(self.z)))
+            for k, _ in relocs:
+                items[k] = -1
+            out: list[int] = []
+            ins = {j: k for k, j in relocs}
+            for pos in range(len(self.z)):
+                if items[pos] >= 0:
+                    out.append(pos)
+                if pos in ins:
+                    out.append(ins[pos])
+            idx = np.asarray(out, np.int64)
+            self.z = self.z[idx].copy()
+            self.s = self.s[idx[1:-1] - 1].copy()
+        return gain
+
+
+def improve_visits(router: Any, c: np.ndarray, r: np.ndarray, start: np.ndarray,
+                   end: np.ndarray, sensors: np.ndarray, points: np.ndarray, *,
+                   deadline: float = math.inf, max_rounds: int = MAX_ROUNDS
+                   ) -> tuple[np.ndarray, np.ndarray, int]:
+    """Local search on the visits with routed distances: ``(sensors, points, rounds)``.
+
+    Deterministic: the same visits give the same result; ``deadline`` (``perf_counter``)
+    stops it between moves."""
+    v = _Visits(router, c, r, np.asarray(start, float), np.asarray(end, float), sensors,
+                points)
+    rounds = 0
+    for _ in range(max_rounds):
+        if time.perf_counter() >= deadline:
+            break
+        rounds += 1
+        before = v.length()
+        v.points_round()
+        if time.perf_counter() < deadline:
+            v.or_opt_round()
+        if time.perf_counter() < deadline:
+            v.two_opt_round()
+        if v.length() >= before - REL_GAIN * max(1.0, before):
+            break
+    return v.s, v.z[1:-1].copy(), rounds
+
+
+def zoned_path(problem: Problem, free: Problem, path: np.ndarray, *,
+               deadline: float = math.inf, improve: bool = True
+               ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """The flight for ``problem`` (with zones) from ``path``, a plan for ``free`` (its free
+    disks in open airspace): ``(routed path, order, stats)``."""
+    z = problem.zones
+    assert z is not None
+    router = z.router
+    t0 = time.perf_counter()
+    sensors, pts = visits_of(path, free.centers, free.radii)
+    before = polyline_length(route_visits(router, problem.start, pts, problem.end))
+    rounds = 0
+    if improve:
+        sensors, pts, rounds = improve_visits(router, problem.centers, problem.radii,
+                                              problem.start,
+                                              problem.end, sensors, pts, deadline=deadline)
+    routed = route_visits(router, problem.start, pts, problem.end)
+    stats = {"routed_length_m": float(before), "routing_rounds": int(rounds),
+             "routing_seconds": time.perf_counter() - t0,
+             "open_airspace_length_m": float(polyline_length(np.asarray(path, float)))}
+    return routed, sensors, stats
