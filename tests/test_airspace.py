@@ -231,3 +231,25 @@ def test_plan_mission_with_zones_is_deterministic():
     assert not m1.sorties
     zones, fence = _areas()
     _check_flight(m1.to_dict()["path_latlon"], zones, fence)
+
+
+@pytest.mark.timeout(90)
+def test_mavsdk_reads_the_airfield_geofence_and_a_rally_point_per_base(sortie_plan):
+    from test_export_airspace import _mavsdk_geofence
+
+    given = json.loads(NO_FLY.read_text())["features"]
+    n_vertices = sum(len(f["geometry"]["coordinates"][0]) - 1 for f in given)
+    n_fence = len(json.loads(FENCE.read_text())["features"][0]["geometry"]["coordinates"][0]) - 1
+    bases = [ln.split(",") for ln in BASES.read_text().splitlines()[1:]]
+    plan = sorted(sortie_plan.glob("plan_u1_s*.plan"))[0]
+    out = _mavsdk_geofence(plan, 3)
+    fence = out["fence"]
+    assert len(fence) == n_vertices + n_fence
+    assert [it["command"] for it in fence].count(5002) == n_vertices     # exclusion vertices
+    assert [it["command"] for it in fence].count(5001) == n_fence        # inclusion vertices
+    assert all(it["mission_type"] == 1 for it in fence)
+    rally = out["rally"]
+    assert len(rally) == len(bases) and all(it["command"] == 5100 for it in rally)
+    for it, (_, la, lo) in zip(rally, bases):
+        assert abs(it["x"] * 1e-7 - float(la)) < 1e-6 and abs(it["y"] * 1e-7 - float(lo)) < 1e-6
+    assert len(out["plan"]) > 3                                        # the mission is there

@@ -130,6 +130,22 @@ def warm_up() -> float:
     a1_check(res.path, pr.centers, pr.radii, 16.7, 1.4)
     for k in (1, 3):
         schedule(res.path, pr.centers, pr.radii, np.full(pr.n, 1.4), 16.7, channels=k)
+    # the zone router's kernels: a wall and a notched fence, small and many queries
+    from .planning.core.zones import Zones
+
+    wall = np.array([[40.0, -20.0], [60.0, -20.0], [60.0, 80.0], [40.0, 80.0]])
+    fence = np.array([[-20.0, -40.0], [120.0, -40.0], [120.0, 140.0], [50.0, 120.0],
+                      [-20.0, 140.0]])
+    keep = (c[:, 0] < 35) | (c[:, 0] > 65)     # no sensor in the wall (with its buffer)
+    zoned = Problem.from_points(c[keep], np.maximum(r[keep], 1.0), (0.0, 50.0),
+                                (100.0, 50.0)).with_zones(Zones((wall,), fence=fence,
+                                                                buffer_m=1.0))
+    for method in ("paper", "exact", "best"):
+        solve(zoned, method, stop=MaxIterations(5))
+    q = rng.uniform(-10, 110, (20_000, 2))
+    rt = zoned.zones.router  # type: ignore[union-attr]
+    q = q[rt.allowed(q)]
+    rt.distances(q[: len(q) // 2], q[len(q) // 2: 2 * (len(q) // 2)])
     return time.perf_counter() - t
 
 

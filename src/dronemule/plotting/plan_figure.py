@@ -154,7 +154,11 @@ def plot_plan(result: Result, path: str | Path, *, title: str | None = None,
     ax.set_xlabel("x (m)" if not geographic else "easting (m)")
     ax.set_ylabel("y (m)" if not geographic else "northing (m)")
     ax.set_title(title or f"{result.method}: {result.length:,.1f} m, {pr.n} sensors")
-    ax.legend(loc="best" if sorties else "upper right", fontsize=7, framealpha=0.8)
+    if len(areas) or outline is not None:   # a busy map: the legend goes below it
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4, fontsize=7,
+                  framealpha=0.8)
+    else:
+        ax.legend(loc="best" if sorties else "upper right", fontsize=7, framealpha=0.8)
     ax.grid(True, lw=0.3, alpha=0.5)
     ax.ticklabel_format(useOffset=False, style="plain")
     if geographic:

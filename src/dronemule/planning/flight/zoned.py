@@ -86,6 +86,7 @@ def free_problem(problem: Problem) -> Problem:
     if bad:
         more = f" (and {len(bad) - 1} more sensors)" if len(bad) > 1 else ""
         raise InfeasibleError(unreachable_message(problem, bad[0]) + more)
+    _check_connected(problem, c)
     if hit.size == 0:
         return problem
     h = problem.altitude
@@ -93,6 +94,24 @@ def free_problem(problem: Problem) -> Problem:
     ranges = np.where(same, problem.ranges, np.sqrt(rad * rad + h * h))
     return Problem(c, ranges, problem.start, problem.end, closed=problem.closed, altitude=h,
                    ids=problem.ids, zones=problem.zones)
+
+
+def _check_connected(problem: Problem, points: np.ndarray) -> None:
+    """InfeasibleError when the end, or a sensor's free disk, cannot be reached from the
+    start without crossing the zones (a pocket closed by zones or the fence)."""
+    router = problem.zones.router  # type: ignore[union-attr]
+    s = np.repeat(problem.start[None, :], len(points) + 1, axis=0)
+    d = np.asarray(router.distances(s, np.vstack([points, problem.end[None, :]])), float)
+    if not np.isfinite(d[-1]):
+        raise InfeasibleError("no flight from the start to the end avoids the no-fly zones "
+                              "and stays inside the fence")
+    cut = np.flatnonzero(~np.isfinite(d[:-1]))
+    if cut.size:
+        i = int(cut[0])
+        more = f" (and {cut.size - 1} more sensors)" if cut.size > 1 else ""
+        raise InfeasibleError(f"sensor {problem.ids[i]}: what is left of its region outside "
+                              f"the no-fly zones cannot be reached from the start without "
+                              f"crossing a zone (closed in by zones or the fence){more}")
 
 
 def visits_of(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
