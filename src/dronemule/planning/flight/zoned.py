@@ -31,7 +31,6 @@ from ...errors import InfeasibleError
 from ..core.geometry import cumulative_length, polyline_length
 from ..core.problem import Problem
 from ..core.served import first_service, simplify_path
-from .points_exact import solve_points
 
 __all__ = ["free_problem", "visits_of", "route_visits", "improve_visits", "zoned_path",
            "unreachable_message"]
@@ -44,6 +43,8 @@ BOUNDARY_K = 48
 MAX_ROUNDS = 60
 #: relative improvement a move must bring (below: rounding noise)
 REL_GAIN = 1e-9
+#: a round that shortens the flight by less than this share ends the local search
+ROUND_GAIN = 1e-6
 
 
 def unreachable_message(problem: Problem, i: int) -> str:
@@ -192,46 +193,67 @@ class _Visits:
 
     # ------------------------------------------------------------------ moves
     def points_round(self) -> float:
-        """Move every visit to the best point of its region given its neighbours; the gain."""
+        """Move every visit to the best point of its region given its neighbours (the odd
+        visits, then the even ones: each half moves visits whose neighbours stay); the gain."""
         m = len(self.s)
         if m == 0:
             return 0.0
-        z, rt = self.z, self.router
-        blk = np.asarray(rt.blocked(z[:-1], z[1:]), bool)   # blk[t]: leg z[t] -> z[t+1]
         gain = 0.0
-        for k in range(1, m + 1):
-            j = int(self.s[k - 1])
-            a, p, b = z[k - 1], z[k], z[k + 1]
-            # the last bend before p and the first after it (the neighbours when unblocked)
-            u = rt.route(a, p)[-2] if blk[k - 1] else a
-            w = rt.route(p, b)[1] if blk[k] else b
-            cands = [p]
-            q = self._pass_through(a, b, j)
-            if q is not None:
-                cands.append(q)
-            if not (np.allclose(u, p) or np.allclose(w, p)):
-                pts, _ = solve_points(np.asarray(u, float), np.asarray(w, float),
-                                      self.c[j:j + 1], self.r[j:j + 1] * (1 - 1e-12))
-                star = np.asarray(pts, float).reshape(-1, 2)[0]
-                cands.append(star)
-            if self.clipped[j]:
-                cands.extend(self.boundary(j))
-            cand = np.asarray(cands, float).reshape(-1, 2)
-            cand[1:] = inside(cand[1:], self.c[j][None, :], self.r[j:j + 1])
-            ok = np.hypot(*(cand - self.c[j]).T) <= self.r[j]
-            if self.clipped[j]:
-                ok &= np.asarray(rt.allowed(cand), bool)
-            ok[0] = True
-            cand = cand[ok]
-            na = len(cand)
-            cost = self.d(np.repeat(a[None, :], na, 0), cand) + \
-                self.d(cand, np.repeat(b[None, :], na, 0))
-            i = int(np.argmin(cost))
-            if cost[i] < cost[0] - REL_GAIN * max(1.0, cost[0]):
-                gain += float(cost[0] - cost[i])
-                z[k] = cand[i]
-                blk[k - 1:k + 1] = np.asarray(rt.blocked(z[k - 1:k + 1], z[k:k + 2]), bool)
+        for parity in (1, 2):
+            gain += self._move_points(np.arange(parity, m + 1, 2))
         return gain
+
+    def _move_points(self, K: np.ndarray) -> float:
+        """One move of each visit ``K`` (z indices, no two adjacent), all at once."""
+        z, rt = self.z, self.router
+        a, p, b = z[K - 1], z[K], z[K + 1]
+        j = self.s[K - 1]
+        c, r = self.c[j], self.r[j]
+        n = len(K)
+        blk = np.asarray(rt.blocked(np.vstack([a, p]), np.vstack([p, b])), bool)
+        u, w = a.copy(), b.copy()
+        for i in np.flatnonzero(blk[:n]):   # the last bend before p, the first after it
+            u[i] = rt.route(a[i], p[i])[-2]
+        for i in np.flatnonzero(blk[n:]):
+            w[i] = rt.route(p[i], b[i])[1]
+        # a point of the neighbours' own leg inside the disk (the visit then costs nothing)
+        q, hit = _nearest_on_segments(a, b, c)
+        hit &= np.hypot(*(q - c).T) <= r * (1 - 1e-9)
+        straight = ~np.asarray(rt.blocked(a, b), bool)
+        hit &= straight
+        for i in np.flatnonzero(~straight):
+            qi = self._pass_through(a[i], b[i], int(j[i]))
+            if qi is not None:
+                q[i], hit[i] = qi, True
+        star = _best_on_circles(u, w, c, r * (1 - 1e-12))
+        owner = [np.arange(n), np.flatnonzero(hit), np.arange(n)]
+        pts = [p, q[hit], star]
+        for i in np.flatnonzero(self.clipped[j]):
+            bnd = self.boundary(int(j[i]))
+            owner.append(np.full(len(bnd), i))
+            pts.append(bnd)
+        own = np.concatenate(owner)
+        cand = np.vstack(pts)
+        fresh = np.arange(len(cand)) >= n          # the current points stay as they are
+        cand[fresh] = inside(cand[fresh], c[own[fresh]], r[own[fresh]])
+        ok = ~fresh | (np.hypot(*(cand - c[own]).T) <= r[own])
+        clip = fresh & self.clipped[j][own]
+        if np.any(clip):
+            ok[clip] &= np.asarray(rt.allowed(cand[clip]), bool)
+        own, cand = own[ok], cand[ok]
+        cost = self.d(a[own], cand) + self.d(cand, b[own])
+        best = np.full(n, np.inf)
+        np.minimum.at(best, own, cost)
+        cur = cost[:n]                               # the first n are the current points
+        pick = np.full(n, -1)
+        better = np.flatnonzero(best < cur - REL_GAIN * np.maximum(1.0, cur))
+        if better.size == 0:
+            return 0.0
+        first = np.lexsort((cost, own))              # by owner, cheapest first
+        lead = first[np.r_[True, own[first][1:] != own[first][:-1]]]
+        pick[own[lead]] = lead
+        z[K[better]] = cand[pick[better]]
+        return float(np.sum(cur[better] - best[better]))
 
     def _pass_through(self, a: np.ndarray, b: np.ndarray, j: int) -> np.ndarray | None:
         """A point of the routed leg ``a -> b`` inside sensor ``j``'s disk (the visit then
@@ -352,6 +374,55 @@ class _Visits:
         return gain
 
 
+def _nearest_on_segments(a: np.ndarray, b: np.ndarray, c: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """The point of each segment ``a[i] b[i]`` nearest ``c[i]`` (and a mask of all True)."""
+    d = b - a
+    ll = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", c - a, d) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
+    return a + t[:, None] * d, np.ones(len(a), bool)
+
+
+#: golden-section steps of :func:`_best_on_circles` (the bracket shrinks by 0.618 each)
+GOLDEN_STEPS = 48
+
+
+def _best_on_circles(u: np.ndarray, w: np.ndarray, c: np.ndarray, r: np.ndarray
+                     ) -> np.ndarray:
+    """For each disk, the point minimising ``|u q| + |q w|``: on segment ``u w`` when it
+    meets the disk, else on the half circle facing it (golden section on the angle)."""
+    m, _ = _nearest_on_segments(u, w, c)
+    v = m - c
+    dist = np.hypot(v[:, 0], v[:, 1])
+    out = m.copy()
+    far = dist > r
+    if not np.any(far):
+        return out
+    uu, ww, cc, rr = u[far], w[far], c[far], r[far]
+    phi = np.arctan2(v[far, 1], v[far, 0])
+    lo, hi = phi - 0.5 * np.pi, phi + 0.5 * np.pi
+    g = 0.5 * (np.sqrt(5.0) - 1.0)
+
+    def f(t: np.ndarray) -> np.ndarray:
+        x = cc + rr[:, None] * np.column_stack([np.cos(t), np.sin(t)])
+        return np.hypot(*(x - uu).T) + np.hypot(*(x - ww).T)
+
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f1, f2 = f(x1), f(x2)
+    for _ in range(GOLDEN_STEPS):
+        left = f1 < f2             # the minimum is in [lo, x2]: drop (x2, hi]
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        nx1 = np.where(left, hi - g * (hi - lo), x2)
+        nx2 = np.where(left, x1, lo + g * (hi - lo))
+        fn = f(np.where(left, nx1, nx2))
+        f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
+        x1, x2 = nx1, nx2
+    t = 0.5 * (lo + hi)
+    out[far] = cc + rr[:, None] * np.column_stack([np.cos(t), np.sin(t)])
+    return out
+
+
 def improve_visits(router: Any, c: np.ndarray, r: np.ndarray, start: np.ndarray,
                    end: np.ndarray, sensors: np.ndarray, points: np.ndarray, *,
                    deadline: float = math.inf, max_rounds: int = MAX_ROUNDS
@@ -373,7 +444,7 @@ def improve_visits(router: Any, c: np.ndarray, r: np.ndarray, start: np.ndarray,
             v.or_opt_round()
         if time.perf_counter() < deadline:
             v.two_opt_round()
-        if v.length() >= before - REL_GAIN * max(1.0, before):
+        if v.length() >= before - ROUND_GAIN * max(1.0, before):
             break
     return v.s, v.z[1:-1].copy(), rounds
 
