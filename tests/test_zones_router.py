@@ -301,3 +301,62 @@ def test_zones_validation():
         Zones(polygons=(SQUARE,), buffer_m=-1.0)
     with pytest.raises(InputError, match="fence"):
         Zones(polygons=(), fence=np.array([[0, 0], [1, 1], [1, 0], [0, 1.0]]))
+
+
+def test_blocked_matches_shapely():
+    """The grid kernel of ``blocked`` agrees with shapely on ``forbidden`` shrunk by 1 cm, for
+    random segments, segments along the boundary, between corners and of zero length."""
+    for fence in (False, True):
+        router = _instance(4, 5.0, fence).router
+        rng = np.random.default_rng(11)
+        A = rng.uniform(-100, 1100, (3000, 2))
+        B = np.where(rng.random((3000, 1)) < 0.5, rng.uniform(-100, 1100, (3000, 2)),
+                     A + rng.normal(0, 30, (3000, 2)))
+        V = router.vertices
+        i, j = rng.integers(0, len(V), (2, 2000))
+        A = np.vstack([A, V[i], V, A[:50]])
+        B = np.vstack([B, V[j], np.roll(V, -1, axis=0), A[:50]])
+        lines = shapely.linestrings(np.stack([A, B], axis=1))
+        ref = shapely.intersects(router.forbidden.buffer(-1e-2), lines)
+        if router._box is not None:
+            ref |= ~shapely.contains_xy(router._box, A[:, 0], A[:, 1])
+        got = router.blocked(A, B)
+        assert (got != ref).sum() <= 2, np.flatnonzero(got != ref)
+        # consecutive corners of one ring: along the boundary, never blocked
+        ring = np.asarray(shapely.get_parts(router.forbidden)[0].exterior.coords)
+        if router._box is None:
+            assert not router.blocked(ring[:-1], ring[1:]).any()
+
+
+def test_far_coordinates_and_empty():
+    """Distances do not change when the instance moves to UTM-like coordinates; zones without
+    polygons or fence block nothing."""
+    zones = _instance(2, 5.0, True)
+    off = np.array([512_345.0, 5_412_345.0])
+    moved = Zones(polygons=tuple(p + off for p in zones.polygons), fence=zones.fence + off,
+                  buffer_m=5.0)
+    rng = np.random.default_rng(4)
+    A, B = _free_points(zones.router, rng, 30), _free_points(zones.router, rng, 30)
+    d0 = zones.router.distances(A, B)
+    d1 = moved.router.distances(A + off, B + off)
+    assert np.allclose(d0, d1, rtol=1e-7, atol=1e-6)
+    assert moved.router.conflicts(moved.router.route_path(np.vstack([A, B]) + off)[0]) == []
+    empty = Zones(polygons=()).router
+    assert not empty.blocked(A, B).any() and np.array_equal(empty.distances(A, B),
+                                                            np.hypot(*(B - A).T))
+    assert empty.allowed(A).all() and empty.zone_at(A[0]) is None
+    assert empty.conflicts(np.vstack([A, B])) == []
+
+
+def test_degenerate_queries():
+    """Zero-length legs, legs from a corner along an edge, points inside a zone (inf)."""
+    router = Zones(polygons=(SQUARE,), buffer_m=0.0).router
+    a = np.array([[-5.0, 50.0]])
+    assert router.distances(a, a)[0] == 0.0
+    assert router.distances(np.array([[0.0, 0.0]]), np.array([[100.0, 0.0]]))[0] == 100.0
+    d = router.distances(np.array([[0.0, 0.0]]), np.array([[100.0, 100.0]]))[0]
+    assert math.isclose(d, 200.0)
+    assert router.distances(np.array([[50.0, 50.0]]), a)[0] == np.inf
+    Q, idx = router.route_path(np.array([[-5.0, 50.0], [-5.0, 50.0], [105.0, 50.0]]))
+    assert idx.tolist() == [0, 1, 4] and math.isclose(
+        np.hypot(*np.diff(Q, axis=0).T).sum(), 2 * math.hypot(5, 50) + 100)

@@ -698,9 +698,8 @@ class ZoneRouter:
         disk = self._disk(c, r)
         if not self.disk_blocked(c[None], r)[0]:
             return disk
-        near = shapely.clip_by_rect(self.forbidden, c[0] - 2 * r, c[1] - 2 * r,
-                                    c[0] + 2 * r, c[1] + 2 * r)
-        region = disk.difference(near)
+        # the overlay clips the big operand to the disk's envelope itself
+        region = disk.difference(self.forbidden)
         polys = [g for g in shapely.get_parts(region)
                  if isinstance(g, shapely.Polygon) and not g.is_empty]
         if len(polys) == 1:
