@@ -9,6 +9,7 @@ overlapping zones and a fence with a concave notch, with buffers 0 and 5 m.
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -288,7 +289,10 @@ def test_zones_validation():
     assert z and not Zones(polygons=()) and Zones(polygons=(), fence=SQUARE)
     assert z.router is z.router and isinstance(z.router, ZoneRouter)
     z5 = z.with_buffer(5.0)
-    assert z5.buffer_m == 5.0 and z5.router is not z.router
+    assert z5.buffer_m == 5.0 and z5.router is not z.router and z.with_buffer(0) is z
+    back = pickle.loads(pickle.dumps(z5))
+    assert back._router is None and back.names == z5.names and back.buffer_m == 5.0
+    assert np.array_equal(back.router.vertices, z5.router.vertices)
     with pytest.raises(InputError, match="bow"):
         Zones(polygons=(np.array([[0, 0], [1, 1], [1, 0], [0, 1.0]]),), names=("bow",))
     with pytest.raises(InputError, match="3 distinct"):

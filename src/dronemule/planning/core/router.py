@@ -366,6 +366,34 @@ def _visible_par(Q: np.ndarray, ptr: np.ndarray, idx: np.ndarray, X: np.ndarray,
 
 
 @njit(cache=True, nogil=True)
+def _compact(Q: np.ndarray, X: np.ndarray, ptr: np.ndarray, idx: np.ndarray, ok: np.ndarray,
+             inside: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CSR ``(ptr, idx, dist)`` of the entries with ``ok`` of points not ``inside``, with the
+    distances ``|Q[q] X[idx]|``."""
+    nq = Q.shape[0]
+    out_ptr = np.zeros(nq + 1, np.int64)
+    n = 0
+    for q in range(nq):
+        if not inside[q]:
+            for s in range(ptr[q], ptr[q + 1]):
+                n += ok[s]
+        out_ptr[q + 1] = n
+    out_idx = np.empty(n, np.int64)
+    out_d = np.empty(n)
+    k = 0
+    for q in range(nq):
+        if inside[q]:
+            continue
+        for s in range(ptr[q], ptr[q + 1]):
+            if ok[s]:
+                u = idx[s]
+                out_idx[k] = u
+                out_d[k] = math.hypot(X[u, 0] - Q[q, 0], X[u, 1] - Q[q, 1])
+                k += 1
+    return out_ptr, out_idx, out_d
+
+
+@njit(cache=True, nogil=True)
 def _combine_one(a: int, b: int, ptr: np.ndarray, vidx: np.ndarray, vdist: np.ndarray,
                  D: np.ndarray) -> tuple[float, int, int]:
     """``min |a u| + D[u, v] + |v b|`` over the corners ``u`` visible from query point a and
@@ -577,13 +605,7 @@ class ZoneRouter:
         inside = shapely.intersects_xy(self._shrunk, Q[:, 0], Q[:, 1])
         if self._box is not None:
             inside |= ~shapely.contains_xy(self._box, Q[:, 0], Q[:, 1])
-        owner = np.repeat(np.arange(len(Q)), np.diff(ptr))
-        ok &= ~inside[owner]
-        owner, idx = owner[ok], idx[ok]
-        ptr = np.zeros(len(Q) + 1, np.int64)
-        np.cumsum(np.bincount(owner, minlength=len(Q)), out=ptr[1:])
-        d = np.hypot(*(Q[owner] - self.vertices[idx]).T)
-        return ptr, idx, np.ascontiguousarray(d)
+        return _compact(Q, self.vertices, ptr, idx, ok, np.asarray(inside, dtype=np.bool_))
 
     def _solve(self, A: np.ndarray, B: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -775,6 +797,8 @@ class ZoneRouter:
             zones = shapely.buffer(self._given, -s)
             tree = shapely.STRtree(zones)
             li, zi = tree.query(legs, predicate="intersects")
+            order = np.lexsort((zi, li))
+            li, zi = li[order], zi[order]
             inside = shapely.length(shapely.intersection(legs[li], zones[zi]))
             out.extend((int(i), self.zones.names[int(z)], float(x))
                        for i, z, x in zip(li, zi, inside))

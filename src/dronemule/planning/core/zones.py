@@ -94,8 +94,22 @@ class Zones:
         object.__setattr__(self, "buffer_m", buffer_m)
 
     def with_buffer(self, buffer_m: float) -> Zones:
-        """The same zones and fence with another buffer (a new object, its own router)."""
+        """The same zones and fence with another buffer (a new object with its own router;
+        ``self`` when the buffer is the same)."""
+        if float(buffer_m) == self.buffer_m:
+            return self
         return replace(self, buffer_m=buffer_m)
+
+    def __getstate__(self) -> dict[str, object]:
+        """Pickle without the cached router (rebuilt on first use where it is unpickled)."""
+        state = dict(self.__dict__)
+        state["_router"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        """Restore a pickled Zones (frozen: set the fields directly)."""
+        for k, v in state.items():
+            object.__setattr__(self, k, v)
 
     @property
     def router(self) -> ZoneRouter:
