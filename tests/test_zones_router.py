@@ -49,7 +49,8 @@ def _ushape(c, s):
 
 
 def _instance(seed, buffer_m, fence):
-    """Random zones in a 1 km square: rectangles, convex polygons, an L, a U, an overlap."""
+    """Random zones in a 1 km square: rectangles, convex polygons, an L, a U, an overlap and
+    circles."""
     rng = np.random.default_rng(seed)
     polys = []
     for _ in range(3):
@@ -60,6 +61,10 @@ def _instance(seed, buffer_m, fence):
     u = _ushape(rng.uniform(100, 700, 2), rng.uniform(100, 250))
     polys.append(u[::-1] if seed % 2 else u)      # either orientation
     polys.append(polys[0] + rng.uniform(-40, 40, 2))  # overlaps the first
+    for _ in range(2):                                 # circles: long chains of corners
+        k = int(rng.integers(12, 48))
+        t = np.linspace(0, 2 * np.pi, k, endpoint=False)
+        polys.append(rng.uniform(100, 900, 2) + rng.uniform(20, 120) * np.c_[np.cos(t), np.sin(t)])
     fence_ring = None
     if fence:
         fence_ring = np.array([[-50, -50], [1050, -50], [1050, 1050], [600, 1050], [500, 700],
@@ -364,3 +369,21 @@ def test_degenerate_queries():
     Q, idx = router.route_path(np.array([[-5.0, 50.0], [-5.0, 50.0], [105.0, 50.0]]))
     assert idx.tolist() == [0, 1, 4] and math.isclose(
         np.hypot(*np.diff(Q, axis=0).T).sum(), 2 * math.hypot(5, 50) + 100)
+
+
+def test_lone_circle():
+    """One circle: its corners form a pure cycle of the graph (one hub); paths around either
+    side of it, and between points near its boundary, equal the brute force."""
+    t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    router = Zones(polygons=(100 * np.c_[np.cos(t), np.sin(t)],), buffer_m=5.0).router
+    assert len(router.hubs) == 1
+    rng = np.random.default_rng(2)
+    ang = rng.uniform(0, 2 * np.pi, (2, 20))
+    rad = rng.uniform(110, 300, (2, 20))
+    A = np.c_[rad[0] * np.cos(ang[0]), rad[0] * np.sin(ang[0])]
+    B = np.c_[rad[1] * np.cos(ang[1]), rad[1] * np.sin(ang[1])]
+    d = router.distances(A, B)
+    for k in np.flatnonzero(router.blocked(A, B)):
+        assert math.isclose(d[k], _brute_distance(router, A[k], B[k]), rel_tol=1e-9)
+        assert math.isclose(shapely.LineString(router.route(A[k], B[k])).length, d[k],
+                            rel_tol=1e-9)

@@ -395,47 +395,85 @@ def _compact(Q: np.ndarray, X: np.ndarray, ptr: np.ndarray, idx: np.ndarray, ok:
 
 @njit(cache=True, nogil=True)
 def _combine_one(a: int, b: int, ptr: np.ndarray, vidx: np.ndarray, vdist: np.ndarray,
-                 D: np.ndarray) -> tuple[float, int, int]:
-    """``min |a u| + D[u, v] + |v b|`` over the corners ``u`` visible from query point a and
-    ``v`` visible from b (CSR ``ptr, vidx, vdist``), with the minimising u and v."""
-    val, su, sv = np.inf, -1, -1
+                 D: np.ndarray, hub: np.ndarray, chain: np.ndarray, pos: np.ndarray,
+                 cstart: np.ndarray, cend: np.ndarray, clen: np.ndarray
+                 ) -> tuple[float, int, int, int, int]:
+    """``min |a u| + d(u, v) + |v b|`` over the corners ``u`` visible from query point a and
+    ``v`` visible from b (CSR ``ptr, vidx, vdist``), with ``d`` through the hub distances ``D``
+    (a chain corner reaches the hubs at its chain's ends, or ``v`` along the chain).
+
+    Returns the length, ``u``, ``v`` and the sides of the chains left (0: towards the start
+    hub, 1: towards the end hub; 0 for hubs; -1, -1 when ``u`` and ``v`` meet along a chain).
+    """
+    val, bu, bv, su, sv = np.inf, -1, -1, 0, 0
     for s in range(ptr[a], ptr[a + 1]):
         u, du = vidx[s], vdist[s]
         if du >= val:
             continue
+        cu = chain[u]
+        if cu < 0:
+            h0, r0, h1, r1 = hub[u], du, -1, np.inf
+        else:
+            h0, r0 = cstart[cu], du + pos[u]
+            h1, r1 = cend[cu], du + clen[cu] - pos[u]
         for t in range(ptr[b], ptr[b + 1]):
-            w = du + D[u, vidx[t]] + vdist[t]
+            v, dv = vidx[t], vdist[t]
+            cv = chain[v]
+            if cv < 0:
+                g0, q0, g1, q1 = hub[v], dv, -1, np.inf
+            else:
+                g0, q0 = cstart[cv], dv + pos[v]
+                g1, q1 = cend[cv], dv + clen[cv] - pos[v]
+                if cv == cu:
+                    w = du + abs(pos[u] - pos[v]) + dv
+                    if w < val:
+                        val, bu, bv, su, sv = w, u, v, -1, -1
+            w = r0 + D[h0, g0] + q0
             if w < val:
-                val, su, sv = w, u, vidx[t]
-    return val, su, sv
+                val, bu, bv, su, sv = w, u, v, 0, 0
+            if g1 >= 0:
+                w = r0 + D[h0, g1] + q1
+                if w < val:
+                    val, bu, bv, su, sv = w, u, v, 0, 1
+            if h1 >= 0:
+                w = r1 + D[h1, g0] + q0
+                if w < val:
+                    val, bu, bv, su, sv = w, u, v, 1, 0
+                if g1 >= 0:
+                    w = r1 + D[h1, g1] + q1
+                    if w < val:
+                        val, bu, bv, su, sv = w, u, v, 1, 1
+    return val, bu, bv, su, sv
 
 
 @njit(cache=True, nogil=True)
 def _combine_ser(ia: np.ndarray, ib: np.ndarray, ptr: np.ndarray, vidx: np.ndarray,
-                 vdist: np.ndarray, D: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 vdist: np.ndarray, D: np.ndarray, hub: np.ndarray, chain: np.ndarray,
+                 pos: np.ndarray, cstart: np.ndarray, cend: np.ndarray, clen: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_combine_one` for the pairs ``(ia[k], ib[k])`` (inf and -1 without a path)."""
     m = ia.shape[0]
     best = np.full(m, np.inf)
-    bu = np.full(m, -1, np.int64)
-    bv = np.full(m, -1, np.int64)
+    out = np.full((4, m), -1, np.int64)
     for k in range(m):
-        best[k], bu[k], bv[k] = _combine_one(ia[k], ib[k], ptr, vidx, vdist, D)
-    return best, bu, bv
+        best[k], out[0, k], out[1, k], out[2, k], out[3, k] = _combine_one(
+            ia[k], ib[k], ptr, vidx, vdist, D, hub, chain, pos, cstart, cend, clen)
+    return best, out[0], out[1], out[2], out[3]
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _combine_par(ia: np.ndarray, ib: np.ndarray, ptr: np.ndarray, vidx: np.ndarray,
-                 vdist: np.ndarray, D: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 vdist: np.ndarray, D: np.ndarray, hub: np.ndarray, chain: np.ndarray,
+                 pos: np.ndarray, cstart: np.ndarray, cend: np.ndarray, clen: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_combine_ser` in parallel."""
     m = ia.shape[0]
     best = np.full(m, np.inf)
-    bu = np.full(m, -1, np.int64)
-    bv = np.full(m, -1, np.int64)
+    out = np.full((4, m), -1, np.int64)
     for k in prange(m):
-        best[k], bu[k], bv[k] = _combine_one(ia[k], ib[k], ptr, vidx, vdist, D)
-    return best, bu, bv
+        best[k], out[0, k], out[1, k], out[2, k], out[3, k] = _combine_one(
+            ia[k], ib[k], ptr, vidx, vdist, D, hub, chain, pos, cstart, cend, clen)
+    return best, out[0], out[1], out[2], out[3]
 
 
 class ZoneRouter:
@@ -450,8 +488,13 @@ class ZoneRouter:
         enters its interior.
     vertices : (n, 2) float array
         The graph's corners (convex corners of the obstacles).
-    dist : (n, n) float array
-        Shortest free path lengths between corners (inf between unconnected ones).
+    hubs : (h,) int array
+        The corners that are not inside a chain of the graph (a chain: corners with just two
+        graph edges, e.g. along a circle); chains are contracted to edges between hubs.
+    dist : (h, h) float array
+        Shortest free path lengths between hubs (inf between unconnected ones).
+    n_edges : int
+        Edges of the visibility graph between corners.
     """
 
     def __init__(self, zones: Zones) -> None:
@@ -543,22 +586,102 @@ class ZoneRouter:
         self._next = np.ascontiguousarray(np.concatenate(NX) if NX else empty)
         self._corners = np.ascontiguousarray(np.vstack(
             [self.vertices.T, (self._prev - self.vertices).T, (self._next - self.vertices).T]))
-        n = len(self.vertices)
         pairs = _tangent_pairs(self.vertices, self._prev, self._next)
         ok = ~self._blocked_raw(self.vertices[pairs[:, 0]], self.vertices[pairs[:, 1]])
         pairs = pairs[ok]
         self.n_edges = len(pairs)
         w = np.hypot(*(self.vertices[pairs[:, 0]] - self.vertices[pairs[:, 1]]).T)
+        self._contract(pairs, w)
+
+    def _contract(self, pairs: np.ndarray, w: np.ndarray) -> None:
+        """Contract the graph's chains (corners of degree 2, e.g. along a circle) to edges
+        between hubs (the other corners, one per pure cycle), and compute the all-pairs
+        distances between hubs: far fewer than corners, so the matrix stays small."""
+        n = len(self.vertices)
+        deg = np.bincount(pairs.ravel(), minlength=n)
+        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        order = np.argsort(src, kind="stable")
+        adj = np.concatenate([pairs[:, 1], pairs[:, 0]])[order].tolist()
+        adjw = np.concatenate([w, w])[order].tolist()
+        first = np.zeros(n + 1, np.int64)
+        np.cumsum(deg, out=first[1:])
+        start = first.tolist()
+        is_hub = (deg != 2).tolist()
+        chain = [-1] * n
+        pos = [0.0] * n
+        rank = [0] * n
+        c_start: list[int] = []
+        c_end: list[int] = []
+        c_len: list[float] = []
+        c_nodes: list[list[int]] = []
+
+        def walk(h: int, k: int) -> None:
+            """Follow the chain leaving hub ``h`` by adjacency entry ``k`` to the next hub."""
+            prev, cur, acc = h, adj[k], adjw[k]
+            if is_hub[cur] or chain[cur] >= 0:
+                return
+            cid = len(c_start)
+            nodes: list[int] = []
+            while not is_hub[cur]:
+                chain[cur], pos[cur], rank[cur] = cid, acc, len(nodes)
+                nodes.append(cur)
+                e = start[cur] if adj[start[cur]] != prev else start[cur] + 1
+                prev, cur = cur, adj[e]
+                acc += adjw[e]
+            c_start.append(h)
+            c_end.append(cur)
+            c_len.append(acc)
+            c_nodes.append(nodes)
+
+        for h in range(n):
+            if is_hub[h]:
+                for k in range(start[h], start[h + 1]):
+                    walk(h, k)
+        for x in range(n):
+            if not is_hub[x] and chain[x] < 0:
+                # a pure cycle: one of its corners becomes its hub
+                is_hub[x] = True
+                walk(x, start[x])
+        hubs = np.flatnonzero(is_hub)
+        hub_of = np.full(n, -1, np.int64)
+        hub_of[hubs] = np.arange(len(hubs))
+        # hub graph: direct edges between hubs and the chains between distinct hubs
+        hi, hj = hub_of[pairs[:, 0]], hub_of[pairs[:, 1]]
+        direct = (hi >= 0) & (hj >= 0)
+        cs, ce = hub_of[np.array(c_start, np.int64)], hub_of[np.array(c_end, np.int64)]
+        ei = np.concatenate([hi[direct], cs])
+        ej = np.concatenate([hj[direct], ce])
+        ew = np.concatenate([w[direct], np.array(c_len)])
+        ec = np.concatenate([np.full(int(direct.sum()), -1, np.int64),
+                             np.arange(len(c_start), dtype=np.int64)])
+        keep = ei != ej
+        ei, ej, ew, ec = ei[keep], ej[keep], ew[keep], ec[keep]
+        lo, hi2 = np.minimum(ei, ej), np.maximum(ei, ej)
+        order = np.lexsort((ew, hi2, lo))
+        lo, hi2, ew, ec, ei = lo[order], hi2[order], ew[order], ec[order], ei[order]
+        first_of = np.ones(len(lo), dtype=bool)
+        first_of[1:] = (lo[1:] != lo[:-1]) | (hi2[1:] != hi2[:-1])
+        lo, hi2, ew, ec = lo[first_of], hi2[first_of], ew[first_of], ec[first_of]
+        H = len(hubs)
         # zero-length edges (coincident corners) must survive the sparse format
-        w = np.maximum(w, 1e-300)
-        graph = coo_matrix((w, (pairs[:, 0], pairs[:, 1])), shape=(n, n)).tocsr()
-        if n:
+        graph = coo_matrix((np.maximum(ew, 1e-300), (lo, hi2)), shape=(H, H)).tocsr()
+        if H:
             dist, pred = shortest_path(graph, method="D", directed=False,
                                        return_predecessors=True)
         else:
             dist, pred = np.zeros((0, 0)), np.zeros((0, 0), np.int32)
         self.dist: np.ndarray = np.ascontiguousarray(dist)
         self._pred: np.ndarray = pred
+        self.hubs: np.ndarray = hubs
+        self._hub_of = hub_of
+        self._chain = np.array(chain, np.int64)
+        self._pos = np.array(pos, np.float64)
+        self._rank = rank
+        self._cstart = cs.astype(np.int64)
+        self._cend = ce.astype(np.int64)
+        self._clen = np.array(c_len, np.float64)
+        self._cnodes = c_nodes
+        self._edge_chain = {(int(x), int(y)): int(c) for x, y, c in zip(lo, hi2, ec)}
 
     # ------------------------------------------------------------------ points and segments
 
@@ -608,18 +731,20 @@ class ZoneRouter:
         return _compact(Q, self.vertices, ptr, idx, ok, np.asarray(inside, dtype=np.bool_))
 
     def _solve(self, A: np.ndarray, B: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Graph distances of the pairs ``A[i] -> B[i]`` (assumed blocked) with the first and
-        last corner of each path (-1 when no path exists)."""
+        last corner of each path and the chain sides taken (see :func:`_combine_one`)."""
         if len(A) == 0 or len(self.vertices) == 0:
             m = len(A)
-            return np.full(m, np.inf), np.full(m, -1, np.int64), np.full(m, -1, np.int64)
+            none = np.full(m, -1, np.int64)
+            return np.full(m, np.inf), none, none, none, none
         Q, inv = np.unique(np.concatenate([A, B]), axis=0, return_inverse=True)
         inv = inv.reshape(-1)
         ptr, idx, vd = self._visible(np.ascontiguousarray(Q))
         m = len(A)
         combine = _combine_par if m >= PARALLEL_MIN else _combine_ser
-        return combine(inv[:m], inv[m:], ptr, idx, vd, self.dist)
+        return combine(inv[:m], inv[m:], ptr, idx, vd, self.dist, self._hub_of, self._chain,
+                       self._pos, self._cstart, self._cend, self._clen)
 
     def distances(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """float[m]: shortest free path length ``A[i] -> B[i]`` (the Euclidean distance when the
@@ -633,17 +758,45 @@ class ZoneRouter:
             d[blk] = self._solve(A[blk], B[blk])[0]
         return d
 
-    def _corner_path(self, u: int, v: int) -> np.ndarray:
-        """The corners of the shortest graph path ``u -> v`` (both included)."""
-        path = [v]
-        row = self._pred[u]
-        while path[-1] != u:
-            path.append(int(row[path[-1]]))
-        return self.vertices[path[::-1]]
+    def _to_hub(self, u: int, side: int) -> list[int]:
+        """Corners from ``u`` along its chain to the hub at the chain's start (side 0) or end
+        (side 1), both included (just ``[u]`` for a hub)."""
+        c = int(self._chain[u])
+        if c < 0:
+            return [u]
+        nodes, k = self._cnodes[c], self._rank[u]
+        if side == 0:
+            return nodes[k::-1] + [int(self.hubs[self._cstart[c]])]
+        return nodes[k:] + [int(self.hubs[self._cend[c]])]
 
-    def _polyline(self, a: np.ndarray, b: np.ndarray, u: int, v: int) -> np.ndarray:
-        """``a``, the corners ``u .. v``, ``b``, without repeated points."""
-        pts = np.vstack([a, self._corner_path(u, v), b])
+    def _corner_path(self, u: int, v: int, su: int, sv: int) -> list[int]:
+        """The corners of the shortest graph path ``u -> v`` leaving u's chain by side ``su``
+        and entering v's by ``sv`` (both -1: along their common chain)."""
+        if su < 0:
+            c = int(self._chain[u])
+            ku, kv = self._rank[u], self._rank[v]
+            nodes = self._cnodes[c]
+            return nodes[ku:kv + 1] if ku <= kv else nodes[kv:ku + 1][::-1]
+        head, tail = self._to_hub(u, su), self._to_hub(v, sv)[::-1]
+        ha, hb = int(self._hub_of[head[-1]]), int(self._hub_of[tail[0]])
+        hubs = [hb]
+        row = self._pred[ha]
+        while hubs[-1] != ha:
+            hubs.append(int(row[hubs[-1]]))
+        hubs.reverse()
+        out = head
+        for x, y in zip(hubs[:-1], hubs[1:]):
+            c = self._edge_chain[(min(x, y), max(x, y))]
+            if c >= 0:
+                nodes = self._cnodes[c]
+                out.extend(nodes if self._cstart[c] == x else nodes[::-1])
+            out.append(int(self.hubs[y]))
+        return out + tail[1:]
+
+    def _polyline(self, a: np.ndarray, b: np.ndarray, u: int, v: int, su: int,
+                  sv: int) -> np.ndarray:
+        """``a``, the corners of the graph path ``u .. v``, ``b``, without repeated points."""
+        pts = np.vstack([a, self.vertices[self._corner_path(u, v, su, sv)], b])
         keep = np.ones(len(pts), dtype=bool)
         keep[1:] = np.any(pts[1:] != pts[:-1], axis=1)
         keep[-1] = True
@@ -658,11 +811,11 @@ class ZoneRouter:
         a, b = _pt(a), _pt(b)
         if not self._blocked_raw(a[None], b[None])[0]:
             return np.vstack([a, b])
-        d, u, v = self._solve(a[None], b[None])
+        d, u, v, su, sv = self._solve(a[None], b[None])
         if not np.isfinite(d[0]):
             raise InfeasibleError(f"no flight path from {a.tolist()} to {b.tolist()} avoids "
                                   "the no-fly zones")
-        return self._polyline(a, b, int(u[0]), int(v[0]))
+        return self._polyline(a, b, int(u[0]), int(v[0]), int(su[0]), int(sv[0]))
 
     def route_path(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Route every leg of polyline ``P``: ``(Q, idx)`` with ``Q`` the routed polyline (leg
@@ -672,7 +825,7 @@ class ZoneRouter:
             return P.copy(), np.arange(len(P))
         blk = self._blocked_raw(P[:-1], P[1:])
         legs = np.flatnonzero(blk)
-        d, u, v = self._solve(P[:-1][legs], P[1:][legs])
+        d, u, v, su, sv = self._solve(P[:-1][legs], P[1:][legs])
         bad = np.flatnonzero(~np.isfinite(d))
         if len(bad):
             j = int(legs[bad[0]])
@@ -684,7 +837,8 @@ class ZoneRouter:
         k = 0
         for j in range(len(P) - 1):
             if blk[j]:
-                inner = self._polyline(P[j], P[j + 1], int(u[k]), int(v[k]))[1:-1]
+                inner = self._polyline(P[j], P[j + 1], int(u[k]), int(v[k]), int(su[k]),
+                                       int(sv[k]))[1:-1]
                 k += 1
                 pieces.append(inner)
                 n += len(inner)
