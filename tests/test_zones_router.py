@@ -195,9 +195,12 @@ def test_conflicts_fence():
 
 def test_buffer_contains_exact_buffer():
     """Every boundary point of ``forbidden`` is at least ``buffer_m`` from the zones as given
-    and, with a fence, at least ``buffer_m`` inside it."""
-    for fence in (False, True):
-        zones = _instance(3, 5.0, fence)
+    and, with a fence, at least ``buffer_m`` inside it (also at sharp corners: bevels)."""
+    spikes = Zones(polygons=(np.array([[0, 0], [300, 10], [0, 20.0]]),
+                             np.array([[400, 0], [500, 0], [450, 1.0]])),
+                   fence=np.array([[-100, -100], [600, -100], [600, 200], [300, 30],
+                                   [-100, 200.0]]), buffer_m=5.0)
+    for zones in (_instance(3, 5.0, False), _instance(3, 5.0, True), spikes):
         router = zones.router
         given = shapely.unary_union([shapely.Polygon(p) for p in zones.polygons])
         fence_line = None if zones.fence is None else shapely.Polygon(zones.fence).exterior
@@ -387,3 +390,11 @@ def test_lone_circle():
         assert math.isclose(d[k], _brute_distance(router, A[k], B[k]), rel_tol=1e-9)
         assert math.isclose(shapely.LineString(router.route(A[k], B[k])).length, d[k],
                             rel_tol=1e-9)
+
+
+def test_too_complex(monkeypatch):
+    """A visibility graph with more hubs than the all-pairs matrices may hold is refused."""
+    from dronemule.planning.core import router as router_module
+    monkeypatch.setattr(router_module, "MAX_HUBS", 0)
+    with pytest.raises(InputError, match="too complex"):
+        Zones(polygons=(SQUARE,)).router  # noqa: B018

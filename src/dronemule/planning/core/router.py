@@ -8,10 +8,17 @@ geometric question of the planners about it, many queries at a time.
 Shortest free paths bend only at convex corners of the obstacles, and a segment of one can
 lie on such a path only if it is tangent to the obstacle at both ends (the corner's two ring
 neighbours on one side of its line). The graph holds those corners and the unblocked tangent
-segments between them with all-pairs distances (Dijkstra); a query ``a -> b`` that is blocked
-joins ``a`` and ``b`` to the corners visible and tangent from them:
-``min |a u| + D[u, v] + |v b|``. Blocking tests use the forbidden region shrunk by
-:data:`TOL` (1 cm), so legs along its boundary or through its corners are free.
+segments between them; its chains (corners with only two edges, e.g. along a circle) are
+contracted to edges between the other corners, the hubs, which get all-pairs distances
+(Dijkstra). A query ``a -> b`` that is blocked joins ``a`` and ``b`` to the corners visible and
+tangent from them: ``min |a u| + D[u, v] + |v b|``, a chain corner reaching the hubs at its
+chain's ends. Blocking tests use the forbidden region shrunk by :data:`TOL` (1 cm), so legs
+along its boundary or through its corners are free; they run in numba over a uniform grid of
+the shrunk region's edges.
+
+The buffers use mitre joins (limit :data:`MITRE_LIMIT`) rather than round ones: a mitre or
+bevel contains the exact round buffer with one or two vertices per corner, so the buffered
+polygon holds the exact buffer without extra vertices on the arcs.
 """
 
 from __future__ import annotations
@@ -26,12 +33,12 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import shortest_path
 from shapely.geometry.base import BaseGeometry
 
-from dronemule.errors import InfeasibleError
+from dronemule.errors import InfeasibleError, InputError
 
 if TYPE_CHECKING:
     from .zones import Zones
 
-__all__ = ["DISK_VERTICES", "MITRE_LIMIT", "TOL", "ZoneRouter"]
+__all__ = ["DISK_VERTICES", "MAX_HUBS", "MITRE_LIMIT", "TOL", "ZoneRouter"]
 
 #: Blocking tolerance (m): a segment is blocked when it meets the forbidden region shrunk by it.
 TOL = 1e-2
@@ -55,6 +62,10 @@ TANGENT_EPS = 1e-6
 
 #: Work items from which the kernels run in parallel (below, thread start-up dominates).
 PARALLEL_MIN = 512
+
+#: Most hubs the all-pairs matrices may have (12 bytes each pair: 8,000 hubs take 770 MB and
+#: tens of seconds); more is refused as input too complex rather than exhausting memory.
+MAX_HUBS = 8000
 
 
 def _xy(P: object, name: str = "points") -> np.ndarray:
@@ -663,6 +674,10 @@ class ZoneRouter:
         first_of[1:] = (lo[1:] != lo[:-1]) | (hi2[1:] != hi2[:-1])
         lo, hi2, ew, ec = lo[first_of], hi2[first_of], ew[first_of], ec[first_of]
         H = len(hubs)
+        if H > MAX_HUBS:
+            raise InputError(f"the no-fly zones are too complex to route around: {H} corners "
+                             f"of the visibility graph (at most {MAX_HUBS}); use fewer zones "
+                             "or polygons with fewer vertices", field="polygons")
         # zero-length edges (coincident corners) must survive the sparse format
         graph = coo_matrix((np.maximum(ew, 1e-300), (lo, hi2)), shape=(H, H)).tocsr()
         if H:
