@@ -8,6 +8,14 @@ over 30 km x 30 km, about ``--vertices`` vertices in all. Timed: construction (v
 and all-pairs distances), ``distances`` for ``--pairs`` pairs of random free points (all
 distinct, the worst case) and for as many pairs among 1,000 points (a planner's cost matrix),
 and ``route`` of blocked legs. The numba kernels are compiled (and cached) before timing.
+
+Measured on the 2-core development machine (shared with other jobs, load ~3), defaults
+(50 zones, 2,003 vertices, buffer 5 m; 1,601 corners, 2,019 graph edges, 415 hubs):
+construction 0.07 s; ``blocked`` for 100,000 pairs 0.08 s (80 % blocked); ``distances`` for
+100,000 pairs of distinct random points 2.6-3.0 s, for 100,000 pairs among 1,000 points 0.31 s;
+``route`` of a blocked leg 0.14 ms. With ``--fence``: construction 0.06 s, distances 2.6 s and
+0.32 s, route 0.15 ms. The cost grows with the number of separate obstacles: 150 disjoint
+64-gons (9,600 vertices) give 7,858 hubs and a 16 s construction (740 MB of matrices).
 """
 
 from __future__ import annotations
@@ -121,6 +129,20 @@ def main() -> None:
         router.route(A[k], B[k])
     t_route = (time.perf_counter() - t) / max(1, len(legs))
     print(f"route of a blocked leg: {1e3 * t_route:.2f} ms (mean of {len(legs)})")
+
+    C = rng.uniform(0, SIDE, (10_000, 2))
+    R = rng.uniform(20.0, 300.0, 10_000)
+    t = time.perf_counter()
+    hit = router.disk_blocked(C, R)
+    t_disk = time.perf_counter() - t
+    sel = np.flatnonzero(hit)[:200]
+    t = time.perf_counter()
+    for k in sel:
+        router.inscribed_disk(C[k], R[k])
+        router.boundary_points(C[k], R[k], 16)
+    t_ins = (time.perf_counter() - t) / max(1, len(sel))
+    print(f"disk_blocked, 10000 disks: {t_disk:.3f} s ({hit.mean():.0%} blocked); "
+          f"inscribed_disk + boundary_points of a blocked disk: {1e3 * t_ins:.2f} ms")
 
 
 if __name__ == "__main__":
