@@ -9,6 +9,7 @@ overlapping zones and a fence with a concave notch, with buffers 0 and 5 m.
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -48,7 +49,8 @@ def _ushape(c, s):
 
 
 def _instance(seed, buffer_m, fence):
-    """Random zones in a 1 km square: rectangles, convex polygons, an L, a U, an overlap."""
+    """Random zones in a 1 km square: rectangles, convex polygons, an L, a U, an overlap and
+    circles."""
     rng = np.random.default_rng(seed)
     polys = []
     for _ in range(3):
@@ -59,6 +61,10 @@ def _instance(seed, buffer_m, fence):
     u = _ushape(rng.uniform(100, 700, 2), rng.uniform(100, 250))
     polys.append(u[::-1] if seed % 2 else u)      # either orientation
     polys.append(polys[0] + rng.uniform(-40, 40, 2))  # overlaps the first
+    for _ in range(2):                                 # circles: long chains of corners
+        k = int(rng.integers(12, 48))
+        t = np.linspace(0, 2 * np.pi, k, endpoint=False)
+        polys.append(rng.uniform(100, 900, 2) + rng.uniform(20, 120) * np.c_[np.cos(t), np.sin(t)])
     fence_ring = None
     if fence:
         fence_ring = np.array([[-50, -50], [1050, -50], [1050, 1050], [600, 1050], [500, 700],
@@ -189,9 +195,12 @@ def test_conflicts_fence():
 
 def test_buffer_contains_exact_buffer():
     """Every boundary point of ``forbidden`` is at least ``buffer_m`` from the zones as given
-    and, with a fence, at least ``buffer_m`` inside it."""
-    for fence in (False, True):
-        zones = _instance(3, 5.0, fence)
+    and, with a fence, at least ``buffer_m`` inside it (also at sharp corners: bevels)."""
+    spikes = Zones(polygons=(np.array([[0, 0], [300, 10], [0, 20.0]]),
+                             np.array([[400, 0], [500, 0], [450, 1.0]])),
+                   fence=np.array([[-100, -100], [600, -100], [600, 200], [300, 30],
+                                   [-100, 200.0]]), buffer_m=5.0)
+    for zones in (_instance(3, 5.0, False), _instance(3, 5.0, True), spikes):
         router = zones.router
         given = shapely.unary_union([shapely.Polygon(p) for p in zones.polygons])
         fence_line = None if zones.fence is None else shapely.Polygon(zones.fence).exterior
@@ -288,7 +297,10 @@ def test_zones_validation():
     assert z and not Zones(polygons=()) and Zones(polygons=(), fence=SQUARE)
     assert z.router is z.router and isinstance(z.router, ZoneRouter)
     z5 = z.with_buffer(5.0)
-    assert z5.buffer_m == 5.0 and z5.router is not z.router
+    assert z5.buffer_m == 5.0 and z5.router is not z.router and z.with_buffer(0) is z
+    back = pickle.loads(pickle.dumps(z5))
+    assert back._router is None and back.names == z5.names and back.buffer_m == 5.0
+    assert np.array_equal(back.router.vertices, z5.router.vertices)
     with pytest.raises(InputError, match="bow"):
         Zones(polygons=(np.array([[0, 0], [1, 1], [1, 0], [0, 1.0]]),), names=("bow",))
     with pytest.raises(InputError, match="3 distinct"):
@@ -301,3 +313,88 @@ def test_zones_validation():
         Zones(polygons=(SQUARE,), buffer_m=-1.0)
     with pytest.raises(InputError, match="fence"):
         Zones(polygons=(), fence=np.array([[0, 0], [1, 1], [1, 0], [0, 1.0]]))
+
+
+def test_blocked_matches_shapely():
+    """The grid kernel of ``blocked`` agrees with shapely on ``forbidden`` shrunk by 1 cm, for
+    random segments, segments along the boundary, between corners and of zero length."""
+    for fence in (False, True):
+        router = _instance(4, 5.0, fence).router
+        rng = np.random.default_rng(11)
+        A = rng.uniform(-100, 1100, (3000, 2))
+        B = np.where(rng.random((3000, 1)) < 0.5, rng.uniform(-100, 1100, (3000, 2)),
+                     A + rng.normal(0, 30, (3000, 2)))
+        V = router.vertices
+        i, j = rng.integers(0, len(V), (2, 2000))
+        A = np.vstack([A, V[i], V, A[:50]])
+        B = np.vstack([B, V[j], np.roll(V, -1, axis=0), A[:50]])
+        lines = shapely.linestrings(np.stack([A, B], axis=1))
+        ref = shapely.intersects(router.forbidden.buffer(-1e-2), lines)
+        if router._box is not None:
+            ref |= ~shapely.contains_xy(router._box, A[:, 0], A[:, 1])
+        got = router.blocked(A, B)
+        assert (got != ref).sum() <= 2, np.flatnonzero(got != ref)
+        # consecutive corners of one ring: along the boundary, never blocked
+        ring = np.asarray(shapely.get_parts(router.forbidden)[0].exterior.coords)
+        if router._box is None:
+            assert not router.blocked(ring[:-1], ring[1:]).any()
+
+
+def test_far_coordinates_and_empty():
+    """Distances do not change when the instance moves to UTM-like coordinates; zones without
+    polygons or fence block nothing."""
+    zones = _instance(2, 5.0, True)
+    off = np.array([512_345.0, 5_412_345.0])
+    moved = Zones(polygons=tuple(p + off for p in zones.polygons), fence=zones.fence + off,
+                  buffer_m=5.0)
+    rng = np.random.default_rng(4)
+    A, B = _free_points(zones.router, rng, 30), _free_points(zones.router, rng, 30)
+    d0 = zones.router.distances(A, B)
+    d1 = moved.router.distances(A + off, B + off)
+    assert np.allclose(d0, d1, rtol=1e-7, atol=1e-6)
+    assert moved.router.conflicts(moved.router.route_path(np.vstack([A, B]) + off)[0]) == []
+    empty = Zones(polygons=()).router
+    assert not empty.blocked(A, B).any() and np.array_equal(empty.distances(A, B),
+                                                            np.hypot(*(B - A).T))
+    assert empty.allowed(A).all() and empty.zone_at(A[0]) is None
+    assert empty.conflicts(np.vstack([A, B])) == []
+
+
+def test_degenerate_queries():
+    """Zero-length legs, legs from a corner along an edge, points inside a zone (inf)."""
+    router = Zones(polygons=(SQUARE,), buffer_m=0.0).router
+    a = np.array([[-5.0, 50.0]])
+    assert router.distances(a, a)[0] == 0.0
+    assert router.distances(np.array([[0.0, 0.0]]), np.array([[100.0, 0.0]]))[0] == 100.0
+    d = router.distances(np.array([[0.0, 0.0]]), np.array([[100.0, 100.0]]))[0]
+    assert math.isclose(d, 200.0)
+    assert router.distances(np.array([[50.0, 50.0]]), a)[0] == np.inf
+    Q, idx = router.route_path(np.array([[-5.0, 50.0], [-5.0, 50.0], [105.0, 50.0]]))
+    assert idx.tolist() == [0, 1, 4] and math.isclose(
+        np.hypot(*np.diff(Q, axis=0).T).sum(), 2 * math.hypot(5, 50) + 100)
+
+
+def test_lone_circle():
+    """One circle: its corners form a pure cycle of the graph (one hub); paths around either
+    side of it, and between points near its boundary, equal the brute force."""
+    t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    router = Zones(polygons=(100 * np.c_[np.cos(t), np.sin(t)],), buffer_m=5.0).router
+    assert len(router.hubs) == 1
+    rng = np.random.default_rng(2)
+    ang = rng.uniform(0, 2 * np.pi, (2, 20))
+    rad = rng.uniform(110, 300, (2, 20))
+    A = np.c_[rad[0] * np.cos(ang[0]), rad[0] * np.sin(ang[0])]
+    B = np.c_[rad[1] * np.cos(ang[1]), rad[1] * np.sin(ang[1])]
+    d = router.distances(A, B)
+    for k in np.flatnonzero(router.blocked(A, B)):
+        assert math.isclose(d[k], _brute_distance(router, A[k], B[k]), rel_tol=1e-9)
+        assert math.isclose(shapely.LineString(router.route(A[k], B[k])).length, d[k],
+                            rel_tol=1e-9)
+
+
+def test_too_complex(monkeypatch):
+    """A visibility graph with more hubs than the all-pairs matrices may hold is refused."""
+    from dronemule.planning.core import router as router_module
+    monkeypatch.setattr(router_module, "MAX_HUBS", 0)
+    with pytest.raises(InputError, match="too complex"):
+        Zones(polygons=(SQUARE,)).router  # noqa: B018
