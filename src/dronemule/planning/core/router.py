@@ -60,8 +60,10 @@ EDGE_EPS = 1e-4
 #: Tangent test slack (m): a neighbour this close to the segment's line counts as on it.
 TANGENT_EPS = 1e-6
 
-#: Work items from which the kernels run in parallel (below, thread start-up dominates).
-PARALLEL_MIN = 512
+#: Work items from which the kernels run in parallel: below, starting the threads (and, on a
+#: shared machine, waiting for them) dominates: the local search's calls of ~600 segments took
+#: 10 ms each in parallel at load 2.5 on 2 cores, 0.1 ms serial
+PARALLEL_MIN = 32_768
 
 #: Most hubs the all-pairs matrices may have (12 bytes each pair: 8,000 hubs take 770 MB and
 #: tens of seconds); more is refused as input too complex rather than exhausting memory.
