@@ -173,8 +173,15 @@ def test_data_bits_and_elevation_columns(tmp_path):
     q = _csv(tmp_path, "id,lat,lon,elevation_m\na,-38.1,144.3,7\nb,-38.1005,144.3,\n", "g.csv")
     gs = read_latlon_csv(q)
     assert gs.elevation_m[0] == 7 and math.isnan(gs.elevation_m[1])
-    dep = load_deployment(q, range_m=50, start=(-38.1, 144.3))
-    assert dep.elevation_m[0] == 7 and len(dep.warnings) == 1
+    # geographic input uses its elevations (terrain): every sensor needs one (or a DEM)
+    with pytest.raises(InputError, match="sensor 'b' has no elevation") as ei:
+        load_deployment(q, range_m=50, start=(-38.1, 144.3), home_amsl=0.0)
+    assert ei.value.field == "elevation_m" and ei.value.row == 2
+    q2 = _csv(tmp_path, "id,lat,lon,elevation_m\na,-38.1,144.3,7\nb,-38.1005,144.3,9\n",
+              "g2.csv")
+    dep = load_deployment(q2, range_m=50, altitude=20, start=(-38.1, 144.3), home_amsl=5.0)
+    assert dep.elevation_m[0] == 7 and dep.warnings == ()
+    np.testing.assert_allclose(dep.problem.dz, [5 + 20 - 7, 5 + 20 - 9])
 
 
 @pytest.mark.parametrize("cell,message", [("high", "not a number"), ("inf", "finite")])
@@ -236,7 +243,7 @@ def test_neither_pair(tmp_path):
 # ----------------------------------------------------------------- elevation warning (CLI)
 
 
-def test_cli_warns_once_about_elevations(tmp_path, capsys):
+def test_cli_uses_the_elevations_of_geographic_input(tmp_path, capsys):
     doc = {"type": "FeatureCollection", "features": [
         {"type": "Feature", "geometry": {"type": "Point", "coordinates": [144.36, -38.15, 120.0]},
          "properties": {"id": "a"}},
@@ -246,14 +253,27 @@ def test_cli_warns_once_about_elevations(tmp_path, capsys):
          "properties": {"id": "c"}}]}
     f = tmp_path / "s.geojson"
     f.write_text(json.dumps(doc))
-    dep = load_deployment(f, range_m=300, start=(-38.155, 144.36))
-    np.testing.assert_array_equal(dep.elevation_m[:2], [120.0, 95.0])
-    assert math.isnan(dep.elevation_m[2])
+    # 'c' has no elevation and there is no DEM: refused, naming it
+    code, _, err = _run(["plan", f, "--range", 300, "--start", "-38.155,144.36", "--method",
+                         "exact", "-q", "--home-amsl", 100, "--output", tmp_path / "o"], capsys)
+    assert code == 2 and "sensor 'c' has no elevation" in err and not (tmp_path / "o").exists()
+    doc["features"][2]["properties"]["elevation_m"] = 110
+    f.write_text(json.dumps(doc))
+    dep = load_deployment(f, range_m=300, altitude=60, start=(-38.155, 144.36), home_amsl=100)
+    np.testing.assert_array_equal(dep.elevation_m, [120.0, 95.0, 110.0])
+    np.testing.assert_allclose(dep.problem.dz, [40.0, 65.0, 50.0])
+    # no take-off elevation: refused
     code, _, err = _run(["plan", f, "--range", 300, "--start", "-38.155,144.36", "--method",
                          "exact", "-q", "--output", tmp_path / "o"], capsys)
+    assert code == 2 and "--home-amsl" in err
+    code, _, err = _run(["plan", f, "--range", 300, "--altitude", 60, "--start",
+                         "-38.155,144.36", "--method", "exact", "-q", "--home-amsl", 100,
+                         "--output", tmp_path / "o"], capsys)
     assert code == 0, err
-    lines = [ln for ln in err.splitlines() if "elevation" in ln]
-    assert lines == [f"warning: {f}: {ELEV_WARNING}"]
+    assert "elevation" not in err
+    plan = json.loads((tmp_path / "o" / "plan.json").read_text())
+    assert plan["home_amsl_m"] == 100 and plan["alt_amsl_m"][0] == 160
+    assert [s["ground_amsl_m"] for s in plan["sensors"]] == [120.0, 95.0, 110.0]
     # no elevations: no warning
     for feat in doc["features"]:
         feat["geometry"]["coordinates"] = feat["geometry"]["coordinates"][:2]

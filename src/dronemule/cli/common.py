@@ -22,8 +22,10 @@ def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) 
     if need_range:
         p.add_argument("--range", type=float, default=None, metavar="M",
                        help="communication range in metres (a range_m column overrides it)")
-    p.add_argument("--altitude", type=float, default=0.0, metavar="M",
-                   help="UAV altitude above the sensors / take-off point (default 0)")
+    p.add_argument("--altitude", type=_altitude, default=0.0, metavar="M|auto",
+                   help="UAV altitude above the take-off point (default 0; on flat ground "
+                        "also above the sensors); auto (with --dem): the lowest constant "
+                        "altitude clearing the ground by --min-clearance along every leg")
     p.add_argument("--start", default=None, metavar="X,Y",
                    help="take-off point: X,Y metres, or LAT,LON for geographic input")
     p.add_argument("--end", default=None, metavar="X,Y",
@@ -31,6 +33,12 @@ def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) 
     p.add_argument("--closed", action="store_true", help="closed tour that ends at the start")
     p.add_argument("--crs", default=None, metavar="EPSG:XXXX",
                    help="projected CRS for geographic input (default: UTM zone of the centre)")
+    p.add_argument("--dem", default=None, metavar="FILE.tif",
+                   help="elevation model (GeoTIFF, any CRS, metres AMSL): the ground of the "
+                        "sensors without an elevation of their own (GeoJSON z, CSV "
+                        "elevation_m), of home and the bases, and under every leg")
+    p.add_argument("--sensor-height", type=float, default=0.0, metavar="M",
+                   help="antennas above their ground (default 0)")
     p.add_argument("--no-fly", dest="no_fly", action="append", default=[], metavar="FILE",
                    help="no-fly zones: GeoJSON Polygon / MultiPolygon features or KML / KMZ "
                         "polygons (lon/lat; x/y metres for metric input); repeatable. Every "
@@ -40,17 +48,34 @@ def add_deployment_args(p: argparse.ArgumentParser, *, need_range: bool = True) 
                         "leg stays inside it, and it must contain the start, end and bases")
 
 
+def _altitude(text: str) -> float | str:
+    """``--altitude``: metres, or ``auto``."""
+    if text.strip().lower() == "auto":
+        return "auto"
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected metres or auto, got {text!r}") from None
+
+
+def altitude_of(args: argparse.Namespace) -> float:
+    """The numeric ``--altitude`` (``auto`` starts the planner's search from 0)."""
+    return 0.0 if args.altitude == "auto" else float(args.altitude)
+
+
 def load_from_args(args: argparse.Namespace, range_m: float | None = None) -> Any:
     """Build the :class:`~dronemule.mission.deployment.Deployment` the options describe (its
     ``warnings`` are printed as ``warning:`` lines)."""
     from ..mission.deployment import load_deployment
 
     r = getattr(args, "range", None) if range_m is None else range_m
-    dep = load_deployment(args.sensors, range_m=r, altitude=args.altitude,
+    dep = load_deployment(args.sensors, range_m=r, altitude=altitude_of(args),
                           start=parse_point(args.start, "start"),
                           end=parse_point(args.end, "end"), closed=args.closed, crs=args.crs,
                           no_fly=tuple(getattr(args, "no_fly", ()) or ()),
-                          fence=getattr(args, "fence", None))
+                          fence=getattr(args, "fence", None), dem=getattr(args, "dem", None),
+                          sensor_height=float(getattr(args, "sensor_height", 0.0) or 0.0),
+                          home_amsl=getattr(args, "home_amsl_m", None))
     for line in getattr(dep, "warnings", ()):
         warn(line)
     return dep

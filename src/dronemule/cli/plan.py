@@ -72,8 +72,20 @@ def register(sub: Any) -> None:
                         "upload-aware search) and compute the holds on that path; with "
                         "--ideal-upload: the old A1 check on that path, no schedule")
     p.add_argument("--home-amsl-m", "--home-amsl", dest="home_amsl_m", type=float,
-                   default=0.0, metavar="M",
-                   help="take-off point altitude above mean sea level, for exports")
+                   default=None, metavar="M",
+                   help="take-off point's ground above mean sea level (default: the --dem's "
+                        "there, else 0): the exports' home, and on terrain the flight's "
+                        "altitude is home + --altitude")
+    p.add_argument("--min-clearance", "--min-clearance-m", dest="min_clearance_m", type=float,
+                   default=30.0, metavar="M",
+                   help="with --dem: least height above the ground along every leg (default 30)")
+    p.add_argument("--max-agl", "--max-agl-m", dest="max_agl_m", type=float, default=None,
+                   metavar="M",
+                   help="refuse (exit 3) a plan higher than M above the ground anywhere (off "
+                        "by default; 120 m is the common legal ceiling)")
+    p.add_argument("--alt-frame", choices=("relative", "amsl"), default="relative",
+                   help="altitudes of the exports: above home (frame 3, default) or above "
+                        "mean sea level (frame 0)")
     p.add_argument("--firmware", choices=("ardupilot", "px4", "generic"), default="ardupilot",
                    help="autopilot named in the .plan export (default ardupilot)")
     p.add_argument("--battery-j", type=float, default=None, metavar="J",
@@ -129,8 +141,12 @@ def options_of(args: argparse.Namespace, geographic: bool) -> Any:
     """The :class:`~dronemule.mission.planner.PlanOptions` of the parsed options (by name)."""
     from ..mission.planner import PlanOptions
 
-    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(PlanOptions)}
+    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(PlanOptions)
+              if hasattr(args, f.name)}
     values["bases"] = bases_of(args.bases, geographic)
+    values["auto_altitude"] = args.altitude == "auto"
+    if values.get("home_amsl_m") is None:
+        values["home_amsl_m"] = 0.0
     return PlanOptions(**values)
 
 

@@ -112,8 +112,13 @@ def run(args: argparse.Namespace) -> int:
     positive("iterations", args.iterations)
     positive("grid", args.grid)
     scenario = _scenario(args)
+    if args.altitude == "auto" or getattr(args, "dem", None) is not None:
+        from ..errors import InputError
+
+        raise InputError("optimize-range plans on flat ground: give a numeric --altitude and "
+                         "no --dem", field="altitude")
     # ranges are swept, so the file's own ranges are placeholders (altitude is the minimum)
-    dep = load_from_args(args, range_m=max(args.altitude, 0.0))
+    dep = load_from_args(args, range_m=max(float(args.altitude), 0.0))
     out = prepare_output_dir(args.output)
     rr, mission = optimize_and_write(dep, out, scenario=scenario, method=args.method,
                                      iterations=args.iterations, candidates=args.candidates,

@@ -63,6 +63,9 @@ class Deployment:
     airspace : Airspace or None
         The no-fly zones and the fence as read (``problem.zones`` holds them in the plane,
         without a buffer; the planner adds it).
+    terrain : Terrain or None
+        The ground of the sensors, of home and (with a DEM) everywhere
+        (:class:`~dronemule.mission.terrain.Terrain`); None on flat ground.
     """
 
     problem: Problem
@@ -77,6 +80,33 @@ class Deployment:
     elevation_m: np.ndarray | None = None
     warnings: tuple[str, ...] = ()
     airspace: Any = None
+    terrain: Any = None
+
+    def at_altitude(self, altitude_m: float) -> Deployment:
+        """The deployment flown at ``altitude_m`` above home: on terrain every sensor's
+        region from its own vertical distance (InfeasibleError naming a sensor the aircraft
+        passes too far above or below to hear); flat, the problem at that altitude."""
+        import dataclasses
+
+        pr = self.problem
+        h = float(altitude_m)
+        if self.terrain is None:
+            r = np.asarray(self.given_ranges if self.given_ranges is not None else pr.ranges)
+            if self.geographic:
+                r = np.asarray(self.projection.planar_slant_range(r, h), float)
+            new = Problem(pr.centers, r, pr.start, pr.end, closed=pr.closed, altitude=h,
+                          ids=pr.ids, zones=pr.zones)
+            return dataclasses.replace(self, problem=new)
+        from .terrain import unreachable_by_height
+
+        dz = self.terrain.heights(h)
+        r = np.asarray(self.given_ranges, float)
+        unreachable_by_height(pr.ids, r, dz, 0.0, h)
+        k = min(1.0, float(self.projection.min_scale))   # the projection's scale error
+        r_plan = np.sqrt(k * k * np.maximum(r * r - dz * dz, 0.0) + dz * dz)
+        new = Problem(pr.centers, r_plan, pr.start, pr.end, closed=pr.closed, altitude=h,
+                      ids=pr.ids, zones=pr.zones, heights=dz)
+        return dataclasses.replace(self, problem=new)
 
     def bits(self, default: float) -> np.ndarray:
         """Bits per sensor: its own ``data_bits`` where given, else ``default``."""
@@ -168,8 +198,9 @@ def _ranges(given: np.ndarray, default: float | None, ids: Sequence[str], src: s
 def load_deployment(path: str | Path, *, range_m: float | None = None, altitude: float = 0.0,
                     start: Sequence[float] | None = None, end: Sequence[float] | None = None,
                     closed: bool = False, crs: str | None = None,
-                    no_fly: Sequence[str | Path] = (), fence: str | Path | None = None
-                    ) -> Deployment:
+                    no_fly: Sequence[str | Path] = (), fence: str | Path | None = None,
+                    dem: str | Path | None = None, sensor_height: float = 0.0,
+                    home_amsl: float | None = None) -> Deployment:
     """Read a sensors file and build the problem.
 
     Parameters
@@ -186,9 +217,25 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         polygons; lon/lat for geographic input, x/y metres for a metric one).
     fence : path, optional
         File with the one inclusion polygon of the operating area.
+    dem : path, optional
+        A GeoTIFF elevation model (any CRS, metres AMSL): the ground of the sensors without
+        an elevation of their own, of home and the bases, and of every leg
+        (:mod:`dronemule.mission.terrain`). Geographic input only.
+    sensor_height : float
+        Antennas above their ground (m).
+    home_amsl : float, optional
+        The take-off point's ground (m AMSL); default the DEM's there. Needed when the
+        sensors give elevations and there is no DEM.
     """
+    if dem is not None and Path(path).suffix.lower() not in (".geojson", ".json", ".kml",
+                                                             ".kmz", ".csv", ".txt"):
+        raise InputError("--dem needs geographic input (GeoJSON, KML or a lat,lon CSV)",
+                         field="dem")
     dep = _load(path, range_m=range_m, altitude=altitude, start=start, end=end, closed=closed,
-                crs=crs)
+                crs=crs, dem=dem, sensor_height=sensor_height, home_amsl=home_amsl)
+    if dem is not None and not dep.geographic:
+        raise InputError("--dem needs geographic input (GeoJSON, KML or a lat,lon CSV)",
+                         field="dem")
     from .airspace import check_outside_zones, load_airspace
 
     air = load_airspace(tuple(no_fly), fence, geographic=dep.geographic)
@@ -209,7 +256,8 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
 
 def _load(path: str | Path, *, range_m: float | None, altitude: float,
           start: Sequence[float] | None, end: Sequence[float] | None, closed: bool,
-          crs: str | None) -> Deployment:
+          crs: str | None, dem: str | Path | None = None, sensor_height: float = 0.0,
+          home_amsl: float | None = None) -> Deployment:
     """:func:`load_deployment` without the airspace."""
     p = Path(path)
     if range_m is not None and not (np.isfinite(range_m) and range_m >= 0):
@@ -266,7 +314,10 @@ def _load(path: str | Path, *, range_m: float | None, altitude: float,
         _check_latlon(end, "end")
     r = _ranges(gs.range_m, range_m, gs.ids, str(p))
     _check_extent(np.zeros((0, 2)), r, gs.ids, str(p), None, None, altitude)
-    _check_altitude(r, altitude, gs.ids, str(p))
+    elev = np.asarray(gs.elevation_m, float)
+    on_terrain = dem is not None or not np.isnan(elev).all()
+    if not on_terrain:
+        _check_altitude(r, altitude, gs.ids, str(p))
     lat = np.asarray(gs.lat, float)
     lon = np.asarray(gs.lon, float)
     ends = [start] if is_closed or end is None else [start, end]
@@ -280,10 +331,22 @@ def _load(path: str | Path, *, range_m: float | None, altitude: float,
         assert end is not None
         ex, ey = proj.to_xy(end[0], end[1])
         e = np.array([ex, ey], float)
+    if on_terrain:
+        from .terrain import terrain_of
+
+        terrain = terrain_of(elev, dem, sensor_height, home_amsl, lat, lon, start,
+                             None if is_closed else end, gs.ids, str(p))
+        dep = Deployment(Problem(np.column_stack([x, y]), r, np.array([sx, sy], float), e,
+                                 closed=is_closed, altitude=0.0, ids=gs.ids, heights=0.0 * r),
+                         projection=proj, lat=lat, lon=lon, source=str(p), geographic=True,
+                         given_ranges=r, inputs={**inputs, "dem": None if dem is None
+                                                 else str(dem)},
+                         data_bits=np.asarray(gs.data_bits, float), elevation_m=elev,
+                         terrain=terrain)
+        return dep.at_altitude(altitude)
     r_plan = np.asarray(proj.planar_slant_range(r, altitude), float)
     prob = Problem(np.column_stack([x, y]), r_plan, np.array([sx, sy], float), e,
                    closed=is_closed, altitude=altitude, ids=gs.ids)
-    elev = np.asarray(gs.elevation_m, float)
     return Deployment(prob, projection=proj, lat=lat, lon=lon, source=str(p), geographic=True,
                       given_ranges=r, inputs=inputs, data_bits=np.asarray(gs.data_bits, float),
                       elevation_m=elev, warnings=_elevation_warnings(elev, str(p)))

@@ -143,7 +143,7 @@ def _geodesic(result: Result, dep: Deployment) -> GeodesicCheck:
     lat, lon = dep.projection.to_latlon(path[:, 0], path[:, 1])
     d = geodesic_distance_to_path(dep.lat, dep.lon, np.atleast_1d(np.asarray(lat, float)),
                                   np.atleast_1d(np.asarray(lon, float)))
-    h = result.problem.altitude
+    h = result.problem.dz
     ground = np.sqrt(np.maximum(np.asarray(dep.given_ranges) ** 2 - h * h, 0.0))
     miss = np.flatnonzero(d > ground + GEODESIC_SLACK_M)
     if miss.size:
@@ -356,15 +356,45 @@ class Mission:
         ``upload.speed_mps``, its hover power (``uav.p_hover_w``, default ``P(0)``) for holds."""
         from ..planning.core.costs import mission_energy
 
+        vert = self.vertical()
         if self.sorties:   # the sum of the sorties (c0 counts once per sortie)
             e = [s.energy_j for s in self.sorties]
             f, h = float(sum(x["flight"] for x in e)), float(sum(x["hover"] for x in e))
-            return {"flight": f, "hover": h, "total": f + h}
-        uav = self.scenario.uav
-        if uav.speed_mps != self.upload.speed_mps:
-            uav = dataclasses.replace(uav, speed_kmh=3.6 * self.upload.speed_mps)
-        return mission_energy(self.length_m, float(np.sum(self.holds_s)), uav,
-                              hover_power_w=self.scenario.uav.hover_power_w)
+            out = {"flight": f, "hover": h, "total": f + h}
+        else:
+            uav = self.scenario.uav
+            if uav.speed_mps != self.upload.speed_mps:
+                uav = dataclasses.replace(uav, speed_kmh=3.6 * self.upload.speed_mps)
+            out = mission_energy(self.length_m, float(np.sum(self.holds_s)), uav,
+                                 hover_power_w=self.scenario.uav.hover_power_w)
+        if vert is not None:   # on terrain: the take-off climbs and landing descents
+            out["vertical"] = float(vert["energy_j"])
+            out["total"] = float(out["total"]) + out["vertical"]
+        return out
+
+    def vertical(self) -> dict[str, Any] | None:
+        """On terrain: the take-off climb and landing descent of every flight, their energy
+        and time (``energy_j``, ``seconds``, ``flights``); None on flat ground."""
+        t = self.deployment.terrain
+        rec = self.parameters.get("terrain")
+        if t is None or rec is None:
+            return None
+        from ..energy.vertical import vertical_cost
+
+        a = float(rec["alt_amsl_m"])
+        proj = self.deployment.projection
+        legs = [(s.base_start, s.base_end, f"u{s.uav} s{s.index}") for s in self.sorties] or \
+            [(self.problem.start, self.problem.end, "flight")]
+        flights, e_all, s_all = [], 0.0, 0.0
+        for b0, b1, label in legs:
+            g = t.ground_at(np.vstack([b0, b1]), proj, "a base")
+            up, down = max(0.0, a - float(g[0])), max(0.0, a - float(g[1]))
+            e, sec = vertical_cost(self.scenario.uav, up, down)
+            flights.append({"flight": label, "climb_m": up, "descent_m": down,
+                            "energy_j": float(e), "seconds": float(sec)})
+            e_all += float(e)
+            s_all += float(sec)
+        return {"energy_j": e_all, "seconds": s_all, "flights": flights}
 
     @property
     def battery_share(self) -> float:
@@ -551,11 +581,23 @@ class Mission:
             doc["energy_j"] = self.energy_j()
         if dep.airspace is not None:
             doc["airspace"] = dep.airspace.to_dict(self.zone_buffer_m)
+        terrain = doc["parameters"].pop("terrain", None)
+        if terrain is not None and dep.terrain is not None:
+            a = float(terrain["alt_amsl_m"])
+            doc["terrain"] = {**terrain, "vertical": self.vertical()}
+            doc["home_amsl_m"] = float(dep.terrain.home_amsl_m)
+            doc["alt_amsl_m"] = [a] * len(doc["path"])
+            for s, g in zip(doc["sensors"], dep.terrain.ground_amsl_m):
+                s["ground_amsl_m"] = float(g)
+                s["dz_m"] = float(a - g - dep.terrain.sensor_height_m)
         if self.sorties:
             doc.update(self.sortie_totals)
             doc["duration_s"] = self.duration_s    # the makespan, not the flights' sum
             doc["itinerary"] = self.itinerary()
             doc["sorties"] = [s.to_dict() for s in self.sorties]
+            if "terrain" in doc:
+                for sd in doc["sorties"]:
+                    sd["alt_amsl_m"] = [doc["terrain"]["alt_amsl_m"]] * len(sd["path"])
         return doc
 
     # ------------------------------------------------------------------ files

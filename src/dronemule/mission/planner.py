@@ -46,6 +46,7 @@ __all__ = ["PlanOptions", "plan_mission", "Fleet", "fleet_of", "check_reachable"
 MAX_SOLVES = 8
 METHODS = ("best", "exact", "paper")
 OBJECTIVES = ("energy", "time")
+ALT_FRAMES = ("relative", "amsl")
 TSP_BACKENDS = ("auto", "ortools", "greedy")
 #: default position margin (m): standalone GNSS error (about 2-3 m horizontal, 95%) plus a
 #: typical waypoint acceptance radius (2 m); an RTK receiver and a tight radius allow less
@@ -130,6 +131,18 @@ class PlanOptions:
         Distance every leg keeps from the no-fly zones and inside the fence (the deployment's
         ``problem.zones``); default ``margin_m``, so that a flight within the margin of the
         plan never enters a zone.
+    auto_altitude : bool
+        ``--altitude auto``: the lowest constant altitude that clears the ground (the
+        deployment's DEM) by ``min_clearance_m`` along every leg and still reaches every
+        sensor (:mod:`dronemule.mission.terrain_plan`).
+    min_clearance_m : float
+        Least height above the ground along every leg, with a DEM (default 30 m).
+    max_agl_m : float, optional
+        Refuse (exit 3) a plan higher than this above the ground anywhere (120 m is the
+        common legal ceiling); off by default.
+    alt_frame : {'relative', 'amsl'}
+        Altitudes of the exports: above home (frame 3, default) or above mean sea level
+        (frame 0).
     """
 
     method: str = "best"
@@ -152,12 +165,17 @@ class PlanOptions:
     dask: str | None = None
     margin_m: float = DEFAULT_MARGIN_M
     zone_buffer_m: float | None = None
+    auto_altitude: bool = False
+    min_clearance_m: float = 30.0
+    max_agl_m: float | None = None
+    alt_frame: str = "relative"
 
     def __post_init__(self) -> None:
         for name, value, choices in (("method", self.method, METHODS),
                                      ("tsp-backend", self.tsp_backend, TSP_BACKENDS),
                                      ("firmware", self.firmware, tuple(FIRMWARE)),
-                                     ("objective", self.objective, OBJECTIVES)):
+                                     ("objective", self.objective, OBJECTIVES),
+                                     ("alt-frame", self.alt_frame, ALT_FRAMES)):
             if value not in choices:
                 raise InputError(f"--{name} must be one of {', '.join(choices)}, got "
                                  f"{value!r}", field=name)
@@ -173,6 +191,8 @@ class PlanOptions:
         _finite("swap-s", self.swap_s, strict=False)
         _finite("margin", self.margin_m, strict=False)
         _finite("zone-buffer", self.zone_buffer_m, strict=False)
+        _finite("min-clearance", self.min_clearance_m, strict=False)
+        _finite("max-agl", self.max_agl_m)
         if self.bases is not None:
             pts = tuple((float(a), float(b)) for a, b in self.bases)
             if not pts or not all(math.isfinite(a) and math.isfinite(b) for a, b in pts):
@@ -259,9 +279,14 @@ def fleet_of(dep: Deployment, options: PlanOptions = PlanOptions(),
     tt = upload_times(dep.bits(upload.data_bits), sc.radio)
     if options.ideal_upload and not options.ensure_a1:
         tt = np.zeros(dep.problem.n)     # A1: instant uploads (ensure_a1: the chords)
-    return Fleet(battery, battery * (1.0 - float(options.reserve)), _bases_xy(options, dep),
-                 uav, np.asarray(tt, float), float(v), int(options.channels),
-                 float(sc.uav.hover_power_w))
+    bases = _bases_xy(options, dep)
+    budget = battery * (1.0 - float(options.reserve))
+    if dep.terrain is not None:   # the costliest take-off climb and landing descent
+        from .terrain_plan import vertical_of
+
+        budget -= vertical_of(dep, float(dep.problem.altitude), uav, bases)[0]
+    return Fleet(battery, budget, bases, uav, np.asarray(tt, float), float(v),
+                 int(options.channels), float(sc.uav.hover_power_w))
 
 
 def margin_problem(problem: Problem, margin_m: float) -> Problem:
@@ -336,6 +361,21 @@ def plan_mission(dep: Deployment, options: PlanOptions = PlanOptions(), *,
         A bad option or deployment.
     """
     sc = Scenario() if scenario is None else scenario
+    if dep.terrain is not None:
+        from .terrain_plan import plan_on_terrain
+
+        opts = options.replace(home_amsl_m=float(dep.terrain.home_amsl_m))
+        return plan_on_terrain(dep, opts, stop,
+                               lambda d, o, st: _plan_once(d, o, sc, st, progress))
+    if options.auto_altitude:
+        raise InputError("--altitude auto needs a DEM (--dem FILE)", field="altitude")
+    return _plan_once(dep, options, sc, stop, progress)
+
+
+def _plan_once(dep: Deployment, options: PlanOptions, sc: Scenario,
+               stop: StoppingCriterion | None,
+               progress: Callable[[float, float, int], None] | None) -> Mission:
+    """:func:`plan_mission` at the deployment's altitude."""
     budget = Budget.of(stop)
     fleet = fleet_of(dep, options, sc)
     planned = margin_problem(airspace_problem(dep, options, fleet), options.margin_m)

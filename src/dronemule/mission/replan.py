@@ -133,7 +133,8 @@ def remaining_deployment(dep: Deployment, collected: Sequence[str]) -> Deploymen
 
     problem = Problem(pr.centers[keep].reshape(-1, 2), pr.ranges[keep], pr.start, pr.end,
                       closed=pr.closed, altitude=pr.altitude,
-                      ids=tuple(pr.ids[i] for i in keep), zones=pr.zones)
+                      ids=tuple(pr.ids[i] for i in keep), zones=pr.zones,
+                      heights=None if pr.heights is None else pr.heights[keep])
     return dataclasses.replace(dep, problem=problem, lat=sub(dep.lat), lon=sub(dep.lon),
                                given_ranges=sub(dep.given_ranges),
                                data_bits=sub(dep.data_bits),

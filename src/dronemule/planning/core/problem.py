@@ -48,6 +48,10 @@ class Problem:
     zones : Zones, optional
         No-fly polygons and an operating fence (with the buffer kept from them): every leg
         of a plan for this problem avoids them; None (default) is open airspace.
+    heights : array (N,), optional
+        Vertical distance between the aircraft and each sensor's antenna (m) when the ground
+        is not flat (terrain); the region of sensor ``n`` is then the disk of radius
+        ``sqrt(r_n^2 - heights_n^2)``. None (default): ``altitude`` for every sensor.
     """
 
     centers: np.ndarray
@@ -58,6 +62,7 @@ class Problem:
     altitude: float = 0.0
     ids: tuple[str, ...] = field(default=())
     zones: Zones | None = None
+    heights: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         c = np.asarray(self.centers, dtype=np.float64)
@@ -88,10 +93,24 @@ class Problem:
         bad = np.flatnonzero(r < 0)
         if bad.size:
             raise InputError(f"sensor {ids[bad[0]]}: negative range {r[bad[0]]}", field="range_m")
-        bad = np.flatnonzero(r < h)
-        if bad.size:
-            raise InputError(f"sensor {ids[bad[0]]}: altitude {h} m exceeds its range "
-                             f"{r[bad[0]]} m, so the UAV can never hear it", field="range_m")
+        if self.heights is not None:
+            dz = np.abs(np.broadcast_to(np.asarray(self.heights, np.float64), (n,)))
+            if not np.all(np.isfinite(dz)):
+                raise InputError("heights must be finite numbers", field="heights")
+            bad = np.flatnonzero(r < dz)
+            if bad.size:
+                i = int(bad[0])
+                raise InputError(f"sensor {ids[i]}: the aircraft passes {dz[i]:g} m above or "
+                                 f"below it, beyond its range {r[i]:g} m, so it can never "
+                                 f"hear it", field="range_m")
+            object.__setattr__(self, "heights", _frozen(dz))
+        else:
+            dz = np.full(n, h)
+            bad = np.flatnonzero(r < h)
+            if bad.size:
+                raise InputError(f"sensor {ids[bad[0]]}: altitude {h} m exceeds its range "
+                                 f"{r[bad[0]]} m, so the UAV can never hear it",
+                                 field="range_m")
         if len(set(ids)) != n:
             seen: set[str] = set()
             dup = next(i for i in ids if i in seen or seen.add(i))  # type: ignore[func-returns-value]
@@ -104,7 +123,7 @@ class Problem:
         object.__setattr__(self, "ids", ids)
         if self.zones is not None and not self.zones:
             object.__setattr__(self, "zones", None)   # no polygon and no fence: open airspace
-        rad = np.sqrt(np.maximum((r - h) * (r + h), 0.0))  # no overflow of r * r
+        rad = np.sqrt(np.maximum((r - dz) * (r + dz), 0.0))  # no overflow of r * r
         object.__setattr__(self, "_radii", _frozen(rad))
 
     @classmethod
@@ -129,6 +148,14 @@ class Problem:
         return int(self.centers.shape[0])
 
     @property
+    def dz(self) -> np.ndarray:
+        """Vertical distance between the aircraft and each sensor (``heights``, else the
+        altitude)."""
+        if self.heights is not None:
+            return self.heights
+        return np.full(self.n, float(self.altitude))
+
+    @property
     def radii(self) -> np.ndarray:
         """Horizontal radii ``sqrt(r_n^2 - h^2)`` of the communication disks."""
         return self._radii  # type: ignore[attr-defined]
@@ -138,20 +165,32 @@ class Problem:
         position margin): slant ranges ``sqrt(rho^2 + h^2)``, a sensor whose radius is
         unchanged keeping its range exactly."""
         rho = np.broadcast_to(np.asarray(radii, float), (self.n,))
-        h = float(self.altitude)
+        h = self.dz
         return self.with_ranges(np.where(rho == self.radii, self.ranges,
                                          np.sqrt(rho * rho + h * h)))
+
+    def with_disks(self, centers: np.ndarray, radii: np.ndarray) -> Problem:
+        """The same problem with other regions (centres and horizontal radii): what a
+        planner plans on when it replaces a region by a disk inside it."""
+        c = np.asarray(centers, float).reshape(-1, 2)
+        rho = np.broadcast_to(np.asarray(radii, float), (self.n,))
+        h = self.dz
+        same = (rho == self.radii) & np.all(c == self.centers, axis=1)
+        r = np.where(same, self.ranges, np.sqrt(rho * rho + h * h))
+        return Problem(c, r, self.start, self.end, closed=self.closed, altitude=self.altitude,
+                       ids=self.ids, zones=self.zones, heights=self.heights)
 
     def with_ranges(self, ranges: float | np.ndarray) -> Problem:
         """The same deployment with other communication ranges (used by the range sweep)."""
         r = np.broadcast_to(np.asarray(ranges, float), (self.n,)).copy()
         return Problem(self.centers, r, self.start, self.end, closed=self.closed,
-                       altitude=self.altitude, ids=self.ids, zones=self.zones)
+                       altitude=self.altitude, ids=self.ids, zones=self.zones,
+                       heights=self.heights)
 
     def with_zones(self, zones: Zones | None) -> Problem:
         """The same deployment in other airspace (zones with another buffer, or none)."""
         return Problem(self.centers, self.ranges, self.start, self.end, closed=self.closed,
-                       altitude=self.altitude, ids=self.ids, zones=zones)
+                       altitude=self.altitude, ids=self.ids, zones=zones, heights=self.heights)
 
     def __repr__(self) -> str:
         return (f"Problem(n={self.n}, closed={self.closed}, start={self.start.tolist()}, "

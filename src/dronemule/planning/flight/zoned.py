@@ -90,11 +90,7 @@ def free_problem(problem: Problem) -> Problem:
     _check_connected(problem, c)
     if hit.size == 0:
         return problem
-    h = problem.altitude
-    same = rad == problem.radii
-    ranges = np.where(same, problem.ranges, np.sqrt(rad * rad + h * h))
-    return Problem(c, ranges, problem.start, problem.end, closed=problem.closed, altitude=h,
-                   ids=problem.ids, zones=problem.zones)
+    return problem.with_disks(c, rad)
 
 
 def _check_connected(problem: Problem, points: np.ndarray) -> None:
