@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike
 from ..errors import InputError
 
 __all__ = [
-    "SPEED_OF_LIGHT", "THERMAL_NOISE_DBM_HZ",
+    "SPEED_OF_LIGHT", "THERMAL_NOISE_DBM_HZ", "STANDARD_GRAVITY",
     "RadioParams", "UavParams", "CostParams", "Scenario", "load_scenario",
     "snr", "spectral_eff", "transmit_time", "tx_power", "sensor_energy", "r_s_max",
     "propulsion_power", "uav_energy", "sensor_term", "cost",
@@ -54,6 +54,8 @@ SPEED_OF_LIGHT = 299_792_458.0
 """Speed of light in vacuum (m/s)."""
 THERMAL_NOISE_DBM_HZ = -174.0
 """Thermal noise power spectral density at room temperature (dBm/Hz)."""
+STANDARD_GRAVITY = 9.80665
+"""Standard acceleration of gravity (m/s^2)."""
 
 
 # --------------------------------------------------------------------------- unit helpers
@@ -293,6 +295,25 @@ fuselage_drag_ratio : float
         Hover power (W) of the holds of an upload timeline, for both models (``None``: the
         rotary-wing model's ``P(0)``, 168.5 W with the defaults; see :attr:`hover_power_w`).
         Left out of :meth:`to_dict` when ``None``, so existing outputs are unchanged.
+    climb_speed_mps, descent_speed_mps : float
+        Vertical speeds of the take-off climb and the landing descent (5 and 3 m/s: a
+        conservative pick below the DJI Mavic 3's rated 8 m/s ascent and 6 m/s descent, the
+        usual automatic take-off / landing rates of ArduPilot and PX4). See
+        :mod:`dronemule.energy.vertical`.
+    climb_power_w, descent_power_w : float or None
+        Electrical power while climbing and descending (W). ``None`` (default) derives them
+        from the hover power (:attr:`climb_power` / :attr:`descent_power`): ``P_climb =
+        P_hover + m g v_climb / eff`` (the work against gravity, drawn through the motors
+        and propellers at efficiency ``eff``) and ``P_descent = max(P_hover - eff m g
+        v_descent, P_hover / 2)`` (gravity does part of the work, counted at the low end).
+        With the defaults: 168.5 + 62.7 = 231.2 W and 168.5 - 18.4 = 150.0 W. Left out of
+        :meth:`to_dict` when ``None`` (like ``p_hover_w``), so a derived value follows the
+        hover power it comes from.
+    takeoff_mass_kg : float
+        Take-off mass ``m`` in the climb and descent powers (0.895 kg, a DJI Mavic 3).
+    vertical_efficiency : float
+        Efficiency ``eff`` from battery power to the rate of work against gravity (0.7),
+        in ``(0, 1]``.
     """
 
     speed_kmh: float = 60.0
@@ -312,14 +333,22 @@ fuselage_drag_ratio : float
     weight_n: float = 20.0
     fuselage_drag_ratio: float = 0.6
     p_hover_w: float | None = None
+    climb_speed_mps: float = 5.0
+    descent_speed_mps: float = 3.0
+    climb_power_w: float | None = None
+    descent_power_w: float | None = None
+    takeoff_mass_kg: float = 0.895
+    vertical_efficiency: float = 0.7
 
     _choices: ClassVar[dict[str, tuple[str, ...]]] = {"model": ("linear", "rotary"),
                                                       "c0_mode": ("fixed", "match_emax")}
-    _optional: ClassVar[tuple[str, ...]] = ("c_j_per_m", "p_hover_w")
+    _optional: ClassVar[tuple[str, ...]] = ("c_j_per_m", "p_hover_w", "climb_power_w",
+                                            "descent_power_w")
     _positive: ClassVar[tuple[str, ...]] = (
         "speed_kmh", "e_max_j", "d_max_m", "c_j_per_m", "air_density_kg_m3", "rotor_solidity",
         "rotor_disc_area_m2", "blade_angular_velocity_rad_s", "rotor_radius_m", "weight_n",
-        "p_hover_w")
+        "p_hover_w", "climb_speed_mps", "descent_speed_mps", "climb_power_w",
+        "descent_power_w", "takeoff_mass_kg", "vertical_efficiency")
     _nonnegative: ClassVar[tuple[str, ...]] = ("profile_drag_coeff", "induced_power_correction",
                                                "fuselage_drag_ratio")
 
@@ -329,6 +358,8 @@ fuselage_drag_ratio : float
             _bad("c_j_per_m", "cannot be set with model 'rotary' (c = P(V)/V there)")
         if self.c0_mode == "match_emax" and self.c0_j != 0.0:
             _bad("c0_j", "must be 0 with c0_mode 'match_emax' (c0 is derived there)")
+        if self.vertical_efficiency > 1.0:
+            _bad("vertical_efficiency", f"must be <= 1, got {self.vertical_efficiency}")
 
     @property
     def speed_mps(self) -> float:
@@ -342,11 +373,31 @@ fuselage_drag_ratio : float
             return float(self.p_hover_w)
         return float(propulsion_power(0.0, self))
 
+    @property
+    def climb_power(self) -> float:
+        """Power while climbing (W): ``climb_power_w``, else ``P_hover + m g v / eff``."""
+        if self.climb_power_w is not None:
+            return float(self.climb_power_w)
+        return self.hover_power_w + self.takeoff_mass_kg * STANDARD_GRAVITY \
+            * self.climb_speed_mps / self.vertical_efficiency
+
+    @property
+    def descent_power(self) -> float:
+        """Power while descending (W): ``descent_power_w``, else
+        ``max(P_hover - eff m g v, P_hover / 2)``."""
+        if self.descent_power_w is not None:
+            return float(self.descent_power_w)
+        ph = self.hover_power_w
+        return max(ph - self.vertical_efficiency * self.takeoff_mass_kg * STANDARD_GRAVITY
+                   * self.descent_speed_mps, 0.5 * ph)
+
     def to_dict(self) -> dict[str, Any]:
-        """The fields as a plain dict; ``p_hover_w`` only when set (older outputs unchanged)."""
+        """The fields as a plain dict; ``p_hover_w``, ``climb_power_w`` and
+        ``descent_power_w`` only when set (``None`` means derived, which TOML cannot hold)."""
         d = super().to_dict()
-        if d.get("p_hover_w") is None:
-            d.pop("p_hover_w", None)
+        for k in ("p_hover_w", "climb_power_w", "descent_power_w"):
+            if d.get(k) is None:
+                d.pop(k, None)
         return d
 
     def rotor_constants(self) -> dict[str, float]:
@@ -370,7 +421,8 @@ fuselage_drag_ratio : float
         """Derived quantities worth recording next to the parameters."""
         c, c0 = self.coefficients()
         out = {"speed_mps": self.speed_mps, "c_j_per_m": c, "c0_j": c0,
-               "power_w": c * self.speed_mps}
+               "power_w": c * self.speed_mps, "climb_power_w": self.climb_power,
+               "descent_power_w": self.descent_power}
         if self.model == "rotary":
             out.update(self.rotor_constants())
         return out

@@ -9,6 +9,10 @@ Upload-aware plans (:attr:`FlightPlan.timed`) add :data:`TIMED_COLUMNS`: ``hold_
 the point), ``t_arrive_s`` (arrival time, s from take-off) and ``windows`` (the upload window
 ``t_start-t_end`` of each sensor in ``sensors``, same order, separated by ``;``).
 
+Terrain-aware plans (:attr:`FlightPlan.alt_amsl_m` given) add :data:`TERRAIN_COLUMNS` last:
+``alt_amsl_m``, the point's altitude above mean sea level (so readers of the columns before
+keep working); a plan without it has exactly the columns above.
+
 Text cells (``role``, ``sensors``: the ids come from the input file) that a spreadsheet would
 run as a formula -- starting with ``=``, ``+``, ``-``, ``@``, a tab or a carriage return -- are
 written with a leading single quote (``'=HYPERLINK(...)``), see :func:`text_cell`; numbers are
@@ -24,12 +28,13 @@ from pathlib import Path
 from ...io.atomic import atomic_write_bytes
 from .flightplan import FlightPlan
 
-__all__ = ["SUFFIX", "COLUMNS", "TIMED_COLUMNS", "header", "line", "render", "rows", "text_cell",
-           "write"]
+__all__ = ["SUFFIX", "COLUMNS", "TIMED_COLUMNS", "TERRAIN_COLUMNS", "header", "line", "render",
+           "rows", "text_cell", "write"]
 
 SUFFIX = ".csv"
 COLUMNS = ("seq", "role", "lat", "lon", "alt_rel_home_m", "x", "y", "sensors", "cum_dist_m")
 TIMED_COLUMNS = ("hold_s", "t_arrive_s", "windows")
+TERRAIN_COLUMNS = ("alt_amsl_m",)
 
 #: first characters that make a spreadsheet (Excel, LibreOffice, Sheets) read a cell as a formula
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
@@ -53,7 +58,8 @@ def line(cells: Sequence[object]) -> str:
 
 def header(m: FlightPlan) -> tuple[str, ...]:
     """The column names of ``m``'s rows."""
-    return COLUMNS + (TIMED_COLUMNS if m.timed else ())
+    return COLUMNS + (TIMED_COLUMNS if m.timed else ()) + \
+        (TERRAIN_COLUMNS if m.alt_amsl_m is not None else ())
 
 
 def rows(m: FlightPlan) -> list[list[object]]:
@@ -70,6 +76,8 @@ def rows(m: FlightPlan) -> list[list[object]]:
             win = [m.windows.get(sid) for sid in m.serves[i]]
             row += [repr(float(m.holds[i])), f"{arrive[i]:.3f}",
                     ";".join("" if x is None else f"{x[0]!r}-{x[1]!r}" for x in win)]
+        if m.alt_amsl_m is not None:
+            row.append(f"{m.alt_amsl_m[i]:.3f}")
         out.append(row)
     return out
 

@@ -13,6 +13,13 @@ commands:
 * the last point is ``NAV_LAND`` (open path) or ``NAV_RETURN_TO_LAUNCH`` (closed tour, the
   point being the start again).
 
+Altitudes: a flight keeps one altitude, ``altitude_m`` above home = ``home_amsl_m +
+altitude_m`` above mean sea level. :attr:`FlightPlan.alt_frame` says how the mission items
+express it: ``'relative'`` (MAVLink frame 3, above home, the default) or ``'amsl'`` (frame 0),
+the frame a terrain-aware plan uses, since its bases stand on ground of other heights than
+home. :attr:`FlightPlan.alt_amsl_m` (one AMSL altitude per path point) marks a terrain-aware
+plan: the GeoJSON and CSV exports then carry it; a plan without it exports as before.
+
 Holds (upload-aware plans, ``holds_s`` and ``schedule`` of ``plan.json``): the hold at a path
 point is its ``NAV_WAYPOINT``'s hold time (param1, seconds, as QGroundControl and ArduPilot
 read it). Take-off and landing commands have no hold time, so a hold at path point 0 becomes a
@@ -39,8 +46,8 @@ import numpy as np
 from ...errors import InputError
 from ...planning.core.geometry import point_segment_distances
 
-__all__ = ["FlightPlanArea", "FlightPlanSensor", "FlightPlan", "nearer_end", "ROLE_TAKEOFF",
-           "ROLE_WAYPOINT", "ROLE_LAND", "ROLE_RETURN"]
+__all__ = ["ALT_FRAMES", "FlightPlanArea", "FlightPlanSensor", "FlightPlan", "nearer_end",
+           "ROLE_TAKEOFF", "ROLE_WAYPOINT", "ROLE_LAND", "ROLE_RETURN"]
 
 ROLE_TAKEOFF, ROLE_WAYPOINT, ROLE_LAND, ROLE_RETURN = "takeoff", "waypoint", "land", "return"
 
@@ -48,6 +55,10 @@ ROLE_TAKEOFF, ROLE_WAYPOINT, ROLE_LAND, ROLE_RETURN = "takeoff", "waypoint", "la
 _SAME_M = 1e-6
 #: Points closer than this (degrees) are the same point.
 _SAME_DEG = 1e-9
+#: AMSL altitudes of a flight's points may differ from its one altitude by this much (metres).
+_SAME_ALT_M = 1e-3
+#: Altitude frames of the mission items (see :attr:`FlightPlan.alt_frame`).
+ALT_FRAMES = ("relative", "amsl")
 
 
 def _ro(a: Any, name: str) -> np.ndarray:
@@ -195,6 +206,21 @@ class FlightPlan:
     rally : tuple of (lat, lon)
         Rally points (the landing bases), WGS84 degrees; their altitude is ``altitude_m``
         above home, the flight altitude.
+    alt_frame : {'relative', 'amsl'}
+        Altitude frame of the mission items. ``'relative'`` (default): MAVLink frame 3
+        (``GLOBAL_RELATIVE_ALT``, QGC AltitudeMode 1), altitudes above home
+        (``altitude_m``). ``'amsl'``: frame 0 (``GLOBAL``, AltitudeMode 2), every positioned
+        item at :attr:`altitude_amsl_m` = ``home_amsl_m + altitude_m`` above mean sea level,
+        which holds over any terrain whatever the autopilot takes home to be.
+    alt_amsl_m : array (n,), optional
+        AMSL altitude of each path point (a terrain-aware plan). A flight keeps one altitude,
+        so every value must be ``home_amsl_m + altitude_m`` within 1 mm. When given, the
+        GeoJSON waypoints and the CSV rows get an ``alt_amsl_m`` property / column (last);
+        without it they are as they were.
+    land_amsl_m : float, optional
+        Ground height AMSL at the landing point (a base may lie higher or lower than home):
+        the altitude of ``NAV_LAND`` (frame 0: this value; frame 3: this minus
+        ``home_amsl_m``). ``None``: the ground at home (0 above home), as before.
     """
 
     x: np.ndarray
@@ -218,6 +244,9 @@ class FlightPlan:
     no_fly: tuple[FlightPlanArea, ...] = ()
     fence: FlightPlanArea | None = None
     rally: tuple[tuple[float, float], ...] = ()
+    alt_frame: str = "relative"
+    alt_amsl_m: Any = None
+    land_amsl_m: float | None = None
     _served_by: Mapping[str, int] = field(default_factory=dict, init=False, repr=False,
                                           compare=False)
 
@@ -252,6 +281,12 @@ class FlightPlan:
         if bad.size:
             raise InputError(f"path point {int(bad[0])}: hold {holds[bad[0]]} s is not a "
                              f"finite number >= 0", field="holds_s")
+        amsl = None
+        if self.alt_amsl_m is not None:
+            amsl = np.array(_ro(self.alt_amsl_m, "alt_amsl_m"))
+            if amsl.size != n:
+                raise InputError(f"alt_amsl_m has {amsl.size} entries for {n} path points",
+                                 field="alt_amsl_m")
         closed = bool(self.closed)
         if closed and (n == 1 or abs(lat[-1] - lat[0]) > _SAME_DEG
                        or abs(lon[-1] - lon[0]) > _SAME_DEG):
@@ -259,6 +294,7 @@ class FlightPlan:
             lat, lon = np.append(lat, lat[0]), np.append(lon, lon[0])
             serves = serves + ((),)
             holds = np.append(holds, 0.0)
+            amsl = None if amsl is None else np.append(amsl, amsl[0])
             for a in (x, y, lat, lon):
                 a.setflags(write=False)
         if x.size < 2:
@@ -297,6 +333,24 @@ class FlightPlan:
         object.__setattr__(self, "closed", closed)
         object.__setattr__(self, "altitude_m", alt)
         object.__setattr__(self, "home_amsl_m", _finite(self.home_amsl_m, "home_amsl_m"))
+        frame = str(self.alt_frame)
+        if frame not in ALT_FRAMES:
+            raise InputError(f"altitude frame must be one of {', '.join(ALT_FRAMES)}, got "
+                             f"{self.alt_frame!r}", field="alt_frame")
+        object.__setattr__(self, "alt_frame", frame)
+        if amsl is not None:
+            want = self.home_amsl_m + alt
+            bad = np.flatnonzero(~(np.abs(amsl - want) <= _SAME_ALT_M))
+            if bad.size:
+                i = int(bad[0])
+                raise InputError(f"path point {i}: alt_amsl_m {amsl[i]:g} m is not the "
+                                 f"flight's altitude, home {self.home_amsl_m:g} m + "
+                                 f"{alt:g} m = {want:g} m AMSL (a flight keeps one altitude)",
+                                 field="alt_amsl_m")
+            amsl.setflags(write=False)
+        object.__setattr__(self, "alt_amsl_m", amsl)
+        if self.land_amsl_m is not None:
+            object.__setattr__(self, "land_amsl_m", _finite(self.land_amsl_m, "land_amsl_m"))
         acc = _finite(self.accept_radius_m, "accept_radius_m")
         if acc < 0:
             raise InputError(f"acceptance radius must be >= 0, got {acc}",
@@ -401,6 +455,24 @@ class FlightPlan:
         return self.home_amsl_m + self.altitude_m
 
     @property
+    def amsl_frame(self) -> bool:
+        """Whether the mission items are in frame 0 (AMSL) rather than 3 (above home)."""
+        return self.alt_frame == "amsl"
+
+    @property
+    def item_altitude_m(self) -> float:
+        """Altitude of the positioned mission items in their frame: above home (frame 3) or
+        AMSL (frame 0)."""
+        return self.altitude_amsl_m if self.amsl_frame else self.altitude_m
+
+    @property
+    def land_altitude_m(self) -> float:
+        """Altitude of ``NAV_LAND`` in the items' frame: the landing ground (:attr:`land_amsl_m`,
+        else home's), AMSL in frame 0 or above home in frame 3."""
+        ground = self.home_amsl_m if self.land_amsl_m is None else self.land_amsl_m
+        return ground if self.amsl_frame else ground - self.home_amsl_m
+
+    @property
     def has_geofence(self) -> bool:
         """Whether the plan has a fence or a no-fly area (a geofence to export)."""
         return self.fence is not None or bool(self.no_fly)
@@ -438,14 +510,17 @@ class FlightPlan:
                   cruise_speed_mps: float | None = None, name: str | None = None,
                   firmware_type: int = 3, vehicle_type: int = 2,
                   no_fly: Sequence[FlightPlanArea] = (), fence: FlightPlanArea | None = None,
-                  rally: Sequence[tuple[float, float]] = ()) -> FlightPlan:
+                  rally: Sequence[tuple[float, float]] = (), alt_frame: str = "relative",
+                  alt_amsl_m: Any = None, land_amsl_m: float | None = None) -> FlightPlan:
         """Build a mission from dronemule's plan.json dict and the plan's LocalProjection.
 
         ``altitude_m`` and ``cruise_speed_mps`` default to the plan's ``parameters``
         (``altitude_m``/``altitude``, ``cruise_speed_mps``/``speed_mps``/``speed``); the speed
         falls back to 10 m/s, a missing altitude is an error. ``path`` is completed with
         ``start`` / ``end`` if it does not begin / finish there (segment numbers shift along).
-        ``no_fly``, ``fence`` and ``rally`` are passed on as they are (see the class).
+        ``no_fly``, ``fence`` and ``rally`` are passed on as they are (see the class), as are
+        ``alt_frame`` and ``land_amsl_m``. ``alt_amsl_m`` is one number per point of the
+        completed path, or a single number for all of them (a flight keeps one altitude).
         """
         if not isinstance(plan, Mapping):
             raise InputError("plan must be a JSON object", field="plan")
@@ -532,6 +607,9 @@ class FlightPlan:
             if k is None:
                 continue
             serves[nearer_end(path, k, np.array([sx, sy]))].append(sid)
+        amsl = alt_amsl_m
+        if amsl is not None and np.ndim(amsl) == 0:
+            amsl = np.full(n, _finite(amsl, "alt_amsl_m"))
         return cls(path[:, 0], path[:, 1], lat, lon, tuple(tuple(v) for v in serves),
                    tuple(sensors), altitude_m=altitude_m, home_amsl_m=home_amsl_m,
                    cruise_speed_mps=cruise_speed_mps, closed=closed,
@@ -540,7 +618,8 @@ class FlightPlan:
                    method=str(plan.get("method", "")), firmware_type=firmware_type,
                    vehicle_type=vehicle_type, holds_s=holds, windows=windows,
                    accept_radius_m=float(params.get("margin_m") or 0.0),
-                   no_fly=tuple(no_fly), fence=fence, rally=tuple(rally))
+                   no_fly=tuple(no_fly), fence=fence, rally=tuple(rally), alt_frame=alt_frame,
+                   alt_amsl_m=amsl, land_amsl_m=land_amsl_m)
 
 
 def nearer_end(path: np.ndarray, k: int, centre: np.ndarray) -> int:

@@ -22,6 +22,10 @@ home, not above the ellipsoid, so it lives in ``properties``. No ``crs`` member.
 
 Upload-aware plans (:attr:`FlightPlan.timed`) add ``hold_s`` and ``t_arrive_s`` to each
 waypoint and ``t_start_s``, ``t_end_s`` and ``channel`` (its upload window) to each sensor.
+
+Terrain-aware plans (:attr:`FlightPlan.alt_amsl_m` given) add ``alt_amsl_m`` (metres above
+mean sea level) as the last property of the path (the flight's one altitude) and of each
+waypoint (its point's); a plan without it renders exactly as before.
 """
 
 from __future__ import annotations
@@ -92,6 +96,8 @@ def flight_features(m: FlightPlan) -> list[dict[str, Any]]:
          "home_amsl_m": m.home_amsl_m, "cruise_speed_mps": m.cruise_speed_mps,
          "planning_crs": m.crs, "n_points": m.n},
         "path")]
+    if m.alt_amsl_m is not None:
+        feats[0]["properties"]["alt_amsl_m"] = round(m.altitude_amsl_m, 3)
     arrive = m.arrival_s() if m.timed else None
     for i in range(m.n):
         props: dict[str, Any] = {
@@ -101,6 +107,8 @@ def flight_features(m: FlightPlan) -> list[dict[str, Any]]:
         if arrive is not None:
             props["hold_s"] = float(m.holds[i])
             props["t_arrive_s"] = round(float(arrive[i]), 3)
+        if m.alt_amsl_m is not None:
+            props["alt_amsl_m"] = round(float(m.alt_amsl_m[i]), 3)
         feats.append(_feature({"type": "Point", "coordinates": _pos(m.lon[i], m.lat[i])},
                               props, f"wp-{i}"))
     for s in m.sensors:

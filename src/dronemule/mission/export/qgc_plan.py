@@ -3,8 +3,14 @@
 Items: ``NAV_TAKEOFF`` (22) at the start, ``DO_CHANGE_SPEED`` (178, ground speed) to the cruise
 speed, one ``NAV_WAYPOINT`` (16) per intermediate path point, then ``NAV_LAND`` (21) at the
 end of an open path or ``NAV_RETURN_TO_LAUNCH`` (20) for a closed tour. Positions are in frame
-3 (``GLOBAL_RELATIVE_ALT``, AltitudeMode 1: altitude above home); commands without a position
-use frame 2. Home is only ``plannedHomePosition`` ``[lat, lon, AMSL]``, never an item. Every
+3 (``GLOBAL_RELATIVE_ALT``, AltitudeMode 1: altitude above home), or with
+:attr:`FlightPlan.alt_frame` ``'amsl'`` in frame 0 (``GLOBAL``, AltitudeMode 2: altitude above
+mean sea level, ``home_amsl_m + altitude_m``); ``globalPlanAltitudeMode`` is then 2 as well.
+``AMSLAltAboveTerrain`` stays ``null`` in both (it belongs to QGC's mode 3, "calculated above
+terrain"). ``NAV_LAND`` is at the landing ground (:attr:`FlightPlan.land_altitude_m`: 0 above
+home, or home's AMSL, unless the plan gives the ground at the landing point); commands without
+a position use frame 2. Home is only ``plannedHomePosition`` ``[lat, lon, AMSL]``, never an
+item. Every
 item has exactly 7 params (``null`` = NaN, e.g. yaw "auto"), ``doJumpId`` runs 1..n, and
 ``geoFence`` / ``rallyPoints`` are present (empty without airspace), as QGC and MAVSDK require.
 
@@ -14,7 +20,8 @@ polygon per no-fly area, in the plan's order; each polygon is its own vertices a
 ``[lat, lon]``, an open ring (QGC closes it), ``version`` 1. No ``circles`` and no
 ``breachReturn``: the autopilot's fence action (RTL, land) decides what a breach does.
 ``rallyPoints`` (version 2) holds one ``[lat, lon, alt]`` per rally point, alt = the flight
-altitude above home (a UAV sent to a base arrives at the altitude it flies at).
+altitude above home (a UAV sent to a base arrives at the altitude it flies at; QGC and the
+autopilots take rally altitudes above home, whatever the mission's frame).
 
 Holds of an upload-aware plan are each ``NAV_WAYPOINT``'s param1 (hold time in seconds, the
 unrounded value of ``plan.json``'s ``holds_s``). ``NAV_TAKEOFF`` and ``NAV_LAND`` have no hold
@@ -35,12 +42,14 @@ from typing import Any
 from ...io.atomic import atomic_write_bytes
 from .flightplan import FlightPlan
 
-__all__ = ["SUFFIX", "render", "write", "items", "geofence", "rally_points"]
+__all__ = ["SUFFIX", "render", "write", "items", "frame_of", "geofence", "rally_points"]
 
 SUFFIX = ".plan"
 
 CMD_WAYPOINT, CMD_RTL, CMD_LAND, CMD_TAKEOFF, CMD_CHANGE_SPEED = 16, 20, 21, 22, 178
 FRAME_GLOBAL, FRAME_MISSION, FRAME_GLOBAL_RELATIVE_ALT = 0, 2, 3
+#: QGC AltitudeMode of an item: 1 relative to home (frame 3), 2 AMSL (frame 0)
+ALT_MODE_RELATIVE, ALT_MODE_AMSL = 1, 2
 SPEED_TYPE_GROUND = 1
 _DEG = 8  # decimals for degrees (~1 mm)
 _ALT = 3
@@ -51,17 +60,24 @@ def _num(v: float, nd: int) -> float | int:
     return int(r) if r.is_integer() and abs(r) < 2**53 else r
 
 
-def _positioned(cmd: int, jump: int, p1_4: list[Any], lat: float, lon: float,
+def frame_of(m: FlightPlan) -> tuple[int, int]:
+    """``(MAV_FRAME, QGC AltitudeMode)`` of ``m``'s positioned items."""
+    return (FRAME_GLOBAL, ALT_MODE_AMSL) if m.amsl_frame else \
+        (FRAME_GLOBAL_RELATIVE_ALT, ALT_MODE_RELATIVE)
+
+
+def _positioned(m: FlightPlan, cmd: int, jump: int, p1_4: list[Any], lat: float, lon: float,
                 alt: float) -> dict[str, Any]:
     a = _num(alt, _ALT)
+    frame, mode = frame_of(m)
     return {
         "AMSLAltAboveTerrain": None,
         "Altitude": a,
-        "AltitudeMode": 1,
+        "AltitudeMode": mode,
         "autoContinue": True,
         "command": cmd,
         "doJumpId": jump,
-        "frame": FRAME_GLOBAL_RELATIVE_ALT,
+        "frame": frame,
         "params": p1_4 + [_num(lat, _DEG), _num(lon, _DEG), a],
         "type": "SimpleItem",
     }
@@ -76,20 +92,20 @@ def _plain(cmd: int, jump: int, params: list[Any]) -> dict[str, Any]:
 def items(m: FlightPlan) -> list[dict[str, Any]]:
     """The mission items, in order, as QGC SimpleItems."""
     out: list[dict[str, Any]] = []
-    alt = m.altitude_m
-    out.append(_positioned(CMD_TAKEOFF, 1, [0, 0, 0, None], m.lat[0], m.lon[0], alt))
+    alt = m.item_altitude_m
+    out.append(_positioned(m, CMD_TAKEOFF, 1, [0, 0, 0, None], m.lat[0], m.lon[0], alt))
     out.append(_plain(CMD_CHANGE_SPEED, 2,
                       [SPEED_TYPE_GROUND, _num(m.cruise_speed_mps, 3), -1, 0, 0, 0, 0]))
     for _role, i, hold in m.mission_points()[1:-1]:
         p1: float | int = float(hold) if hold > 0 else 0
-        out.append(_positioned(CMD_WAYPOINT, len(out) + 1,
+        out.append(_positioned(m, CMD_WAYPOINT, len(out) + 1,
                                [p1, _num(m.accept_radius_m, 3), 0, None], m.lat[i], m.lon[i],
                                alt))
     if m.closed:
         out.append(_plain(CMD_RTL, len(out) + 1, [0, 0, 0, 0, 0, 0, 0]))
     else:
-        out.append(_positioned(CMD_LAND, len(out) + 1, [0, 0, 0, None], m.lat[-1], m.lon[-1],
-                               0.0))
+        out.append(_positioned(m, CMD_LAND, len(out) + 1, [0, 0, 0, None], m.lat[-1],
+                               m.lon[-1], m.land_altitude_m))
     return out
 
 
@@ -119,7 +135,7 @@ def render(m: FlightPlan) -> bytes:
         "mission": {
             "cruiseSpeed": speed,
             "firmwareType": m.firmware_type,
-            "globalPlanAltitudeMode": 1,
+            "globalPlanAltitudeMode": frame_of(m)[1],
             "hoverSpeed": speed,
             "items": items(m),
             "plannedHomePosition": [_num(m.home_lat, _DEG), _num(m.home_lon, _DEG),

@@ -124,7 +124,12 @@ def render_csv(fps: Sorties) -> bytes:
     (cells escaped and quoted as in the single-flight CSV)."""
     if not fps:
         return b""
-    lines = [csv_writer.line(["uav", "sortie", *csv_writer.header(fps[0][2])])]
+    head = csv_writer.header(fps[0][2])
+    for u, k, fp in fps:
+        if csv_writer.header(fp) != head:
+            raise ValueError(f"sortie {k} of UAV {u} has other CSV columns than the first "
+                             f"sortie ({', '.join(csv_writer.header(fp))})")
+    lines = [csv_writer.line(["uav", "sortie", *head])]
     for u, k, fp in fps:
         lines += [csv_writer.line([int(u), int(k), *r]) for r in csv_writer.rows(fp)]
     return "".join(lines).encode("utf-8")

@@ -3,7 +3,8 @@
 Row 0 is home (command 16, frame 0, current 1, altitude AMSL). Then ``NAV_TAKEOFF`` (22) to the
 flight altitude, ``DO_CHANGE_SPEED`` (178, frame 2) to the cruise speed, one ``NAV_WAYPOINT``
 (16) per intermediate path point, and ``NAV_LAND`` (21) at the end of an open path or
-``NAV_RETURN_TO_LAUNCH`` (20) for a closed tour; positions in frame 3 (above home), commands
+``NAV_RETURN_TO_LAUNCH`` (20) for a closed tour; positions in frame 3 (above home), or frame 0
+(AMSL, ``home_amsl_m + altitude_m``) with :attr:`FlightPlan.alt_frame` ``'amsl'``, commands
 without a position in frame 2 (MISSION), as in the ``.plan``. Twelve
 TAB-separated fields per row, LF line ends, 8 decimals for degrees; yaw is written 0 (as
 Mission Planner does: the autopilot's yaw behaviour applies). No comment lines.
@@ -59,18 +60,20 @@ def rows(m: FlightPlan) -> list[str]:
     """The WPL rows: home, take-off, speed, waypoints and the land / RTL row."""
     out = [row(0, 1, FRAME_GLOBAL, CMD_WAYPOINT, (0, 0, 0, 0), m.home_lat, m.home_lon,
                m.home_amsl_m)]
-    rel = FRAME_GLOBAL_RELATIVE_ALT
-    out.append(row(1, 0, rel, CMD_TAKEOFF, (0, 0, 0, 0), m.lat[0], m.lon[0], m.altitude_m))
+    rel = FRAME_GLOBAL if m.amsl_frame else FRAME_GLOBAL_RELATIVE_ALT
+    alt = m.item_altitude_m
+    out.append(row(1, 0, rel, CMD_TAKEOFF, (0, 0, 0, 0), m.lat[0], m.lon[0], alt))
     out.append(row(2, 0, FRAME_MISSION, CMD_CHANGE_SPEED,
                    (SPEED_TYPE_GROUND, m.cruise_speed_mps, -1, 0), 0.0, 0.0, 0.0))
     for _, i, hold in m.mission_points()[1:-1]:
         p1 = math.ceil(hold * 1e6) / 1e6 if hold > 0 else 0.0
         out.append(row(len(out), 0, rel, CMD_WAYPOINT, (p1, m.accept_radius_m, 0, 0), m.lat[i],
-                       m.lon[i], m.altitude_m))
+                       m.lon[i], alt))
     if m.closed:
         out.append(row(len(out), 0, FRAME_MISSION, CMD_RTL, (0, 0, 0, 0), 0.0, 0.0, 0.0))
     else:
-        out.append(row(len(out), 0, rel, CMD_LAND, (0, 0, 0, 0), m.lat[-1], m.lon[-1], 0.0))
+        out.append(row(len(out), 0, rel, CMD_LAND, (0, 0, 0, 0), m.lat[-1], m.lon[-1],
+                       m.land_altitude_m))
     return out
 
 
