@@ -181,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
     dep = load_from_args(args)
     options = options_of(args, dep.geographic)
     stop = stop_of(args, dep.problem.n)
-    check_exportable(dep, formats)
+    check_exportable(dep, formats, auto_altitude=options.auto_altitude)
     out = check_output_dir(args.output)
     fleet = fleet_of(dep, options, scenario)
     progress = None

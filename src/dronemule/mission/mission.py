@@ -126,12 +126,14 @@ class GeodesicCheck:
         return {"max_excess_m": self.max_excess_m, "ok": self.ok}
 
 
-def check_exportable(deployment: Deployment, formats: Sequence[str]) -> None:
-    """Refuse exports a deployment cannot have (InputError): planar input, or altitude 0."""
+def check_exportable(deployment: Deployment, formats: Sequence[str], *,
+                     auto_altitude: bool = False) -> None:
+    """Refuse exports a deployment cannot have (InputError): planar input, or altitude 0
+    (not yet known with ``auto_altitude``)."""
     if formats and not deployment.geographic:
         raise InputError("--export needs geographic input (GeoJSON, or CSV with lat,lon)",
                          field="export")
-    if formats and deployment.problem.altitude <= 0:
+    if formats and not auto_altitude and deployment.problem.altitude <= 0:
         raise InputError("--export needs a flight --altitude above 0 m", field="altitude")
 
 
@@ -636,16 +638,32 @@ class Mission:
             ends = list(np.asarray(bases, float).reshape(-1, 2))
         rl = [proj.to_latlon(float(q[0]), float(q[1])) for q in ends]
         rally = tuple((float(a), float(b)) for a, b in rl) if dep.airspace is not None else ()
+        tk = self._terrain_kw(path)
         return FlightPlan(path[:, 0], path[:, 1], np.atleast_1d(np.asarray(lat, float)),
                           np.atleast_1d(np.asarray(lon, float)),
                           tuple(tuple(v) for v in serves), sensors,
-                          altitude_m=pr.altitude, home_amsl_m=self.home_amsl_m,
+                          altitude_m=tk.pop("altitude_m", pr.altitude),
+                          home_amsl_m=tk.pop("home_amsl_m", self.home_amsl_m),
                           cruise_speed_mps=self.upload.speed_mps, closed=closed,
                           crs=str(getattr(proj, "crs", "")), name=f"dronemule {method}",
                           method=method, firmware_type=FIRMWARE[self.firmware],
                           holds_s=None if holds is None else np.asarray(holds, float),
                           windows=windows, accept_radius_m=self.margin_m,
-                          no_fly=no_fly, fence=fence, rally=rally)
+                          no_fly=no_fly, fence=fence, rally=rally, **tk)
+
+    def _terrain_kw(self, path: np.ndarray) -> dict[str, Any]:
+        """The altitude frame, and on terrain the AMSL altitude of every point and the
+        landing point's ground, for a flight's FlightPlan."""
+        frame = str(self.parameters.get("options", {}).get("alt_frame", "relative"))
+        t, rec = self.deployment.terrain, self.parameters.get("terrain")
+        if t is None or rec is None:
+            return {"alt_frame": frame}
+        ends = np.asarray(path, float)[[0, -1]]
+        g = t.ground_at(ends, self.deployment.projection, "a take-off or landing point")
+        home = float(t.home_amsl_m) if np.allclose(ends[0], self.problem.start) else float(g[0])
+        a = float(rec["alt_amsl_m"])
+        return {"alt_frame": frame, "alt_amsl_m": np.full(len(path), a),
+                "land_amsl_m": float(g[1]), "home_amsl_m": home, "altitude_m": a - home}
 
     def _areas(self) -> tuple[tuple[Any, ...], Any]:
         """The no-fly areas and the fence as the exports write them (WGS84, as given)."""

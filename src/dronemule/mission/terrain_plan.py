@@ -28,6 +28,8 @@ __all__ = ["plan_on_terrain", "flights_of", "vertical_of", "MAX_AUTO_ROUNDS"]
 
 #: most altitude rounds of ``--altitude auto``
 MAX_AUTO_ROUNDS = 6
+#: ``--altitude auto`` stops lowering the flight when it has less slack than this (m)
+AUTO_SLACK_M = 1.0
 #: the clearance check allows this much rounding (m)
 CLEARANCE_TOL_M = 0.01
 
@@ -99,14 +101,25 @@ def plan_on_terrain(dep: Any, options: Any, stop: StoppingCriterion | None,
         h = float(np.max(t.ground_amsl_m + t.sensor_height_m)) + clr - t.home_amsl_m \
             if len(t.ground_amsl_m) else clr
         h = max(clr, math.ceil(h))
+        best: tuple[Any, Any, float, float, int] | None = None
         for k in range(MAX_AUTO_ROUNDS):
             d = dep.at_altitude(h)
             unreachable_by_height(d.problem.ids, d.given_ranges, d.problem.dz, margin, h)
-            m = plan_once(d, options, budget.share(max(1, 2 - k)))
+            m = plan_once(d, options, budget.share(max(1, 3 - k)))
             c, label, s, xy, g = _clearance(m, d, t.alt_amsl(h))
             if c >= clr - CLEARANCE_TOL_M:
-                return _record(m, d, options, h, rounds=k + 1, least=c)
-            h = max(h + 1.0, math.ceil(g + clr - t.home_amsl_m))
+                best = (m, d, h, c, k + 1)
+                lower = max(clr, math.ceil((h - (c - clr)) * 10.0) / 10.0)
+                if c - clr <= AUTO_SLACK_M or lower >= h - AUTO_SLACK_M:
+                    break
+                h = lower        # the plan has slack: try the altitude it leaves
+            elif best is not None:
+                break            # lower did not clear: keep the lowest that did
+            else:
+                h = max(h + 1.0, math.ceil(g + clr - t.home_amsl_m))
+        if best is not None:
+            m, d, h, c, rounds = best
+            return _record(m, d, options, h, rounds=rounds, least=c)
         raise InfeasibleError(f"--altitude auto found no altitude clearing the ground by "
                               f"{clr:g} m within {MAX_AUTO_ROUNDS} rounds (last tried {h:g} m "
                               f"above home)")

@@ -57,6 +57,10 @@ def unreachable_message(problem: Problem, i: int) -> str:
     buf = f" (with the {z.buffer_m:g} m buffer kept from zones)" if z.buffer_m > 0 else ""
     if where == "fence":
         place = "outside the operating fence"
+    elif where is not None and where.startswith("terrain above"):
+        place = (f"over {where.split(' #')[0]}, ground the flight cannot clear by the minimum "
+                 f"clearance at its altitude (give a higher --altitude, or --altitude auto)")
+        buf = ""
     elif where is not None:
         place = f"inside no-fly zone '{where}'"
     else:
