@@ -386,17 +386,21 @@ class _Model:
         from ..flight.zoned import route_visits
 
         p = np.asarray(path, float)
-        idx = np.asarray(idx, np.int64)
-        seg, at = first_service(p, self.c[idx], self.rp[idx])
+        seg, at = self.service(p, np.asarray(idx, np.int64))
+        at = at[np.lexsort((np.arange(len(seg)), _arc_of(p, seg, at)))]
+        return route_visits(self.router, p[0], at, p[-1])
+
+    def service(self, path: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Where ``path`` first serves each of ``idx`` (segment, point): on the planning
+        radii, else on the real ones."""
+        seg, at = first_service(path, self.c[idx], self.rp[idx])
         miss = seg < 0
         if np.any(miss):
-            s2, a2 = first_service(p, self.c[idx][miss], self.r[idx][miss])
+            s2, a2 = first_service(path, self.c[idx][miss], self.r[idx][miss])
             seg[miss], at[miss] = s2, a2
         if np.any(seg < 0):
             raise RuntimeError("a sortie path misses one of its sensors")  # pragma: no cover
-        s = _arc_of(p, seg, at)
-        at = at[np.lexsort((np.arange(len(idx)), s))]
-        return route_visits(self.router, p[0], at, p[-1])
+        return seg, at
 
     def points(self, idx: np.ndarray, bs: int, be: int) -> _Cand:
         """The sortie through the sensors ``idx`` in this order with exact collection points."""
@@ -426,13 +430,7 @@ class _Model:
 
     def order_on(self, path: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """``idx`` sorted by where ``path`` first serves each (planning radii, else real)."""
-        seg, at = first_service(path, self.c[idx], self.rp[idx])
-        miss = seg < 0
-        if np.any(miss):
-            s2, a2 = first_service(path, self.c[idx][miss], self.r[idx][miss])
-            seg[miss], at[miss] = s2, a2
-        if np.any(seg < 0):
-            raise RuntimeError("a sortie path misses one of its sensors")  # pragma: no cover
+        seg, at = self.service(path, np.asarray(idx, np.int64))
         s = _arc_of(path, seg, at)
         return np.asarray(idx)[np.lexsort((np.arange(len(idx)), s))]
 
