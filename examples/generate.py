@@ -24,6 +24,11 @@ shapely for the airfield).
   smaller restricted areas: the homestead, a wind farm, a substation, a quarry, a school),
   ``airfield-fence.geojson`` (the operating area, with a notch) and ``airfield-bases.csv``.
   Four probes stand inside a zone with a range that reaches out of it.
+* ``hill-dem.tif`` and ``hill.geojson``: a terrain example: a GeoTIFF DEM (UTM 55S, 30 m
+  cells, 12 x 8 km, plain at 100 m AMSL, a 250 m hill in the middle, a 150 m deep valley to
+  the east) and 31 probes without elevations, one of them on the summit (take-off
+  -38.0641110,144.0560013 in the west, landing -38.0672384,144.1835201 in the east: the hill
+  lies between).
 * ``scenario.toml``: radio and UAV parameters (a ``--scenario`` file).
 * ``random100.cetsp``: a 100-disk instance of the CETSP benchmark generator's random family
   (``benchmarks/gen_instances.py random 100 --seed 1`` writes the same disks).
@@ -220,6 +225,42 @@ def airfield() -> None:
     _write("airfield-bases.csv", _csv(rows, "name,lat,lon"))
 
 
+def hill() -> None:
+    import pyproj
+    import rasterio
+    from rasterio.transform import from_origin
+
+    to_utm = pyproj.Transformer.from_crs("EPSG:4326", "EPSG:32755", always_xy=True)
+    to_ll = pyproj.Transformer.from_crs("EPSG:32755", "EPSG:4326", always_xy=True)
+    x0, y0 = to_utm.transform(144.05, -38.10)
+    cell, w, h = 30.0, 400, 267
+
+    def ground(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return (100.0 + 250.0 * np.exp(-((x - 6000) ** 2 + (y - 4000) ** 2) / (2 * 1200.0 ** 2))
+                - 150.0 * np.exp(-((x - 9500) ** 2 + (y - 4000) ** 2) / (2 * 900.0 ** 2)))
+
+    xs = (np.arange(w) + 0.5) * cell
+    ys = (h - np.arange(h) - 0.5) * cell
+    z = ground(xs[None, :], ys[:, None]).astype(np.float32)
+    with rasterio.open(HERE / "hill-dem.tif", "w", driver="GTiff", width=w, height=h, count=1,
+                       dtype="float32", crs="EPSG:32755",
+                       transform=from_origin(x0, y0 + h * cell, cell, cell),
+                       compress="deflate", predictor=3) as ds:
+        ds.write(z, 1)
+    rng = np.random.default_rng(5)
+    pts = [(f"probe-{k + 1:02d}", x, y) for k, (x, y) in
+           enumerate(rng.uniform([700, 700], [11300, 7300], (30, 2)))]
+    pts.append(("summit", 6000.0, 4000.0))
+    feats = []
+    for name, x, y in pts:
+        lon, lat = to_ll.transform(x0 + x, y0 + y)
+        feats.append({"type": "Feature", "properties": {"id": name},
+                      "geometry": {"type": "Point",
+                                   "coordinates": [round(lon, 7), round(lat, 7)]}})
+    _write("hill.geojson", json.dumps({"type": "FeatureCollection", "features": feats},
+                                      indent=1) + "\n")
+
+
 def scenario() -> None:
     _write("scenario.toml", """\
 # radio and UAV parameters of a deployment (dronemule plan/optimize-range --scenario FILE)
@@ -245,6 +286,6 @@ def cetsp() -> None:
 
 
 if __name__ == "__main__":
-    for make in (field, paper8, sensors, clustered, uniform60, farm, airfield, scenario,
+    for make in (field, paper8, sensors, clustered, uniform60, farm, airfield, hill, scenario,
                  cetsp):
         make()

@@ -124,7 +124,11 @@ def run(args: argparse.Namespace) -> int:
                           end=None if closed else parse_point(par.get("end"), "end"),
                           closed=closed, crs=doc.get("crs"),
                           no_fly=tuple(_here(f, "no-fly zones") for f in par.get("no_fly") or ()),
-                          fence=None if not par.get("fence") else _here(par["fence"], "fence"))
+                          fence=None if not par.get("fence") else _here(par["fence"], "fence"),
+                          dem=None if not par.get("dem") else _here(par["dem"], "DEM"),
+                          home_amsl=(doc.get("terrain") or {}).get("home_amsl_m"),
+                          sensor_height=float((doc.get("terrain") or {}).get("sensor_height_m")
+                                              or 0.0))
     positive("time-limit", args.time_limit)
     if args.max_iterations is not None and args.max_iterations < 0:
         raise InputError("--max-iterations must be >= 0", field="max-iterations")
