@@ -379,3 +379,111 @@ def test_airspace_no_fly_zones_and_fence(tmp_path, capsys):
         errors = [e for e in console_errors(d) if "tile.openstreetmap.org" not in
                   e.get("message", "")]
         assert errors == []
+
+
+def _terrain_profile(length_m, label, phase, windows):
+    s = np.linspace(0.0, length_m, 90)
+    ground = 120.0 + 40.0 * np.sin(s / 700.0 + phase) + 15.0 * np.sin(s / 130.0)
+    alt = np.full_like(s, 260.0)
+    return {"label": label, "s_m": s.tolist(), "ground_amsl_m": ground.tolist(),
+            "alt_amsl_m": alt.tolist(), "windows": windows}
+
+
+def test_terrain_profile_chart_under_the_map(tmp_path, capsys):
+    """plan.json's ``terrain``: a profile chart under the map (ground, flight altitude, the
+    required clearance, the upload windows, the least clearance), strings as text, toggled by
+    the legend; the map ends where the chart begins; no console error."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    from dronemule.plotting.html import write_plan_html
+
+    ids = [XSS, "plain", "s3"]
+    f = tmp_path / "x.csv"
+    f.write_text("id,x,y\n" + "".join(f"{i},{x},{y}\n" for i, (x, y) in
+                                      zip(ids, [(2000, 3000), (6000, 500), (9000, 2500)])))
+    out = tmp_path / "o"
+    _run(["plan", f, "--range", 800, "--start", "0,0", "--end", "10000,0", "--method", "exact",
+          "--output", out], capsys)
+    doc = json.loads((out / "plan.json").read_text())
+    profiles = [_terrain_profile(6000.0, "UAV 1, sortie 1 " + XSS, 0.0,
+                                 [[1200.0, 1300.0, XSS], [3000.0, 3080.0, "plain"]]),
+                _terrain_profile(5000.0, "UAV 1, sortie 2", 1.0, [[2500.0, 2600.0, "s3"]])]
+    doc["terrain"] = {"dem": "dem " + BREAKOUT, "home_amsl_m": 120.0, "min_clearance_m": 60.0,
+                      "least_clearance_m": 85.2, "profiles": profiles}
+    page = tmp_path / "plan.html"
+    write_plan_html(doc, page)
+    with chromium() as d:
+        _open(d, page, "dm-track")
+        wait_for(lambda: d.find_elements("css selector", "#profile svg.dm-profile-svg"), 10,
+                 "the profile chart")
+
+        def count(cls):
+            return d.execute_script(f"return document.querySelectorAll('#profile .{cls}')"
+                                    ".length")
+
+        assert count("dm-prof-ground") == count("dm-prof-alt") == count("dm-prof-clear") == 2
+        assert count("dm-prof-window") == 3 and count("dm-prof-least") == 1
+        labels = d.execute_script("return Array.from(document.querySelectorAll("
+                                  "'#profile .dm-prof-label')).map(e => e.textContent)")
+        assert labels == [p["label"] for p in profiles]
+        tips = d.execute_script("return Array.from(document.querySelectorAll("
+                                "'#profile .dm-prof-window title')).map(e => e.textContent)")
+        assert tips[0].startswith(f"sensor {XSS}: upload from 1.2 km")
+        head = d.find_element("css selector", "#profile .dm-profile-head").text
+        assert "least clearance 85.2 m (at least 60 m)" in head and BREAKOUT in head
+        assert d.execute_script("return window.__pwned === undefined")
+        assert d.execute_script("return document.querySelectorAll('img').length") == 0
+        # the drawing: the flight line flat and above the ground, the ground follows the DEM
+        alt = d.execute_script("return document.querySelector('#profile .dm-prof-alt')"
+                               ".getAttribute('points')")
+        ay = np.array([[float(v) for v in p.split(",")] for p in alt.split()])[:, 1]
+        assert len(ay) == 90 and np.ptp(ay) < 0.2
+        ground = d.execute_script("return document.querySelector('#profile .dm-prof-ground')"
+                                  ".getAttribute('d')")
+        gy = np.array([float(p.split(",")[1]) for p in ground.replace("M", "").replace(
+            "Z", "").split(" L")])[1:-1]
+        assert len(gy) == 90 and np.all(gy > ay.max())
+        gz = np.array(profiles[0]["ground_amsl_m"])
+        k = np.polyfit(gz, gy, 1)   # screen y is a linear, decreasing function of height
+        assert k[0] < 0 and np.allclose(np.polyval(k, gz), gy, atol=0.2)
+        # the least clearance is marked where the cruise comes nearest the ground
+        line = d.execute_script("var l = document.querySelector('#profile .dm-prof-least "
+                                "line'); return [l.getAttribute('y1'), l.getAttribute('y2')]")
+        gmax = max(max(p["ground_amsl_m"]) for p in profiles)
+        assert float(line[1]) - float(line[0]) == pytest.approx(-k[0] * (260.0 - gmax),
+                                                                abs=0.5)
+        # the map ends where the panel begins
+        rects = d.execute_script(
+            "return ['map', 'profile'].map(i => document.getElementById(i)"
+            ".getBoundingClientRect().toJSON())")
+        assert rects[0]["bottom"] == pytest.approx(rects[1]["top"], abs=1)
+        assert rects[1]["height"] > 150
+        # a cursor reads ground, flight and clearance under the pointer
+        svg = d.find_element("css selector", "#profile svg.dm-profile-svg")
+        ActionChains(d).move_to_element(svg).perform()
+        text = wait_for(lambda: d.execute_script(
+            "var t = document.querySelector('#profile .dm-prof-cursor');"
+            "return t.getAttribute('visibility') === 'visible' ? t.textContent : null"), 10,
+            "the cursor")
+        assert "ground" in text and "clearance" in text
+        # the legend hides and shows the panel; the map takes the room
+        row = next(r for r in d.find_elements("css selector", ".dm-legend-row")
+                   if "terrain profile" in r.text)
+        row.find_element("css selector", "input").click()
+        wait_for(lambda: not d.find_element("id", "profile").is_displayed(), 10,
+                 "the profile hidden")
+        h = d.execute_script("return [document.getElementById('map').getBoundingClientRect()"
+                             ".height, window.innerHeight]")
+        assert h[0] == pytest.approx(h[1], abs=1)
+        row.find_element("css selector", "input").click()
+        wait_for(lambda: d.find_element("id", "profile").is_displayed() and count(
+            "dm-prof-ground") == 2, 10, "the profile shown again")
+        # without a panel of its own (dronemule serve), the chart is a box on the map
+        n = d.execute_script(
+            "var c = document.createElement('div'); c.style.cssText = 'width:900px;"
+            "height:600px'; document.body.appendChild(c);"
+            "var v = DronemuleMap.draw(c, DronemuleMap.readData('plan-data'));"
+            "var k = c.querySelectorAll('.dm-profile-box .dm-prof-ground').length;"
+            "v.destroy(); c.remove(); return k;")
+        assert n == 2
+        assert console_errors(d) == []

@@ -392,3 +392,112 @@ def test_kml_absolute_altitudes_unchanged_by_frame():
     rel, amsl = _mission(False, frame="relative"), _mission(False, frame="amsl")
     assert kml.render(rel) == kml.render(amsl)
     assert f",{AMSL:.3f}" in kml.render(amsl).decode()
+
+
+# --------------------------------------------------------------------------- plan.png profile
+
+
+def _profile(length_m, label, phase, clearance=None):
+    s = np.linspace(0.0, length_m, 150)
+    ground = 120.0 + 40.0 * np.sin(s / 700.0 + phase)
+    alt = np.full_like(s, 260.0)
+    alt[:6] = np.linspace(ground[0], 260.0, 6)   # a take-off climb: not a clearance
+    p = {"label": label, "s_m": s, "ground_amsl_m": ground, "alt_amsl_m": alt,
+         "windows": [(0.3 * length_m, 0.3 * length_m + 80.0, "s1")]}
+    if clearance is not None:
+        p["min_clearance_m"] = clearance
+    return p
+
+
+def _result():
+    from dronemule import Problem, solve
+
+    pr = Problem.from_points(np.array([[1000.0, 1000], [3000, 500], [2000, 2500]]), 300.0,
+                             start=(0, 0), end=(4000, 0))
+    return solve(pr, "exact")
+
+
+def test_plan_png_terrain_profile(tmp_path):
+    from matplotlib.figure import Figure
+    from matplotlib.image import imread
+
+    from dronemule.plotting.plan_figure import draw_profile, plot_plan
+
+    res = _result()
+    a = plot_plan(res, tmp_path / "a.png")
+    b = plot_plan(res, tmp_path / "b.png", profile=None)
+    assert a.read_bytes() == b.read_bytes()     # the call without a profile is unchanged
+    one = imread(plot_plan(res, tmp_path / "c.png", profile=[_profile(6000.0, "f", 0.0, 60)]))
+    three = imread(plot_plan(res, tmp_path / "d.png", profile=[
+        _profile(3000.0, "UAV 1, sortie 1", 0.0), _profile(2500.0, "UAV 1, sortie 2", 1.0),
+        _profile(4000.0, "UAV 2, sortie 1", 2.0)]))
+    base = imread(a)
+    for img in (one, three):
+        assert img.shape[0] > base.shape[0] * 1.3     # a second panel under the map
+        rgb = img[..., :3]
+        brown = (np.abs(rgb[..., 0] - 0.69) < 0.06) & (np.abs(rgb[..., 1] - 0.56) < 0.06) \
+            & (np.abs(rgb[..., 2] - 0.45) < 0.06)
+        rows = np.flatnonzero(brown.any(axis=1))
+        assert brown.sum() > 5000 and rows.min() > 0.6 * img.shape[0]   # the ground, below
+    # the least clearance: over the cruise only (the climb from the ground is not one)
+    fig = Figure()
+    ax = fig.add_subplot(1, 1, 1)
+    p = _profile(6000.0, "f", 0.0, 60)
+    least = draw_profile(ax, [p])
+    cruise = p["alt_amsl_m"] >= 260.0
+    assert least == pytest.approx(float(np.min((p["alt_amsl_m"] - p["ground_amsl_m"])[cruise])))
+    assert least > 50
+    assert draw_profile(fig.add_subplot(2, 1, 2), []) is None
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"s_m": [0.0, 1.0]}, "one length"),
+    ({"ground_amsl_m": ["a"] * 150}, "must be numbers"),
+    ({"ground_amsl_m": None}, "ground_amsl_m is not finite"),
+    ({"alt_amsl_m": [math.nan] * 150}, "not finite"),
+    ({"s_m": np.linspace(100.0, 0.0, 150)}, "must grow"),
+    ({"windows": [(1.0, 2.0)]}, "window"),
+])
+def test_plan_png_profile_bad_input(tmp_path, change, match):
+    from dronemule.plotting.plan_figure import plot_plan
+
+    p = dict(_profile(3000.0, "f", 0.0), **change)
+    with pytest.raises(ValueError, match=match):
+        plot_plan(_result(), tmp_path / "x.png", profile=[p])
+    q = _profile(3000.0, "f", 0.0)
+    del q["alt_amsl_m"]
+    with pytest.raises(ValueError, match="alt_amsl_m"):
+        plot_plan(_result(), tmp_path / "x.png", profile=[q])
+    assert not (tmp_path / "x.png").exists()
+
+
+# --------------------------------------------------------------------------- plan.html data
+
+
+def test_map_data_terrain_and_page():
+    from dronemule.plotting.html import map_data, plan_html
+
+    doc = {"method": "best", "path": [[0, 0], [1000, 50], [2000, 0]], "length_m": 2000.0,
+           "sensors": [{"id": "s1", "x": 1000, "y": 100, "range_m": 80, "segment": 0}],
+           "parameters": {"altitude_m": 40}}
+    assert map_data(doc)["terrain"] is None
+    page = plan_html(doc)
+    assert 'id="profile"' not in page and "{profile: document" not in page
+    good = {"label": "flight path", "s_m": [0, 1000, 2000], "ground_amsl_m": [100, 130, 90],
+            "alt_amsl_m": [200, 200, 200], "windows": [[900, 800, "s1"], [1, "x"]]}
+    bad = [dict(good, s_m=[0, 1000]), dict(good, alt_amsl_m=[200, None, 200]),
+           dict(good, s_m=[0, 2000, 1000]), "x"]
+    t = {"dem": "srtm.tif", "home_amsl_m": 100.0, "min_clearance_m": 30,
+         "least_clearance_m": 70.0, "profiles": [good, *bad]}
+    data = map_data(dict(doc, terrain=t))["terrain"]
+    assert data["dem"] == "srtm.tif" and data["least_clearance_m"] == 70.0
+    assert data["min_clearance_m"] == 30.0 and data["home_amsl_m"] == 100.0
+    assert len(data["profiles"]) == 1     # the profiles that cannot be drawn are dropped
+    prof = data["profiles"][0]
+    assert prof["windows"] == [[800.0, 900.0, "s1"]] and prof["s_m"] == [0.0, 1000.0, 2000.0]
+    summary = dict(map(tuple, map_data(dict(doc, terrain=t))["summary"]))
+    assert summary["terrain"] == "srtm.tif"
+    assert summary["least clearance"] == "70.0 m (at least 30 m)"
+    page = plan_html(dict(doc, terrain=t))
+    assert page.count('id="profile"') == 1 and "{profile: document.getElementById" in page
+    json.dumps(data, allow_nan=False)

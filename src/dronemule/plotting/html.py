@@ -9,6 +9,13 @@ put on the page as text, never as markup.
 A plan's ``airspace`` (``{"buffer_m", "no_fly": [{"name", "polygon"}], "fence": {"name",
 "polygon"} | null}``, polygons as ``[lat, lon]`` vertices) becomes red no-fly polygons (their
 names as tooltips) and the fence as a dashed outline, in a layer of their own.
+
+A terrain-aware plan's ``terrain`` (``{"dem", "home_amsl_m", "min_clearance_m",
+"least_clearance_m", "profiles": [{"label", "s_m", "ground_amsl_m", "alt_amsl_m",
+"windows": [[s0_m, s1_m, id], ...]}]}``, one profile per flight) becomes a profile chart
+under the map (an SVG that ``plan_map.js`` draws: ground, flight altitude, the required
+clearance, the upload windows, the least clearance), which the legend shows and hides; the
+summary names the DEM and the least clearance. A plan without it gets the page it had.
 """
 
 from __future__ import annotations
@@ -259,6 +266,53 @@ def _airspace(doc: Mapping[str, Any], geographic: bool) -> dict[str, Any] | None
     return {"buffer_m": _num(air.get("buffer_m")), "no_fly": no_fly, "fence": fence}
 
 
+def _numbers(v: Any) -> list[float] | None:
+    """A list of finite numbers, or None when ``v`` is not one."""
+    if not isinstance(v, Sequence) or isinstance(v, (str, bytes)):
+        return None
+    out = [_num(x) for x in v]
+    return None if any(x is None for x in out) else [float(x) for x in out if x is not None]
+
+
+def _profile(p: Any, k: int) -> dict[str, Any] | None:
+    """One flight's terrain profile as map data, or None when it cannot be drawn (arrays of
+    different lengths or shorter than 2, a value that is not a finite number, a distance
+    that decreases)."""
+    if not isinstance(p, Mapping):
+        return None
+    s, g, a = (_numbers(p.get(k2)) for k2 in ("s_m", "ground_amsl_m", "alt_amsl_m"))
+    if s is None or g is None or a is None or not (len(s) == len(g) == len(a) >= 2):
+        return None
+    if any(s1 < s0 for s0, s1 in zip(s, s[1:])):
+        return None
+    windows = []
+    raw = p.get("windows")
+    for w in raw if isinstance(raw, Sequence) and not isinstance(raw, (str, bytes)) else []:
+        if isinstance(w, Sequence) and not isinstance(w, (str, bytes)) and len(w) == 3:
+            s0, s1 = _num(w[0]), _num(w[1])
+            if s0 is not None and s1 is not None:
+                windows.append([min(s0, s1), max(s0, s1), str(w[2])])
+    label = p.get("label")
+    return {"label": str(label) if label not in (None, "") else f"flight {k + 1}",
+            "s_m": s, "ground_amsl_m": g, "alt_amsl_m": a, "windows": windows}
+
+
+def _terrain(doc: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The plan's ``terrain`` as map data (the profiles that can be drawn), or None when the
+    plan has none."""
+    t = doc.get("terrain")
+    if not isinstance(t, Mapping):
+        return None
+    raw = t.get("profiles")
+    raw = raw if isinstance(raw, Sequence) and not isinstance(raw, (str, bytes)) else []
+    profiles = [q for q in (_profile(p, k) for k, p in enumerate(raw)) if q is not None]
+    dem = t.get("dem")
+    return {"dem": None if dem in (None, "") else str(dem),
+            "home_amsl_m": _num(t.get("home_amsl_m")),
+            "min_clearance_m": _num(t.get("min_clearance_m")),
+            "least_clearance_m": _num(t.get("least_clearance_m")), "profiles": profiles}
+
+
 def _is_served(s: Mapping[str, Any]) -> bool:
     """A sensor is served unless its segment is negative or its ``served_at`` is null."""
     seg = _num(s.get("segment"))
@@ -279,8 +333,8 @@ def map_data(doc: Mapping[str, Any], title: str | None = None,
     """The plain data ``plan_map.js`` draws, from a ``plan.json`` document.
 
     Optional fields (``holds_s``, ``schedule``, ``duration_s``, ``energy_j``, ``sorties``,
-    ``speed_mps``, ``channels``, per-sensor ``data_bits``, ``airspace``) are used when
-    present.
+    ``speed_mps``, ``channels``, per-sensor ``data_bits``, ``airspace``, ``terrain``) are
+    used when present.
     ``geographic`` overrides the detection (lat/lon on every sensor and ``path_latlon``).
     """
     if not isinstance(doc, Mapping):
@@ -375,9 +429,10 @@ def map_data(doc: Mapping[str, Any], title: str | None = None,
                            "energy": _fmt_energy(tr["energy"])})
 
     airspace = _airspace(doc, geographic)
+    terrain = _terrain(doc)
     return {"geographic": geographic, "title": title or _title(doc),
-            "summary": _summary(doc, raw, tracks, airspace), "sensors": sensors,
-            "tracks": out_tracks, "airspace": airspace,
+            "summary": _summary(doc, raw, tracks, airspace, terrain), "sensors": sensors,
+            "tracks": out_tracks, "airspace": airspace, "terrain": terrain,
             "altitude_m": h, "tiles": {"url": TILE_ORIGIN + "/{z}/{x}/{y}.png",
                                         "max_zoom": 19}}
 
@@ -406,7 +461,8 @@ def _fmt_base(b: Any) -> str:
 
 def _summary(doc: Mapping[str, Any], sensors: list[Mapping[str, Any]],
              tracks: list[dict[str, Any]],
-             airspace: Mapping[str, Any] | None = None) -> list[list[str]]:
+             airspace: Mapping[str, Any] | None = None,
+             terrain: Mapping[str, Any] | None = None) -> list[list[str]]:
     rows: list[list[str]] = []
     params = _table(doc, "parameters")
 
@@ -466,6 +522,16 @@ def _summary(doc: Mapping[str, Any], sensors: list[Mapping[str, Any]],
                 + (f" (buffer {buf:g} m)" if buf else ""))
         if airspace["fence"] is not None:
             add("fence", airspace["fence"]["name"])
+    if terrain:
+        add("terrain", terrain["dem"] or "DEM")
+        if terrain["home_amsl_m"] is not None:
+            add("home", f"{terrain['home_amsl_m']:,.1f} m AMSL")
+        least, need = terrain["least_clearance_m"], terrain["min_clearance_m"]
+        if least is not None:
+            add("least clearance", f"{least:,.1f} m"
+                + (f" (at least {need:g} m)" if need is not None else ""))
+        elif need is not None:
+            add("min. clearance", f"{need:g} m")
     stats = _table(doc, "stats")
     if _num(stats.get("seconds")) is not None:
         add("search time", f"{float(stats['seconds']):.1f} s"
@@ -490,10 +556,10 @@ _PAGE = """<!DOCTYPE html>
 {map_css}
 html, body {{ height: 100%; margin: 0; }}
 #map {{ position: absolute; inset: 0; }}
-</style>
+{profile_css}</style>
 </head>
 <body>
-<div id="map"></div>
+{profile_div}<div id="map"></div>
 <script type="application/json" id="plan-data">{data}</script>
 <script>{leaflet_js}</script>
 <script>{map_js}</script>
@@ -504,6 +570,14 @@ html, body {{ height: 100%; margin: 0; }}
 
 _BOOT = ("DronemuleMap.draw(document.getElementById('map'), "
          "DronemuleMap.readData('plan-data'));")
+#: the boot script of a page with a terrain profile: the chart goes into its own panel
+_BOOT_PROFILE = ("DronemuleMap.draw(document.getElementById('map'), "
+                 "DronemuleMap.readData('plan-data'), "
+                 "{profile: document.getElementById('profile')});")
+#: the panel under the map that holds the terrain profile (before the map: see plan_map.css)
+_PROFILE_DIV = '<div id="profile" class="dm-profile-panel"></div>\n'
+#: the map ends where the shown profile panel begins (the panel's height: plan_map.css)
+_PROFILE_CSS = "#profile:not(.dm-hidden) ~ #map { bottom: 230px; }\n"
 
 
 def _sha256(text: str) -> str:
@@ -520,20 +594,23 @@ def plan_html(doc: Mapping[str, Any], title: str | None = None) -> str:
     import html as _html
 
     data = map_data(doc, title)
+    with_profile = bool(data["terrain"] and data["terrain"]["profiles"])
+    boot = _BOOT_PROFILE if with_profile else _BOOT
     leaflet_js = asset_text("leaflet.js")
     map_js = asset_text("plan_map.js")
     for name, text in (("leaflet.js", leaflet_js), ("plan_map.js", map_js)):
         if "</script" in text.lower() or "<!--" in text:
             raise ValueError(f"{name} cannot be inlined")  # never expected
     csp = ("default-src 'none'; script-src " + " ".join(_sha256(t) for t in
-                                                        (leaflet_js, map_js, _BOOT))
+                                                        (leaflet_js, map_js, boot))
            + "; style-src 'unsafe-inline'; img-src data: " + TILE_ORIGIN
            + "; base-uri 'none'; form-action 'none'")
     return _PAGE.format(csp=csp, title=_html.escape(data["title"]),
                         leaflet_css=asset_text("leaflet.css"),
                         map_css=asset_text("plan_map.css"),
                         data=json_for_script(data), leaflet_js=leaflet_js, map_js=map_js,
-                        boot_js=_BOOT)
+                        boot_js=boot, profile_div=_PROFILE_DIV if with_profile else "",
+                        profile_css=_PROFILE_CSS if with_profile else "")
 
 
 def write_plan_html(doc: Mapping[str, Any], path: str | Path, title: str | None = None) -> Path:

@@ -87,6 +87,184 @@
     return pts.length ? L.latLngBounds(pts) : null;
   }
 
+  /* ---------------------------------------------------------------- terrain profile */
+  var SVG_NS = 'http://www.w3.org/2000/svg';
+
+  function svgEl(tag, attrs, text) {
+    var e = document.createElementNS(SVG_NS, tag);
+    Object.keys(attrs || {}).forEach(function (k) { e.setAttribute(k, String(attrs[k])); });
+    if (text !== undefined && text !== null) { e.textContent = String(text); }
+    return e;
+  }
+
+  /* about n round tick values covering [lo, hi] */
+  function ticks(lo, hi, n) {
+    var span = hi - lo;
+    if (!(span > 0)) { return [lo]; }
+    var raw = span / n, e = Math.pow(10, Math.floor(Math.log10(raw))), step = 10 * e;
+    [1, 2, 5, 10].some(function (m) { if (m * e >= raw) { step = m * e; return true; } return false; });
+    var out = [];
+    for (var v = Math.ceil(lo / step) * step; v <= hi + 1e-9 * span; v += step) { out.push(v); }
+    return out;
+  }
+
+  /* the flights of terrain.profiles one after the other: [{p, off}], the total length, and
+     the least clearance over the points at each flight's altitude (not its climb or descent) */
+  function profileLayout(terrain) {
+    var profs = terrain.profiles, total = 0;
+    profs.forEach(function (p) { total += p.s_m[p.s_m.length - 1]; });
+    var gap = profs.length > 1 ? 0.015 * total : 0, off = 0, least = null;
+    var lo = Infinity, hi = -Infinity, need = terrain.min_clearance_m;
+    var out = profs.map(function (p) {
+      var top = Math.max.apply(null, p.alt_amsl_m);
+      p.s_m.forEach(function (s, i) {
+        var g = p.ground_amsl_m[i], a = p.alt_amsl_m[i];
+        lo = Math.min(lo, g);
+        hi = Math.max(hi, a, g + (need || 0));
+        if (a >= top - 1e-3 && (least === null || a - g < least.c)) {
+          least = {c: a - g, x: off + s, a: a, g: g};
+        }
+      });
+      var item = {p: p, off: off};
+      off += p.s_m[p.s_m.length - 1] + gap;
+      return item;
+    });
+    return {items: out, length: Math.max(off - gap, 1e-9), lo: lo, hi: hi, least: least};
+  }
+
+  /* draw the terrain profile chart into host (emptied first); returns {redraw} */
+  function drawProfile(host, terrain) {
+    host.classList.add('dm-profile');
+    function render() {
+      while (host.firstChild) { host.removeChild(host.firstChild); }
+      var lay = profileLayout(terrain);
+      var least = terrain.least_clearance_m !== null && terrain.least_clearance_m !== undefined ?
+        terrain.least_clearance_m : (lay.least ? lay.least.c : null);
+      var head = el('div', 'dm-profile-head');
+      head.appendChild(el('span', 'dm-profile-title', 'Terrain profile'));
+      if (terrain.dem) { head.appendChild(el('span', 'dm-profile-dem', 'DEM ' + terrain.dem)); }
+      head.appendChild(el('span', 'dm-profile-least', least === null ? '' :
+        'least clearance ' + fmt(least, 1) + ' m' +
+        (terrain.min_clearance_m !== null && terrain.min_clearance_m !== undefined ?
+          ' (at least ' + fmt(terrain.min_clearance_m, 1) + ' m)' : '')));
+      host.appendChild(head);
+      var W = Math.max(host.clientWidth || 0, 320);
+      var H = Math.max((host.clientHeight || 0) - head.offsetHeight - 4, 120);
+      var m = {l: 52, r: 12, t: 14, b: 26};
+      var svg = svgEl('svg', {'class': 'dm-profile-svg', width: W, height: H,
+                              viewBox: '0 0 ' + W + ' ' + H});
+      host.appendChild(svg);
+      var km = lay.length > 2000, unit = km ? 1000 : 1;
+      var span = Math.max(lay.hi - lay.lo, 1), y0 = lay.lo - 0.12 * span, y1 = lay.hi + 0.18 * span;
+      function X(s) { return m.l + (W - m.l - m.r) * s / lay.length; }
+      function Y(z) { return m.t + (H - m.t - m.b) * (1 - (z - y0) / (y1 - y0)); }
+      function pts(xs, zs) {
+        return xs.map(function (x, i) { return X(x).toFixed(1) + ',' + Y(zs[i]).toFixed(1); }).join(' ');
+      }
+      var grid = svgEl('g', {'class': 'dm-prof-axes'});
+      svg.appendChild(grid);
+      ticks(y0, y1, 4).forEach(function (z) {
+        grid.appendChild(svgEl('line', {x1: m.l, x2: W - m.r, y1: Y(z), y2: Y(z), 'class': 'dm-prof-grid'}));
+        grid.appendChild(svgEl('text', {x: m.l - 4, y: Y(z) + 3, 'text-anchor': 'end'}, fmt(z, 0)));
+      });
+      ticks(0, lay.length / unit, 8).forEach(function (v) {
+        grid.appendChild(svgEl('line', {x1: X(v * unit), x2: X(v * unit), y1: m.t, y2: H - m.b,
+                                        'class': 'dm-prof-grid'}));
+        grid.appendChild(svgEl('text', {x: X(v * unit), y: H - m.b + 12, 'text-anchor': 'middle'},
+                               fmt(v, 2)));
+      });
+      grid.appendChild(svgEl('text', {x: W - m.r, y: H - 2, 'text-anchor': 'end'},
+                             km ? 'km flown' : 'm flown'));
+      grid.appendChild(svgEl('text', {x: 4, y: m.t - 3}, 'm AMSL'));
+      var need = terrain.min_clearance_m;
+      lay.items.forEach(function (it, k) {
+        var p = it.p, xs = p.s_m.map(function (s) { return it.off + s; });
+        var g = svgEl('g', {'class': 'dm-prof-flight'});
+        var ground = 'M' + X(xs[0]).toFixed(1) + ',' + Y(y0).toFixed(1) + ' L' +
+          pts(xs, p.ground_amsl_m).split(' ').join(' L') + ' L' +
+          X(xs[xs.length - 1]).toFixed(1) + ',' + Y(y0).toFixed(1) + ' Z';
+        g.appendChild(svgEl('path', {d: ground, 'class': 'dm-prof-ground'}));
+        if (need !== null && need !== undefined) {
+          g.appendChild(svgEl('polyline', {points: pts(xs, p.ground_amsl_m.map(function (z) {
+            return z + need; })), 'class': 'dm-prof-clear'}));
+        }
+        g.appendChild(svgEl('polyline', {points: pts(xs, p.alt_amsl_m), 'class': 'dm-prof-alt'}));
+        p.windows.forEach(function (w) {
+          var n = 8, ws = [], wz = [];
+          for (var i = 0; i <= n; i++) {
+            var s = w[0] + (w[1] - w[0]) * i / n;
+            ws.push(it.off + s);
+            wz.push(interp(s, p.s_m, p.alt_amsl_m));
+          }
+          var line = svgEl('polyline', {points: pts(ws, wz), 'class': 'dm-prof-window'});
+          line.appendChild(svgEl('title', {}, 'sensor ' + w[2] + ': upload from ' + fmtM(w[0]) +
+                                 ' to ' + fmtM(w[1]) + ' flown'));
+          g.appendChild(line);
+        });
+        if (lay.items.length > 1) {
+          if (k) {
+            g.appendChild(svgEl('line', {x1: X(it.off) - 2, x2: X(it.off) - 2, y1: m.t, y2: H - m.b,
+                                         'class': 'dm-prof-sep'}));
+          }
+          g.appendChild(svgEl('text', {x: X(it.off) + 3, y: m.t + 9, 'class': 'dm-prof-label'},
+                              p.label));
+        }
+        svg.appendChild(g);
+      });
+      if (lay.least) {
+        var L = lay.least, mk = svgEl('g', {'class': 'dm-prof-least'});
+        mk.appendChild(svgEl('line', {x1: X(L.x), x2: X(L.x), y1: Y(L.a), y2: Y(L.g)}));
+        var left = L.x < 0.6 * lay.length;
+        mk.appendChild(svgEl('text', {x: X(L.x) + (left ? 4 : -4), y: (Y(L.a) + Y(L.g)) / 2 + 3,
+                                      'text-anchor': left ? 'start' : 'end'},
+                             fmt(L.c, 1) + ' m'));
+        svg.appendChild(mk);
+      }
+      /* a cursor: distance, ground, flight altitude and clearance under the pointer */
+      var cur = svgEl('g', {'class': 'dm-prof-cursor', visibility: 'hidden'});
+      var cl = svgEl('line', {y1: m.t, y2: H - m.b});
+      var ct = svgEl('text', {y: m.t + 22});
+      cur.appendChild(cl);
+      cur.appendChild(ct);
+      svg.appendChild(cur);
+      svg.addEventListener('mousemove', function (ev) {
+        var r = svg.getBoundingClientRect(), s = (ev.clientX - r.left - m.l) /
+          (W - m.l - m.r) * lay.length, hit = null;
+        lay.items.forEach(function (it) {
+          var q = s - it.off;
+          if (q >= 0 && q <= it.p.s_m[it.p.s_m.length - 1]) { hit = {it: it, q: q}; }
+        });
+        if (!hit) { cur.setAttribute('visibility', 'hidden'); return; }
+        var gz = interp(hit.q, hit.it.p.s_m, hit.it.p.ground_amsl_m);
+        var az = interp(hit.q, hit.it.p.s_m, hit.it.p.alt_amsl_m);
+        cl.setAttribute('x1', X(s));
+        cl.setAttribute('x2', X(s));
+        var left = s < 0.6 * lay.length;
+        ct.setAttribute('x', X(s) + (left ? 5 : -5));
+        ct.setAttribute('text-anchor', left ? 'start' : 'end');
+        ct.textContent = (lay.items.length > 1 ? hit.it.p.label + ', ' : '') + fmtM(hit.q) +
+          ': ground ' + fmt(gz, 1) + ' m, flight ' + fmt(az, 1) + ' m, clearance ' +
+          fmt(az - gz, 1) + ' m';
+        cur.setAttribute('visibility', 'visible');
+      });
+      svg.addEventListener('mouseleave', function () { cur.setAttribute('visibility', 'hidden'); });
+    }
+    render();
+    return {redraw: render};
+  }
+
+  /* linear interpolation of zs over the non-decreasing xs at x */
+  function interp(x, xs, zs) {
+    if (x <= xs[0]) { return zs[0]; }
+    for (var i = 1; i < xs.length; i++) {
+      if (x <= xs[i]) {
+        var d = xs[i] - xs[i - 1];
+        return d > 0 ? zs[i - 1] + (zs[i] - zs[i - 1]) * (x - xs[i - 1]) / d : zs[i];
+      }
+    }
+    return zs[zs.length - 1];
+  }
+
   function draw(container, data, opts) {
     opts = opts || {};
     var geographic = !!data.geographic;
@@ -255,6 +433,31 @@
       sum.addTo(map);
     }
 
+    /* the terrain profile: in opts.profile (plan.html's panel under the map), else in a box
+       at the bottom of the map (dronemule serve) */
+    var profile = null, profileHost = null;
+    var terrain = data.terrain;
+    if (terrain && terrain.profiles && terrain.profiles.length && opts.profile !== false) {
+      if (opts.profile && opts.profile.nodeType === 1) {
+        profileHost = opts.profile;
+      } else {
+        var pc = L.control({position: 'bottomleft'});
+        pc.onAdd = function () {
+          var box = el('div', 'dm-box dm-profile-box');
+          L.DomEvent.disableClickPropagation(box);
+          L.DomEvent.disableScrollPropagation(box);
+          return box;
+        };
+        pc.addTo(map);
+        profileHost = pc.getContainer();
+      }
+      map.invalidateSize();
+      profile = drawProfile(profileHost, terrain);
+      global.addEventListener('resize', function () {
+        if (!profileHost.classList.contains('dm-hidden')) { profile.redraw(); }
+      });
+    }
+
     var legend = L.control({position: 'bottomright'});
     legend.onAdd = function () {
       var box = el('div', 'dm-box dm-legend');
@@ -292,6 +495,21 @@
       }
       entry('waypoints', 'waypoints (amber: hold)', 'dm-sw-wp', COLOURS[0]);
       entry('ends', 'start / end', 'dm-sw-ends');
+      if (profile) {
+        var prow = el('label', 'dm-legend-row dm-legend-profile');
+        var pcb = el('input');
+        pcb.type = 'checkbox';
+        pcb.checked = true;
+        pcb.addEventListener('change', function () {
+          profileHost.classList.toggle('dm-hidden', !pcb.checked);
+          map.invalidateSize();
+          if (pcb.checked) { profile.redraw(); }
+        });
+        prow.appendChild(pcb);
+        prow.appendChild(el('span', 'dm-swatch dm-sw-profile'));
+        prow.appendChild(el('span', null, 'terrain profile'));
+        box.appendChild(prow);
+      }
       L.DomEvent.disableClickPropagation(box);
       return box;
     };
@@ -315,8 +533,11 @@
       map.on('click', function (e) { opts.onClick(e.latlng, map); });
     }
     return {
-      map: map, groups: groups,
+      map: map, groups: groups, profile: profile,
       destroy: function () {
+        if (profileHost && profileHost === opts.profile) {
+          while (profileHost.firstChild) { profileHost.removeChild(profileHost.firstChild); }
+        }
         map.remove();
         container.classList.remove('dm-map', 'dm-geo', 'dm-metric');
       }
@@ -327,6 +548,6 @@
     return JSON.parse(document.getElementById(id).textContent);
   }
 
-  global.DronemuleMap = {draw: draw, readData: readData, el: el, fmt: fmt, fmtM: fmtM,
-                         colours: COLOURS};
+  global.DronemuleMap = {draw: draw, drawProfile: drawProfile, readData: readData, el: el,
+                         fmt: fmt, fmtM: fmtM, colours: COLOURS};
 })(window);
