@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dronemule.cli import main
-from dronemule.errors import InputError
+from dronemule.errors import InfeasibleError, InputError
 from dronemule.io.cetsp_reader import read_cetsp
 from dronemule.mission.deployment import load_deployment
 from dronemule.io.geojson_reader import read_geojson, read_latlon_csv
@@ -30,12 +30,12 @@ SETTINGS = dict(deadline=None, derandomize=True, database=None,
                 suppress_health_check=list(HealthCheck))
 
 GEOJSON = {"type": "FeatureCollection", "features": [
-    {"type": "Feature", "id": 3, "geometry": {"type": "Point", "coordinates": [13.2, 52.1]},
+    {"type": "Feature", "id": 3, "geometry": {"type": "Point", "coordinates": [13.2, 52.1, 28]},
      "properties": {"range_m": 80}},
     {"type": "Feature", "geometry": {"type": "Point", "coordinates": [13.2005, 52.1002, 30]},
      "properties": {"id": "x", "data_bits": 5}},
     {"type": "Feature", "geometry": {"type": "Point", "coordinates": [13.199, 52.1001]},
-     "properties": None}]}
+     "properties": {"elevation_m": 29.5}}]}
 
 SEEDS = {
     "m.csv": b"id,x,y,range_m\na,0,0,50\nb,100,20.5,\nc,-3e2,1e3,10\n",
@@ -91,17 +91,18 @@ def mutate(data: bytes, ops) -> bytes:
 
 
 def _load(path: Path, geographic: bool):
-    return load_deployment(path, range_m=20.0,
+    return load_deployment(path, range_m=20.0, home_amsl=25.0,
                            start=(52.1, 13.2) if geographic else (0.0, 0.0))
 
 
 def outcome_ok(fn, path: Path) -> None:
-    """``fn(path)`` returns or raises InputError; nothing else, and no warnings."""
+    """``fn(path)`` returns or raises InputError (or InfeasibleError: elevations that put a
+    sensor out of the aircraft's reach); nothing else, and no warnings."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         try:
             fn(path)
-        except InputError:
+        except (InputError, InfeasibleError):
             pass
 
 

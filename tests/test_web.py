@@ -439,9 +439,10 @@ def test_web_fields_are_the_plan_options_and_web_imports_no_cli():
 
     names = [o["name"] for o in forms.options("plan")]
     assert len(names) == len(set(names))
-    # no airspace files are uploaded to the web app, so it has no zone buffer either
-    assert {f.name for f in dataclasses.fields(PlanOptions)} - {"dask", "zone_buffer_m"} \
-        <= set(names)
+    # no airspace or DEM files are uploaded to the web app: no zone buffer or terrain options
+    away = {"dask", "zone_buffer_m", "auto_altitude", "min_clearance_m", "max_agl_m",
+            "alt_frame"}
+    assert {f.name for f in dataclasses.fields(PlanOptions)} - away <= set(names)
     assert {"range", "altitude", "start", "end", "closed", "crs", "time_limit",
             "max_iterations", "export"} <= set(names)
     assert not {"output", "scenario", "dask", "quiet"} & set(names)

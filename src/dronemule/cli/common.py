@@ -58,9 +58,9 @@ def _altitude(text: str) -> float | str:
         raise argparse.ArgumentTypeError(f"expected metres or auto, got {text!r}") from None
 
 
-def altitude_of(args: argparse.Namespace) -> float:
-    """The numeric ``--altitude`` (``auto`` starts the planner's search from 0)."""
-    return 0.0 if args.altitude == "auto" else float(args.altitude)
+def altitude_of(args: argparse.Namespace) -> float | None:
+    """The numeric ``--altitude``, None for ``auto`` (the planner chooses it)."""
+    return None if args.altitude == "auto" else float(args.altitude)
 
 
 def load_from_args(args: argparse.Namespace, range_m: float | None = None) -> Any:

@@ -32,10 +32,10 @@ import pyproj
 import rasterio
 import rasterio.features
 import shapely
-from affine import Affine
 from pyproj.exceptions import CRSError
 from rasterio.enums import MaskFlags
 from rasterio.errors import NotGeoreferencedWarning, RasterioError
+from rasterio.transform import Affine
 
 from ..errors import InputError
 

@@ -82,10 +82,11 @@ class Deployment:
     airspace: Any = None
     terrain: Any = None
 
-    def at_altitude(self, altitude_m: float) -> Deployment:
+    def at_altitude(self, altitude_m: float, *, check: bool = True) -> Deployment:
         """The deployment flown at ``altitude_m`` above home: on terrain every sensor's
         region from its own vertical distance (InfeasibleError naming a sensor the aircraft
-        passes too far above or below to hear); flat, the problem at that altitude."""
+        passes too far above or below to hear; with ``check=False`` such a sensor gets an
+        empty region instead: a provisional problem); flat, the problem at that altitude."""
         import dataclasses
 
         pr = self.problem
@@ -101,7 +102,10 @@ class Deployment:
 
         dz = self.terrain.heights(h)
         r = np.asarray(self.given_ranges, float)
-        unreachable_by_height(pr.ids, r, dz, 0.0, h)
+        if check:
+            unreachable_by_height(pr.ids, r, dz, 0.0, h)
+        else:
+            dz = np.clip(dz, -r, r)
         k = min(1.0, float(self.projection.min_scale))   # the projection's scale error
         r_plan = np.sqrt(k * k * np.maximum(r * r - dz * dz, 0.0) + dz * dz)
         new = Problem(pr.centers, r_plan, pr.start, pr.end, closed=pr.closed, altitude=h,
@@ -195,7 +199,8 @@ def _ranges(given: np.ndarray, default: float | None, ids: Sequence[str], src: s
     return r
 
 
-def load_deployment(path: str | Path, *, range_m: float | None = None, altitude: float = 0.0,
+def load_deployment(path: str | Path, *, range_m: float | None = None,
+                    altitude: float | None = 0.0,
                     start: Sequence[float] | None = None, end: Sequence[float] | None = None,
                     closed: bool = False, crs: str | None = None,
                     no_fly: Sequence[str | Path] = (), fence: str | Path | None = None,
@@ -223,6 +228,9 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
         (:mod:`dronemule.mission.terrain`). Geographic input only.
     sensor_height : float
         Antennas above their ground (m).
+    altitude : float or None
+        Flight altitude above the take-off point (m); None: chosen by the planner
+        (``--altitude auto``, with a DEM): the deployment's problem is then provisional.
     home_amsl : float, optional
         The take-off point's ground (m AMSL); default the DEM's there. Needed when the
         sensors give elevations and there is no DEM.
@@ -231,8 +239,12 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
                                                              ".kmz", ".csv", ".txt"):
         raise InputError("--dem needs geographic input (GeoJSON, KML or a lat,lon CSV)",
                          field="dem")
-    dep = _load(path, range_m=range_m, altitude=altitude, start=start, end=end, closed=closed,
-                crs=crs, dem=dem, sensor_height=sensor_height, home_amsl=home_amsl)
+    if altitude is None and dem is None:
+        raise InputError("--altitude auto needs a DEM (--dem FILE)", field="altitude")
+    dep = _load(path, range_m=range_m, altitude=0.0 if altitude is None else altitude,
+                start=start, end=end, closed=closed,
+                crs=crs, dem=dem, sensor_height=sensor_height, home_amsl=home_amsl,
+                altitude_auto=altitude is None)
     if dem is not None and not dep.geographic:
         raise InputError("--dem needs geographic input (GeoJSON, KML or a lat,lon CSV)",
                          field="dem")
@@ -257,7 +269,7 @@ def load_deployment(path: str | Path, *, range_m: float | None = None, altitude:
 def _load(path: str | Path, *, range_m: float | None, altitude: float,
           start: Sequence[float] | None, end: Sequence[float] | None, closed: bool,
           crs: str | None, dem: str | Path | None = None, sensor_height: float = 0.0,
-          home_amsl: float | None = None) -> Deployment:
+          home_amsl: float | None = None, altitude_auto: bool = False) -> Deployment:
     """:func:`load_deployment` without the airspace."""
     p = Path(path)
     if range_m is not None and not (np.isfinite(range_m) and range_m >= 0):
@@ -343,6 +355,10 @@ def _load(path: str | Path, *, range_m: float | None, altitude: float,
                                                  else str(dem)},
                          data_bits=np.asarray(gs.data_bits, float), elevation_m=elev,
                          terrain=terrain)
+        if altitude_auto:   # the planner chooses it: provisional, at the highest antenna
+            top = float(np.max(terrain.ground_amsl_m)) + terrain.sensor_height_m if len(r) \
+                else terrain.home_amsl_m
+            return dep.at_altitude(max(0.0, top - terrain.home_amsl_m), check=False)
         return dep.at_altitude(altitude)
     r_plan = np.asarray(proj.planar_slant_range(r, altitude), float)
     prob = Problem(np.column_stack([x, y]), r_plan, np.array([sx, sy], float), e,

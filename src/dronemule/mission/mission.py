@@ -760,6 +760,10 @@ class Mission:
         self.verify(doc)
         exports: list[Path] = []
         plot_kw = {**self._plot_schedule(), **self.plane_areas()}
+        terrain = doc.get("terrain")
+        if terrain and terrain.get("profiles"):
+            plot_kw["profile"] = [{**p, "min_clearance_m": terrain["min_clearance_m"]}
+                                  for p in terrain["profiles"]]
         if self.sorties:
             if "upload_start_s" in plot_kw:   # colour by mission time (take-off + window)
                 at = {i: s.t_takeoff_s + float(w[0]) for s in self.sorties

@@ -54,6 +54,8 @@ DEFAULT_MARGIN_M = 5.0
 #: planned this much deeper than the margin (m), so that the rounding of the window ends
 #: (computed on the reduced disks) never leaves a depth a hair under the margin
 MARGIN_SLACK_M = 1e-3
+#: seconds a time limit keeps back for writing the outputs (besides 5% and a share per sensor)
+WRITE_RESERVE_S = 1.2
 #: seconds of the split after a Ctrl-C in the single plan's search
 INTERRUPTED_SPLIT_S = 1.0
 #: a first (A1-ideal) plan whose flight alone needs this share of the sortie budget goes to
@@ -317,7 +319,8 @@ def run_budget(seconds: float | None, iterations: int | None, n: int,
                t0: float) -> StoppingCriterion:
     """The one stopping criterion of a whole run (reading, planning, writing) that started at
     the ``perf_counter`` instant ``t0``: a time limit keeps back 5% plus what writing the
-    outputs of ``n`` sensors takes (about 2.5 s at 10,000), an iteration budget applies to
+    outputs of ``n`` sensors takes (:data:`WRITE_RESERVE_S`, and about 2.5 s more at 10,000;
+    at most a fifth of the limit), an iteration budget applies to
     each search; neither given is the default 10 s."""
     from ..planning.core.stop import DEFAULT_RUNTIME_S, Deadline, MultipleCriteria
 
@@ -325,7 +328,9 @@ def run_budget(seconds: float | None, iterations: int | None, n: int,
     crit: list[StoppingCriterion] = []
     if limit is not None:
         limit = float(limit)
-        reserve = min(0.2 * limit, 0.05 * limit + 0.3 + 2.5e-4 * n)
+        # writing: plan.png (importing matplotlib, drawing), plan.html, the exports: 1.5-1.9 s
+        # for 40 sensors measured on a loaded 2-core machine, plus 2.5 s per 10,000 sensors
+        reserve = min(0.2 * limit, 0.05 * limit + WRITE_RESERVE_S + 2.5e-4 * n)
         crit.append(Deadline(t0 + max(0.05 * limit, limit - reserve)))
     if iterations is not None:
         crit.append(MaxIterations(int(iterations)))
