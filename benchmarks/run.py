@@ -17,7 +17,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 ORDER = ("points", "methods", "cetsp", "scale", "overlap", "families", "upload", "margin",
-         "sorties")
+         "sorties", "airspace")
 
 
 def main() -> int:
