@@ -288,6 +288,23 @@ def test_integer_dem_with_nodata(tmp_path: Path) -> None:
         d.sample_xy(300000 + 40, 5800000 - 40, p)
 
 
+@pytest.mark.parametrize("nodata", [float("nan"), -3.4028234663852886e38, 0.1])
+def test_float_nodata_values(tmp_path: Path, nodata: float) -> None:
+    z = np.full((1, 4, 5), 50.0, np.float32)
+    z[0, 3, 4] = nodata
+    d = Dem(_write(tmp_path / "f.tif", z, "EPSG:32755", nodata=nodata))
+
+    class Plane:
+        crs = "EPSG:32755"
+
+        def to_latlon(self, x: Any, y: Any) -> tuple[Any, Any]:
+            return 0.0, 0.0
+
+    assert float(d.sample_xy(300000 + 45, 5800000 - 45, Plane())) == 50.0
+    with pytest.raises(InputError, match="nodata"):
+        d.sample_xy(300000 + 140, 5800000 - 110, Plane())
+
+
 # -- profiles ------------------------------------------------------------------------------
 
 def test_profile_spacing_vertices_and_values(utm: dict[str, Any], proj: LocalProjection) -> None:
@@ -459,6 +476,49 @@ def test_obstacles_on_rough_ground(tmp_path: Path, epsg: int) -> None:
         g = d.sample_xy(px, py, plane)
         assert np.all(shapely.intersects_xy(union, px[g > level], py[g > level]))
         assert union.area <= shapely.box(*bounds).area * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("epsg", [32755, 4326])
+def test_obstacles_reach_the_stencil_corners(tmp_path: Path, epsg: int) -> None:
+    # scattered cells above a plain, the level just above it: the ground is above the level
+    # up to (almost) a whole cell from each such cell's centre, in x and y at once
+    rng = np.random.default_rng(7 + epsg)
+    z = np.where(rng.random((1, 60, 70)) < 0.06, 100.0, 0.0).astype(np.float32)
+    if epsg == 4326:
+        t = from_origin(144.05, -38.05, 0.0004, 0.0003)
+        plane: Any = AeqdPlane(-38.06, 144.06)
+    else:
+        t = from_origin(300000, 5800000, 30, 30)
+        plane = LocalProjection.for_points([-38.05, -38.07], [144.6, 144.63])
+        assert plane.crs == "EPSG:32755"
+    path = tmp_path / "scatter.tif"
+    with rasterio.open(path, "w", driver="GTiff", width=70, height=60, count=1,
+                       dtype="float32", crs=f"EPSG:{epsg}", transform=t) as ds:
+        ds.write(z)
+    d = Dem(path)
+    rows, cols = np.nonzero(z[0])
+    inner = (rows > 2) & (rows < 57) & (cols > 2) & (cols < 67)
+    rows, cols = rows[inner], cols[inner]
+    off = np.array([[-1, -1], [-1, 1], [1, -1], [1, 1], [0, 1], [1, 0], [0, -1], [-1, 0]])
+    c = (cols[:, None] + 0.5 + 0.999 * off[None, :, 0]).ravel()
+    r = (rows[:, None] + 0.5 + 0.999 * off[None, :, 1]).ravel()
+    X, Y = t.c + c * t.a, t.f + r * t.e
+    if epsg == 4326:
+        px, py = plane.to_xy(Y, X)
+    else:
+        px, py = X, Y
+    level = 1e-5
+    assert np.all(d.sample_xy(px, py, plane) > level)
+    corners = np.array([[t.c + 3 * t.a, t.f + 3 * t.e], [t.c + 67 * t.a, t.f + 57 * t.e]])
+    if epsg == 4326:
+        cx, cy = plane.to_xy(corners[:, 1], corners[:, 0])
+    else:
+        cx, cy = corners[:, 0], corners[:, 1]
+    bounds = (float(min(cx)) - 100, float(min(cy)) - 100, float(max(cx)) + 100,
+              float(max(cy)) + 100)
+    union = shapely.union_all([shapely.Polygon(q) for q in d.obstacles(level, plane, bounds)])
+    assert np.all(shapely.intersects_xy(union, px, py))
+    assert union.area < 0.95 * shapely.box(*bounds).area
 
 
 def test_obstacles_edge_cases(utm: dict[str, Any], holed: dict[str, Any],

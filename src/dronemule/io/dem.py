@@ -32,10 +32,10 @@ import pyproj
 import rasterio
 import rasterio.features
 import shapely
-from affine import Affine
 from pyproj.exceptions import CRSError
 from rasterio.enums import MaskFlags
 from rasterio.errors import NotGeoreferencedWarning, RasterioError
+from rasterio.transform import Affine
 
 from ..errors import InputError
 
@@ -44,12 +44,16 @@ __all__ = ["Dem"]
 _WGS84 = "EPSG:4326"
 _METRES = frozenset({"m", "metre", "meter", "metres", "meters"})
 
-#: Growth of the above-level cells, in cells: a point whose bilinear ground is above the level
-#: has a cell above it within half a cell of the cell's square in each axis, i.e. within
-#: sqrt(2)/2 of it; one cell diagonal leaves room for the simplification and reprojection.
-_GROW_CELLS = math.sqrt(2.0)
-#: Simplification tolerance of the obstacle rings, in (the smallest) cell sides.
-_SIMPLIFY_CELLS = 0.45
+#: The obstacles: a point whose bilinear ground is above the level has a cell above it in its
+#: stencil, so it lies within half a cell (in each axis) of that cell's square. The cells
+#: within ``_DILATE_CELLS`` of one above (diagonals too) are traced, so such a point is at
+#: least 1.5 cells inside; the simplification, with a tolerance of ``_SIMPLIFY_CELLS`` of the
+#: smallest cell side (enough to straighten the staircase of cell edges), cuts at most that
+#: much: half a cell of margin is left.
+_DILATE_CELLS = 2
+_SIMPLIFY_CELLS = 1.0
+#: Longest edge (cells) of an obstacle before it is reprojected vertex by vertex.
+_SEGMENT_CELLS = 4.0
 #: Cells read beyond the window of the bounds (a cell outside reaches inside by its growth).
 _PAD_CELLS = 3
 #: Sampling step of :meth:`Dem.profile`, a little under half a cell so that plane scale
@@ -59,6 +63,18 @@ _PROFILE_STEP = 0.5 * 0.999
 
 def _is_metre(unit: str | None) -> bool:
     return (unit or "").strip().lower() in _METRES
+
+
+def _is_nodata(raw: np.ndarray, nodata: float) -> np.ndarray:
+    """The cells equal to the nodata value, compared in the raster's own type."""
+    if math.isnan(nodata):
+        return np.isnan(raw) if raw.dtype.kind == "f" else np.zeros(raw.shape, bool)
+    if raw.dtype.kind == "f":
+        return raw == raw.dtype.type(nodata)
+    info = np.iinfo(raw.dtype)
+    if nodata != math.floor(nodata) or not info.min <= nodata <= info.max:
+        return np.zeros(raw.shape, bool)
+    return raw == int(nodata)
 
 
 class Dem:
@@ -118,17 +134,15 @@ class Dem:
         self._transform: Affine = t
         self._inverse: Affine = ~t
         self.shape = (int(ds.height), int(ds.width))
-        z = ds.read(1)
-        if z.dtype != np.float64:
-            z = z.astype(np.float32, copy=False)
+        raw = ds.read(1)
         flags = ds.mask_flag_enums[0]
         if MaskFlags.all_valid in flags:
             bad = None
         elif MaskFlags.nodata in flags and ds.nodata is not None:
-            nd = ds.nodata
-            bad = np.isnan(z) if math.isnan(nd) else (z == z.dtype.type(nd))
+            bad = _is_nodata(raw, float(ds.nodata))
         else:
             bad = ds.read_masks(1) == 0
+        z = raw if raw.dtype == np.float64 else raw.astype(np.float32, copy=False)
         if not z.flags.writeable:
             z = z.copy()
         if bad is not None:
@@ -439,12 +453,13 @@ class Dem:
         ``level_amsl_m``, as open counter-clockwise rings ``(k, 2)`` in plane coordinates.
 
         Conservative: every point inside the bounds whose bilinear ground exceeds the level
-        lies inside a ring. The cells above the level are grown by one cell diagonal (a
-        point above needs a cell above within half a cell of the cell's square in each axis),
-        reprojected vertex by vertex, simplified with a tolerance under half a cell, clipped
-        to the bounds; holes are filled. Nodata cells (where sampling raises) are obstacles
-        too unless ``nodata_is_obstacle`` is False; the bounds' part outside the DEM is not
-        (a leg there fails :meth:`profile`).
+        lies inside a ring. Such a point has a cell above the level in its bilinear stencil,
+        within half a cell of that cell's square in each axis; the cells above and their
+        eight neighbours (reaching a cell out, a cell diagonal at the corners) are traced with
+        rasterio, reprojected vertex by vertex (edges of 4 cells at most), simplified with a
+        tolerance of 0.3 cell and clipped to the bounds; holes are filled. Nodata cells
+        (where sampling raises) are obstacles too unless ``nodata_is_obstacle`` is False;
+        the bounds' part outside the DEM is not (a leg there fails :meth:`profile`).
         """
         x0, y0, x1, y1 = (float(v) for v in bounds_xy)
         if not (all(math.isfinite(v) for v in (x0, y0, x1, y1)) and x1 > x0 and y1 > y0):
@@ -475,23 +490,25 @@ class Dem:
             mask |= np.isnan(sub)
         if not mask.any():
             return []
-        cells = [shapely.Polygon(shapely.geometry.shape(geom).exterior.coords)
-                 for geom, _ in rasterio.features.shapes(
-                     mask.view(np.uint8), mask=mask, connectivity=4,
-                     transform=Affine.translation(c0, r0))]
-        grown = shapely.union_all(shapely.buffer(np.asarray(cells, dtype=object), _GROW_CELLS))
-        grown = shapely.union_all([shapely.Polygon(q.exterior) for q in _parts(grown)])
-
+        grown = mask
+        for _ in range(_DILATE_CELLS):
+            grown = _dilate(grown)
         plane_map = self._plane(projection)
         t = self._transform
 
         def to_plane(c: np.ndarray) -> np.ndarray:
             return np.column_stack(plane_map.backward(*_affine(t, c[:, 0], c[:, 1])))
 
-        plane = shapely.transform(grown, to_plane)
         side = min(self._cell_sides_m(c, r) for c in (c0, c1) for r in (r0, r1))
-        plane = shapely.simplify(plane, _SIMPLIFY_CELLS * min(side, self.resolution_m),
-                                 preserve_topology=True)
+        tolerance = _SIMPLIFY_CELLS * min(side, self.resolution_m)
+        cells = [shapely.Polygon(geom["coordinates"][0])  # the exterior: holes filled
+                 for geom, _ in rasterio.features.shapes(
+                     grown.view(np.uint8), mask=grown, connectivity=4,
+                     transform=Affine.translation(c0, r0))]
+        pieces = shapely.segmentize(np.asarray(cells, dtype=object), _SEGMENT_CELLS)
+        pieces = shapely.transform(pieces, to_plane)
+        pieces = shapely.simplify(pieces, tolerance, preserve_topology=True)
+        plane = shapely.MultiPolygon(_merge(list(pieces)))
         clipped = shapely.intersection(plane, shapely.box(x0, y0, x1, y1))
         rings = []
         for q in _parts(clipped):
@@ -552,6 +569,46 @@ class _PathNodata(Exception):
     def __init__(self, step: int, t: float) -> None:
         super().__init__(step, t)
         self.step, self.t = step, t
+
+
+def _merge(polygons: list[Any]) -> list[Any]:
+    """Disjoint polygons without holes covering ``polygons``: the overlapping ones (simplified
+    apart, neighbours may overlap) united, then those inside another's filled hole dropped."""
+    polygons = [q for q in polygons if not q.is_empty]
+    if len(polygons) < 2:
+        return [shapely.Polygon(q.exterior) for q in polygons]
+    a, b = shapely.STRtree(polygons).query(polygons, predicate="intersects")
+    parent = list(range(len(polygons)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i, j in zip(a.tolist(), b.tolist()):
+        ri, rj = root(i), root(j)
+        if ri != rj:
+            parent[max(ri, rj)] = min(ri, rj)
+    groups: dict[int, list[Any]] = {}
+    for i, q in enumerate(polygons):
+        groups.setdefault(root(i), []).append(q)
+    merged = [shapely.Polygon(p.exterior) for g in groups.values()
+              for p in _parts(g[0] if len(g) == 1 else shapely.union_all(g))]
+    a, b = shapely.STRtree(merged).query(merged, predicate="contains_properly")
+    inner = set(b[a != b].tolist())
+    return [q for i, q in enumerate(merged) if i not in inner]
+
+
+def _dilate(mask: np.ndarray) -> np.ndarray:
+    """The cells of ``mask`` and their eight neighbours."""
+    out = mask.copy()
+    out[1:, :] |= mask[:-1, :]
+    out[:-1, :] |= mask[1:, :]
+    rows = out.copy()
+    out[:, 1:] |= rows[:, :-1]
+    out[:, :-1] |= rows[:, 1:]
+    return out
 
 
 def _affine(t: Affine, cols: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
