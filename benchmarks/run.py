@@ -1,6 +1,7 @@
 """``make bench``: run every benchmark and assemble docs/benchmarks.md from docs/bench/*.md.
 
-    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,overlap,families,upload,sorties]
+    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,overlap,families,upload,
+        margin,sorties,airspace,terrain]
         [--time-limit 60]
 
 Each ``benchmarks/bench_NAME.py`` writes its own section ``docs/bench/NAME.md``; a benchmark
@@ -17,7 +18,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 ORDER = ("points", "methods", "cetsp", "scale", "overlap", "families", "upload", "margin",
-         "sorties", "airspace")
+         "sorties", "airspace", "terrain")
 
 
 def main() -> int:

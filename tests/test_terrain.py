@@ -180,3 +180,17 @@ def test_max_agl_refuses_a_plan_too_high_above_the_valley(site, capsys):
     code, out = _plan(site, "agl", "--altitude", "auto", "--max-agl", "120")
     err = capsys.readouterr().err
     assert code == 3 and "--max-agl 120" in err and not out.exists()
+
+
+def test_amsl_frame_exports_the_flight_altitude_above_sea_level(site):
+    code, out = _plan(site, "amsl", "--altitude", "auto", "--alt-frame", "amsl",
+                      "--export", "plan,waypoints")
+    assert code == 0
+    doc = json.loads((out / "plan.json").read_text())
+    a = doc["alt_amsl_m"][0]
+    plan = json.loads(next(out.glob("*.plan")).read_text())
+    wps = [it for it in plan["mission"]["items"] if it.get("command") == 16]
+    assert wps and all(it["frame"] == 0 and abs(it["params"][6] - a) < 0.01 for it in wps)
+    rows = [ln.split("\t") for ln in next(out.glob("*.waypoints")).read_text().splitlines()[1:]]
+    nav = [r for r in rows if r[3] == "16"]
+    assert nav and all(r[2] == "0" and abs(float(r[10]) - a) < 0.01 for r in nav)
