@@ -116,7 +116,8 @@
     var gap = profs.length > 1 ? 0.015 * total : 0, off = 0, least = null;
     var lo = Infinity, hi = -Infinity, need = terrain.min_clearance_m;
     var out = profs.map(function (p) {
-      var top = Math.max.apply(null, p.alt_amsl_m);
+      var top = -Infinity;   /* a loop: Math.max.apply overflows the stack on long arrays */
+      p.alt_amsl_m.forEach(function (a) { if (a > top) { top = a; } });
       p.s_m.forEach(function (s, i) {
         var g = p.ground_amsl_m[i], a = p.alt_amsl_m[i];
         lo = Math.min(lo, g);
