@@ -192,5 +192,5 @@ def test_amsl_frame_exports_the_flight_altitude_above_sea_level(site):
     wps = [it for it in plan["mission"]["items"] if it.get("command") == 16]
     assert wps and all(it["frame"] == 0 and abs(it["params"][6] - a) < 0.01 for it in wps)
     rows = [ln.split("\t") for ln in next(out.glob("*.waypoints")).read_text().splitlines()[1:]]
-    nav = [r for r in rows if r[3] == "16"]
+    nav = [r for r in rows if r[3] == "16" and r[0] != "0"]   # row 0 is home
     assert nav and all(r[2] == "0" and abs(float(r[10]) - a) < 0.01 for r in nav)
