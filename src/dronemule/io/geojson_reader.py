@@ -223,18 +223,23 @@ def _check_unique(ids: list[str], name: str, what: str, offset: int = 0) -> None
         seen[s] = i
 
 
-def read_geojson(path: str | PathLike[str]) -> GeoSensors:
-    """Read a GeoJSON FeatureCollection of Point features (see the module docstring)."""
-    name, text = _read_text(path)
+def parse_json(name: str, text: str) -> Any:
+    """The JSON document ``text`` of the file ``name`` (InputError naming where it is not
+    JSON). NaN / Infinity tokens (not JSON, but Python writes them) are parsed, then refused by
+    the readers' per-field checks, which can name the feature and the field."""
     try:
-        # NaN / Infinity tokens (not JSON, but Python writes them) are parsed, then refused
-        # by the per-field checks, which can name the feature and the field.
-        doc = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}",
                          file=name) from None
     except (ValueError, RecursionError) as exc:
         raise InputError(f"invalid JSON: {exc}", file=name) from None
+
+
+def read_geojson(path: str | PathLike[str]) -> GeoSensors:
+    """Read a GeoJSON FeatureCollection of Point features (see the module docstring)."""
+    name, text = _read_text(path)
+    doc = parse_json(name, text)
     if not isinstance(doc, dict):
         raise InputError(f"expected a GeoJSON FeatureCollection object, got a JSON "
                          f"{type(doc).__name__}", file=name, field="type")

@@ -22,7 +22,6 @@ self-intersecting ring (where, as shapely's ``explain_validity`` says). Duplicat
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -35,7 +34,7 @@ import shapely
 from shapely.validation import explain_validity
 
 from ..errors import InputError
-from .geojson_reader import _as_float, _err, _is_number, _read_text, _short
+from .geojson_reader import _as_float, _err, _is_number, _read_text, _short, parse_json
 from .kml_reader import child_text, parse_coordinates, placemarks, read_kml_tree
 
 __all__ = ["Area", "read_areas", "read_fence"]
@@ -157,13 +156,7 @@ def _feature_name(f: dict[str, Any], default: str) -> str:
 
 
 def _geojson_areas(name: str, text: str, what: str, geographic: bool) -> list[Area]:
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}",
-                         file=name) from None
-    except (ValueError, RecursionError) as exc:
-        raise InputError(f"invalid JSON: {exc}", file=name) from None
+    doc = parse_json(name, text)
     if not isinstance(doc, dict):
         raise InputError(f"expected a GeoJSON object, got a JSON {type(doc).__name__}",
                          file=name, field="type")
