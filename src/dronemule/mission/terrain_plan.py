@@ -15,6 +15,7 @@ and the independent clearance check of every flight before writing.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -102,10 +103,17 @@ def plan_on_terrain(dep: Any, options: Any, stop: StoppingCriterion | None,
             if len(t.ground_amsl_m) else clr
         h = max(clr, math.ceil(h))
         best: tuple[Any, Any, float, float, int] | None = None
+        over = 0.0      # what a round took beyond its share of the time (set-up, checks)
         for k in range(MAX_AUTO_ROUNDS):
+            if best is not None and budget.seconds_left() < 2.0 * over:
+                break    # no time for another plan: keep the lowest that cleared
             d = dep.at_altitude(h)
             unreachable_by_height(d.problem.ids, d.given_ranges, d.problem.dz, margin, h)
-            m = plan_once(d, options, budget.share(max(1, 3 - k)))
+            share = budget.share(max(1, 3 - k), over)
+            t0, left = time.perf_counter(), share.remaining()
+            m = plan_once(d, options, share)
+            if math.isfinite(left):
+                over = max(over, time.perf_counter() - t0 - left)
             c, label, s, xy, g = _clearance(m, d, t.alt_amsl(h))
             if c >= clr - CLEARANCE_TOL_M:
                 best = (m, d, h, c, k + 1)
