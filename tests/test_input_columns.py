@@ -21,7 +21,6 @@ from dronemule.mission.deployment import load_deployment
 _file_kind = deployment._file_kind  # where load_deployment tells the formats apart
 
 BOTH = "has both lat,lon and x,y columns: keep one pair"
-ELEV_WARNING = "sensor elevations (z) are read but not used in planning yet"
 
 
 def _csv(tmp_path, text, name="s.csv"):
@@ -166,10 +165,17 @@ def test_data_bits_and_elevation_columns(tmp_path):
     np.testing.assert_array_equal(ms.elevation_m[[0, 2]], [12.5, -30.0])
     assert math.isnan(ms.elevation_m[1])
     assert [dict(e) for e in ms.extra] == [{"note": "x"}, {"note": "y"}, {"note": "z"}]
-    dep = load_deployment(p, range_m=50, start=(0, 0))
+    # elevations are the sensors' ground: every sensor needs one (a DEM needs lat/lon input)
+    with pytest.raises(InputError, match="sensor 'b' has no elevation"):
+        load_deployment(p, range_m=50, start=(0, 0), home_amsl=0.0)
+    p2 = _csv(tmp_path, "name,x,y,data_bits,elevation_m\na,0,0,8000,12.5\nb,100,0,,0\n"
+                        "c,200,0,1,-20\n", "m2.csv")
+    dep = load_deployment(p2, range_m=50, altitude=20, start=(0, 0), home_amsl=0.0)
     np.testing.assert_array_equal(dep.bits(5.0), [8000, 5.0, 1])
-    np.testing.assert_array_equal(dep.elevation_m, ms.elevation_m)
-    assert dep.warnings == (f"{p}: {ELEV_WARNING}",)
+    np.testing.assert_allclose(dep.problem.dz, [7.5, 20.0, 40.0])
+    np.testing.assert_allclose(dep.problem.radii, np.sqrt(50.0 ** 2 - np.array([7.5, 20, 40])
+                                                          ** 2))
+    assert dep.warnings == ()
     q = _csv(tmp_path, "id,lat,lon,elevation_m\na,-38.1,144.3,7\nb,-38.1005,144.3,\n", "g.csv")
     gs = read_latlon_csv(q)
     assert gs.elevation_m[0] == 7 and math.isnan(gs.elevation_m[1])

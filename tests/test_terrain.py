@@ -119,6 +119,9 @@ def test_auto_altitude_clears_the_hill_and_reaches_every_sensor(site):
     # the lowest altitude: within a few metres of the highest ground under the flight + 30
     assert t["least_clearance_m"] <= CLEAR + 2.0
     assert doc["energy_j"]["vertical"] > 0
+    v = doc["terrain"]["vertical"]
+    assert v["flights"][0]["climb_m"] == pytest.approx(t["altitude_m"])
+    assert doc["duration_total_s"] == pytest.approx(doc["duration_s"] + v["seconds"])
     assert doc["energy_j"]["total"] == pytest.approx(
         doc["energy_j"]["flight"] + doc["energy_j"]["hover"] + doc["energy_j"]["vertical"])
 

@@ -56,7 +56,7 @@ class Deployment:
     elevation_m : array (N,) or None
         Per-sensor elevation in metres as read (GeoJSON Point's third coordinate or
         ``elevation_m`` property, CSV ``elevation_m`` column; NaN where a sensor gives none,
-        None for formats without it). Not used in planning yet.
+        None for formats without it): the sensors' ground on terrain (:attr:`terrain`).
     warnings : tuple of str
         Things about the input the user should know that are not errors, one line each
         without the ``warning:`` prefix (the CLI prints them).
@@ -106,7 +106,7 @@ class Deployment:
             unreachable_by_height(pr.ids, r, dz, 0.0, h)
         else:
             dz = np.clip(dz, -r, r)
-        k = min(1.0, float(self.projection.min_scale))   # the projection's scale error
+        k = 1.0 if self.projection is None else min(1.0, float(self.projection.min_scale))
         r_plan = np.sqrt(k * k * np.maximum(r * r - dz * dz, 0.0) + dz * dz)
         new = Problem(pr.centers, r_plan, pr.start, pr.end, closed=pr.closed, altitude=h,
                       ids=pr.ids, zones=pr.zones, heights=dz)
@@ -163,13 +163,6 @@ def _check_extent(centers: np.ndarray, ranges: np.ndarray, ids: Sequence[str], s
     if altitude > MAX_METRES:
         raise InputError(f"--altitude {altitude:g} m exceeds the supported maximum "
                          f"{MAX_METRES:g} m", field="altitude")
-
-
-def _elevation_warnings(elevation: np.ndarray, src: str) -> tuple[str, ...]:
-    """The warning that the file's sensor elevations are not used (none if it has none)."""
-    if np.isnan(np.asarray(elevation, float)).all():
-        return ()
-    return (f"{src}: sensor elevations (z) are read but not used in planning yet",)
 
 
 def _file_kind(path: Path) -> str:
@@ -304,14 +297,24 @@ def _load(path: str | Path, *, range_m: float | None, altitude: float,
         ms = read_metric_csv(p)
         r = _ranges(ms.range_m, range_m, ms.ids, str(p))
         _check_extent(ms.xy, r, ms.ids, str(p), start, None if is_closed else end, altitude)
-        _check_altitude(r, altitude, ms.ids, str(p))
-        s = np.asarray(start, float)
-        prob = Problem(ms.xy, r, s, s if is_closed else np.asarray(end, float), closed=is_closed,
-                       altitude=altitude, ids=ms.ids)
         elev = np.asarray(ms.elevation_m, float)
+        s = np.asarray(start, float)
+        e = s if is_closed else np.asarray(end, float)
+        if not np.isnan(elev).all():   # elevations: 3-D regions (a DEM needs lat/lon input)
+            from .terrain import terrain_of
+
+            terrain = terrain_of(elev, None, sensor_height, home_amsl, None, None, start,
+                                 None, ms.ids, str(p))
+            dep = Deployment(Problem(ms.xy, r, s, e, closed=is_closed, altitude=0.0,
+                                     ids=ms.ids, heights=0.0 * r),
+                             source=str(p), given_ranges=r, inputs=inputs,
+                             data_bits=np.asarray(ms.data_bits, float), elevation_m=elev,
+                             terrain=terrain)
+            return dep.at_altitude(altitude)
+        _check_altitude(r, altitude, ms.ids, str(p))
+        prob = Problem(ms.xy, r, s, e, closed=is_closed, altitude=altitude, ids=ms.ids)
         return Deployment(prob, source=str(p), given_ranges=r, inputs=inputs,
-                          data_bits=np.asarray(ms.data_bits, float), elevation_m=elev,
-                          warnings=_elevation_warnings(elev, str(p)))
+                          data_bits=np.asarray(ms.data_bits, float), elevation_m=elev)
     from ..io.geojson_reader import read_geojson, read_latlon_csv
     from .projection import LocalProjection
 
@@ -365,7 +368,7 @@ def _load(path: str | Path, *, range_m: float | None, altitude: float,
                    closed=is_closed, altitude=altitude, ids=gs.ids)
     return Deployment(prob, projection=proj, lat=lat, lon=lon, source=str(p), geographic=True,
                       given_ranges=r, inputs=inputs, data_bits=np.asarray(gs.data_bits, float),
-                      elevation_m=elev, warnings=_elevation_warnings(elev, str(p)))
+                      elevation_m=elev)
 
 
 def _check_altitude(r: np.ndarray, h: float, ids: Sequence[str], src: str) -> None:

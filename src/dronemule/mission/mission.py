@@ -600,7 +600,26 @@ class Mission:
             if "terrain" in doc:
                 for sd in doc["sorties"]:
                     sd["alt_amsl_m"] = [doc["terrain"]["alt_amsl_m"]] * len(sd["path"])
+        if "terrain" in doc and "duration_s" in doc:
+            doc["duration_total_s"] = self.duration_total_s()
         return doc
+
+    def duration_total_s(self) -> float:
+        """:attr:`duration_s` with the take-off climbs and landing descents (on terrain; the
+        schedule's clock starts at the cruise altitude): with sorties, the UAV that lands
+        last with its sorties' vertical seconds added one after the other."""
+        vert = self.vertical()
+        if vert is None:
+            return self.duration_s
+        if not self.sorties:
+            return self.duration_s + float(vert["seconds"])
+        by_label = {f["flight"]: float(f["seconds"]) for f in vert["flights"]}
+        ends = []
+        for u in {s.uav for s in self.sorties}:
+            mine = [s for s in self.sorties if s.uav == u]
+            ends.append(max(s.t_land_s for s in mine)
+                        + sum(by_label[f"u{s.uav} s{s.index}"] for s in mine))
+        return float(max(ends))
 
     # ------------------------------------------------------------------ files
     def _plot_schedule(self) -> dict[str, Any]:

@@ -114,11 +114,11 @@ def check_input(sensor_height_m: float, min_clearance_m: float) -> None:
 
 
 def terrain_of(elevation: np.ndarray, dem_path: Any, sensor_height_m: float,
-               home_amsl_m: float | None, lat: np.ndarray, lon: np.ndarray,
+               home_amsl_m: float | None, lat: np.ndarray | None, lon: np.ndarray | None,
                start: Any, end: Any, ids: tuple[str, ...], src: str) -> Terrain:
-    """The :class:`Terrain` of geographic input: each sensor's own elevation (Point z, CSV
-    ``elevation_m``), else the DEM's; home from ``home_amsl_m``, else the DEM at the start
-    (InputError naming what has no elevation)."""
+    """The :class:`Terrain` of a deployment: each sensor's own elevation (Point z, CSV
+    ``elevation_m``), else the DEM's (geographic input: ``lat``, ``lon``); home from
+    ``home_amsl_m``, else the DEM at the start (InputError naming what has no elevation)."""
     check_input(sensor_height_m, 0.0)
     dem = None
     if dem_path is not None:
@@ -135,6 +135,7 @@ def terrain_of(elevation: np.ndarray, dem_path: Any, sensor_height_m: float,
             raise InputError(f"sensor '{ids[i]}' has no elevation while others have one: give "
                              f"every sensor one, or --dem", file=src, row=i + 1,
                              field="elevation_m")
+        assert lat is not None and lon is not None   # a DEM needs geographic input
         try:
             g[miss] = dem.sample_latlon(lat[miss], lon[miss], what="sensors")
         except InputError:
