@@ -22,7 +22,8 @@ or step by step, with the paper's instant uploads (``--ideal-upload``)::
     mission.write("out/", formats=["plan", "waypoints", "kml", "geojson", "csv"])
 
 or, in the plane: ``solve(Problem.from_points(centers, 2000.0, start=(0, 10_000),
-end=(20_000, 10_000)), "best", stop=MaxIterations(200))``.
+end=(20_000, 10_000)), "best", stop=MaxIterations(200))``; with no-fly polygons,
+``problem.with_zones(Zones([polygon_xy], buffer_m=5))`` (every leg routed around them).
 """
 
 from typing import TYPE_CHECKING
@@ -41,12 +42,14 @@ from .planning.flight.solve import METHODS, solve, visiting_order
 if TYPE_CHECKING:  # loaded lazily by __getattr__ below
     from .energy.rangeopt import optimize_range, range_planner
     from .experiments import reproduce
+    from .planning.core.zones import Zones
     from .planning.search import SearchParams
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Problem", "Result", "SolveStats", "solve", "METHODS", "visiting_order", "SearchParams",
+    "Zones",
     "MaxRuntime", "MaxIterations", "NoImprovement", "MultipleCriteria",
     "load_deployment", "Deployment", "Mission", "UploadModel", "PlanOptions", "plan_mission",
     "replan",
@@ -59,6 +62,10 @@ __all__ = [
 def __getattr__(name: str) -> object:
     """Lazy access to the heavier parts of the API (search tuning, range optimisation,
     experiments): importing them compiles or loads more than planning needs."""
+    if name == "Zones":
+        from .planning.core.zones import Zones
+
+        return Zones
     if name == "SearchParams":
         from .planning.search import SearchParams
 
