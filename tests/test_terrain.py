@@ -53,7 +53,7 @@ class Ground:
             self.inv = ~ds.transform
 
     def __call__(self, x, y):
-        c, r = self.inv * (np.asarray(x, float), np.asarray(y, float))
+        c, r = self.inv @ (np.asarray(x, float), np.asarray(y, float))
         c, r = np.asarray(c) - 0.5, np.asarray(r) - 0.5
         c0, r0 = np.floor(c).astype(int), np.floor(r).astype(int)
         fc, fr = c - c0, r - r0
