@@ -253,3 +253,16 @@ def test_mavsdk_reads_the_airfield_geofence_and_a_rally_point_per_base(sortie_pl
     for it, (_, la, lo) in zip(rally, bases):
         assert abs(it["x"] * 1e-7 - float(la)) < 1e-6 and abs(it["y"] * 1e-7 - float(lo)) < 1e-6
     assert len(out["plan"]) > 3                                        # the mission is there
+
+
+@pytest.mark.parametrize("extra", [["--uavs", "2", "--objective", "time"],
+                                   ["--ideal-upload", "--channels", "2"]],
+                         ids=["fleet-time", "ideal-upload"])
+def test_airfield_fleet_and_ideal_upload_sorties_avoid_zones(tmp_path, extra):
+    code, out = _plan(tmp_path, "--bases", str(BASES), "--max-iterations", "3", *extra)
+    assert code == 0
+    doc = json.loads((out / "plan.json").read_text())
+    zones, fence = _areas()
+    assert len(doc["sorties"]) >= 2
+    for s in doc["sorties"]:
+        _check_flight(s["path_latlon"], zones, fence)

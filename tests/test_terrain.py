@@ -197,3 +197,18 @@ def test_amsl_frame_exports_the_flight_altitude_above_sea_level(site):
     rows = [ln.split("\t") for ln in next(out.glob("*.waypoints")).read_text().splitlines()[1:]]
     nav = [r for r in rows if r[3] == "16" and r[0] != "0"]   # row 0 is home
     assert nav and all(r[2] == "0" and abs(float(r[10]) - a) < 0.01 for r in nav)
+
+
+def test_replan_keeps_the_terrain(site):
+    code, out = _plan(site, "before-replan", "--altitude", "auto", "--max-iterations", "3")
+    assert code == 0
+    doc = json.loads((out / "plan.json").read_text())
+    label = "u1s1"   # a single flight is sortie u1s1 too
+    again = site["dir"] / "replanned"
+    code = main(["replan", str(out / "plan.json"), "--reached", f"{label}:4", "--max-iterations",
+                 "3", "--export", "plan", "--quiet", "--output", str(again)])
+    assert code == 0
+    left = json.loads((again / "plan.json").read_text())
+    assert 0 < len(left["sensors"]) < len(doc["sensors"])
+    assert left["terrain"]["least_clearance_m"] >= CLEAR - 0.01
+    _check(left, again, Ground(site["dem"]), {s["id"]: 500.0 for s in left["sensors"]})

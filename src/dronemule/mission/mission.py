@@ -269,7 +269,7 @@ class Mission:
                 raise InputError("the result is for other sensors than the deployment",
                                  field="result")
             result = result.for_problem(problem)
-        if not result.feasible:
+        if np.any(result.segment < 0):   # the legs and the zones: verify(), per flight
             bad = problem.ids[int(np.flatnonzero(result.segment < 0)[0])]
             raise InfeasibleError(f"the planned path misses sensor '{bad}'")
         sc = Scenario() if scenario is None else scenario

@@ -135,10 +135,14 @@ def remaining_deployment(dep: Deployment, collected: Sequence[str]) -> Deploymen
                       closed=pr.closed, altitude=pr.altitude,
                       ids=tuple(pr.ids[i] for i in keep), zones=pr.zones,
                       heights=None if pr.heights is None else pr.heights[keep])
+    terrain = dep.terrain
+    if terrain is not None:
+        terrain = dataclasses.replace(terrain, ground_amsl_m=np.asarray(
+            terrain.ground_amsl_m)[keep])
     return dataclasses.replace(dep, problem=problem, lat=sub(dep.lat), lon=sub(dep.lon),
                                given_ranges=sub(dep.given_ranges),
                                data_bits=sub(dep.data_bits),
-                               elevation_m=sub(dep.elevation_m))
+                               elevation_m=sub(dep.elevation_m), terrain=terrain)
 
 
 def replan(old: Mission | Mapping[str, Any], dep: Deployment | None = None, *,
