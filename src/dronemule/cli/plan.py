@@ -215,11 +215,16 @@ def write_and_report(mission: Any, out: Path, formats: list[str], fleet: Any, *,
              f"less than the {mission.upload.need_m:.1f} m their upload needs (see 'a1' in "
              f"plan.json; drop --ideal-upload for a schedule with holds)")
     if sp is not None:
-        e = sp.total_energy_j
+        en = mission.energy_j()   # with the climbs and descents on terrain
+        e = en["total"]
+        vert = f" (climbs and descents {en['vertical']:,.0f} J)" if "vertical" in en else ""
         sys.stderr.write(
             f"sorties: {sp.n_sorties} sorties on {len({s.uav for s in sp.sorties})} of "
-            f"{sp.uavs} UAV(s); energy {e:,.0f} J in all, makespan {sp.makespan_s:,.1f} s; "
-            f"budget {fleet.budget_j:,.0f} J per sortie (battery {fleet.battery_j:,.0f} J), "
+            f"{sp.uavs} UAV(s); energy {e:,.0f} J in all{vert}, makespan "
+            f"{sp.makespan_s:,.1f} s; "
+            f"budget {float(mission.sortie_check.get('budget_j', fleet.budget_j)):,.0f} J per "
+            f"sortie{' for the cruise (after the costliest climb and descent)' if vert else ''} "
+            f"(battery {fleet.battery_j:,.0f} J), "
             f"largest sortie {max(s.energy_j['total'] for s in sp.sorties):,.0f} J\n")
         for u in mission.itinerary():
             legs = "; ".join(
@@ -233,7 +238,9 @@ def write_and_report(mission: Any, out: Path, formats: list[str], fleet: Any, *,
             f"schedule: {tl.duration_s:,.1f} s flight ({tl.hold_total_s:,.1f} s of holds at "
             f"{int(np.count_nonzero(tl.holds_s))} points), {problem.n} uploads on "
             f"{tl.channels} channel(s); energy {en['total']:,.0f} J (flight "
-            f"{en['flight']:,.0f} J, hover {en['hover']:,.0f} J) = "
+            f"{en['flight']:,.0f} J, hover {en['hover']:,.0f} J"
+            + (f", climb and descent {en['vertical']:,.0f} J" if "vertical" in en else "")
+            + ") = "
             f"{100 * en['total'] / fleet.battery_j:.1f}% of the battery "
             f"({fleet.battery_j:,.0f} J)\n")
     msg = (f"{res.method}: {mission.length_m:,.2f} m through {len(res.path) - 2} waypoints, "
