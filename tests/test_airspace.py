@@ -88,7 +88,8 @@ def _plan(tmp_path, *extra, sensors=SENSORS, name="out"):
 @pytest.fixture(scope="module")
 def sortie_plan(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("airfield")
-    code, out = _plan(tmp, "--bases", str(BASES), "--export", "all")
+    code, out = _plan(tmp, "--bases", str(BASES), "--export", "all", "--max-iterations", "3",
+                      "--time-limit", "8")
     assert code == 0
     return out
 
@@ -259,7 +260,9 @@ def test_mavsdk_reads_the_airfield_geofence_and_a_rally_point_per_base(sortie_pl
                                    ["--ideal-upload", "--channels", "2"]],
                          ids=["fleet-time", "ideal-upload"])
 def test_airfield_fleet_and_ideal_upload_sorties_avoid_zones(tmp_path, extra):
-    code, out = _plan(tmp_path, "--bases", str(BASES), "--max-iterations", "3", *extra)
+    # a clock, not iterations, bounds these (validity is checked, not the plan itself)
+    code, out = _plan(tmp_path, "--bases", str(BASES), "--max-iterations", "2", "--time-limit",
+                      "8", *extra)
     assert code == 0
     doc = json.loads((out / "plan.json").read_text())
     zones, fence = _areas()
