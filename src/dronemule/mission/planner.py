@@ -37,6 +37,7 @@ from ..planning.core.stop import Budget, MaxIterations, StoppingCriterion, crite
 from ..progress import announce
 from .deployment import Deployment
 from .mission import FIRMWARE, Mission, UploadModel
+from .terrain import DEFAULT_MIN_CLEARANCE_M
 
 __all__ = ["PlanOptions", "plan_mission", "Fleet", "fleet_of", "check_reachable",
            "run_budget", "MAX_SOLVES", "METHODS", "OBJECTIVES", "TSP_BACKENDS", "DEFAULT_MARGIN_M",
@@ -168,7 +169,7 @@ class PlanOptions:
     margin_m: float = DEFAULT_MARGIN_M
     zone_buffer_m: float | None = None
     auto_altitude: bool = False
-    min_clearance_m: float = 30.0
+    min_clearance_m: float = DEFAULT_MIN_CLEARANCE_M
     max_agl_m: float | None = None
     alt_frame: str = "relative"
 

@@ -106,11 +106,11 @@ def clearance_along(path_xy: np.ndarray, alt_amsl_m: float, dem: Any, projection
     return float(alt_amsl_m - g[k]), float(s[k]), np.asarray(xy[k], float), float(g[k])
 
 
-def check_input(sensor_height_m: float, min_clearance_m: float) -> None:
-    """InputError for a negative antenna height or clearance."""
-    for name, v in (("sensor-height", sensor_height_m), ("min-clearance", min_clearance_m)):
-        if not (np.isfinite(v) and v >= 0):
-            raise InputError(f"--{name} must be a finite number >= 0, got {v}", field=name)
+def check_input(sensor_height_m: float) -> None:
+    """InputError for an antenna height that is not a finite number >= 0."""
+    if not (np.isfinite(sensor_height_m) and sensor_height_m >= 0):
+        raise InputError(f"--sensor-height must be a finite number >= 0, got "
+                         f"{sensor_height_m}", field="sensor-height")
 
 
 def terrain_of(elevation: np.ndarray, dem_path: Any, sensor_height_m: float,
@@ -119,7 +119,7 @@ def terrain_of(elevation: np.ndarray, dem_path: Any, sensor_height_m: float,
     """The :class:`Terrain` of a deployment: each sensor's own elevation (Point z, CSV
     ``elevation_m``), else the DEM's (geographic input: ``lat``, ``lon``); home from
     ``home_amsl_m``, else the DEM at the start (InputError naming what has no elevation)."""
-    check_input(sensor_height_m, 0.0)
+    check_input(sensor_height_m)
     dem = None
     if dem_path is not None:
         from ..io.dem import Dem

@@ -50,7 +50,6 @@ def vertical_of(dep: Any, altitude_m: float, uav: Any, bases: np.ndarray | None
 
     t = dep.terrain
     a = t.alt_amsl(altitude_m)
-    pr = dep.problem
     if bases is None:
         up, down = a - t.home_amsl_m, a - float(t.end_amsl_m if t.end_amsl_m is not None
                                                  else t.home_amsl_m)
@@ -64,7 +63,6 @@ def vertical_of(dep: Any, altitude_m: float, uav: Any, bases: np.ndarray | None
             e, s = vertical_cost(uav, float(climbs[i]), float(climbs[j]))
             if e > worst[0]:
                 worst = (float(e), float(s), i, j)
-    del pr
     return worst[0], worst[1], {"bases_amsl_m": [float(v) for v in g],
                                 "climb_m": float(climbs[worst[2]]),
                                 "descent_m": float(climbs[worst[3]])}

@@ -115,18 +115,25 @@ def _check_connected(problem: Problem, points: np.ndarray) -> None:
                               f"crossing a zone (closed in by zones or the fence){more}")
 
 
-def visits_of(path: np.ndarray, centers: np.ndarray, radii: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray]:
+def visits_of(path: np.ndarray, centers: np.ndarray, radii: np.ndarray,
+              fallback: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The service points of ``path`` in flight order: ``(sensors, points)``, each sensor at
-    the first point of its disk on the path (every sensor must be served)."""
+    the first point of its disk on the path, a hair inside it (:func:`inside`); a sensor the
+    path misses on ``radii`` is looked up on its ``fallback`` radius (every sensor must be
+    served on one of them)."""
     p = np.asarray(path, float)
     seg, at = first_service(p, centers, radii)
+    rad = np.asarray(radii, float).copy()
+    miss = seg < 0
+    if fallback is not None and np.any(miss):
+        rad[miss] = np.asarray(fallback, float)[miss]
+        seg[miss], at[miss] = first_service(p, centers[miss], rad[miss])
     if np.any(seg < 0):
         raise RuntimeError("the path misses a sensor")  # pragma: no cover
     cum = cumulative_length(p)
     s = cum[seg] + np.hypot(*(at - p[seg]).T) if len(seg) else np.zeros(0)
     order = np.lexsort((np.arange(len(seg)), s))
-    return order.astype(np.int64), inside(np.asarray(at, float), centers, radii)[order]
+    return order.astype(np.int64), inside(np.asarray(at, float), centers, rad)[order]
 
 
 def inside(points: np.ndarray, centers: np.ndarray, radii: np.ndarray) -> np.ndarray:
@@ -217,8 +224,8 @@ class _Visits:
         for i in np.flatnonzero(blk[n:]):
             w[i] = rt.route(p[i], b[i])[1]
         # a point of the neighbours' own leg inside the disk (the visit then costs nothing)
-        q, hit = _nearest_on_segments(a, b, c)
-        hit &= np.hypot(*(q - c).T) <= r * (1 - 1e-9)
+        q = _nearest_on_segments(a, b, c)
+        hit = np.hypot(*(q - c).T) <= r * (1 - 1e-9)
         straight = ~np.asarray(rt.blocked(a, b), bool)
         hit &= straight
         for i in np.flatnonzero(~straight):
@@ -260,11 +267,7 @@ class _Visits:
         costs nothing), or None."""
         line = np.asarray(self.router.route(a, b), float)
         c, r = self.c[j], float(self.r[j])
-        p0, p1 = line[:-1], line[1:]
-        dv = p1 - p0
-        ll = np.einsum("ij,ij->i", dv, dv)
-        t = np.clip(np.einsum("ij,ij->i", c - p0, dv) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
-        q = p0 + t[:, None] * dv
+        q = _nearest_on_segments(line[:-1], line[1:], np.broadcast_to(c, line[1:].shape))
         dist = np.hypot(*(q - c).T)
         i = int(np.argmin(dist))
         if dist[i] <= r * (1 - 1e-9):
@@ -280,14 +283,21 @@ class _Visits:
         _, nb = cKDTree(pts).query(pts, k=kk)
         return np.asarray(nb, np.int64).reshape(m, kk)[:, 1:] + 1   # indices into z
 
-    def two_opt_round(self) -> float:
-        """Reverse the visits between non-overlapping pairs of legs that gain most."""
+    def _move_inputs(self) -> tuple[int, np.ndarray, np.ndarray] | None:
+        """What the 2-opt and or-opt rounds start from: visits, routed legs, neighbours (None
+        with fewer than two visits)."""
         m = len(self.s)
         if m < 2:
+            return None
+        return m, self.legs(), self._neighbours()
+
+    def two_opt_round(self) -> float:
+        """Reverse the visits between non-overlapping pairs of legs that gain most."""
+        start = self._move_inputs()
+        if start is None:
             return 0.0
+        m, leg, nb = start
         z = self.z
-        leg = self.legs()
-        nb = self._neighbours()
         i = np.repeat(np.arange(1, m + 1), nb.shape[1])
         j = nb.reshape(-1)
         # reversal of z[a+1 .. b] for the legs (a, a+1) and (b, b+1), a < b
@@ -306,7 +316,8 @@ class _Visits:
         A, B = key // (m + 2), key % (m + 2)
         new = self.d(z[A], z[B]) + self.d(z[A + 1], z[B + 1])
         delta = new - leg[A] - leg[B]
-        return self._apply(delta, A, B, lambda lo, hi: self._reverse(lo + 1, hi))
+        return self._apply(delta, A, B, float(np.sum(leg)),
+                           lambda lo, hi: self._reverse(lo + 1, hi))
 
     def _reverse(self, lo: int, hi: int) -> None:
         self.z[lo:hi + 1] = self.z[lo:hi + 1][::-1].copy()
@@ -314,12 +325,11 @@ class _Visits:
 
     def or_opt_round(self) -> float:
         """Move single visits between two others where that gains most."""
-        m = len(self.s)
-        if m < 2:
+        start = self._move_inputs()
+        if start is None:
             return 0.0
+        m, leg, nb = start
         z = self.z
-        leg = self.legs()
-        nb = self._neighbours()
         k = np.repeat(np.arange(1, m + 1), 2 * nb.shape[1])
         j = np.concatenate([nb, nb - 1], axis=1).reshape(-1)   # insert after j: (j, j+1)
         ok = (j >= 0) & (j <= m) & (j != k) & (j != k - 1)
@@ -332,14 +342,13 @@ class _Visits:
         delta = added - removed
         lo = np.minimum(k - 1, j)
         hi = np.maximum(k + 1, j + 1)
-        return self._apply(delta, lo, hi, None, moves=(k, j))
+        return self._apply(delta, lo, hi, float(np.sum(leg)), None, moves=(k, j))
 
-    def _apply(self, delta: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+    def _apply(self, delta: np.ndarray, lo: np.ndarray, hi: np.ndarray, tot: float,
                fn: Callable[[int, int], None] | None,
                moves: tuple[np.ndarray, np.ndarray] | None = None) -> float:
         """Apply the improving moves in order of gain whose spans ``[lo, hi]`` do not overlap
-        a move applied before; the gain."""
-        tot = float(np.sum(self.legs())) if len(delta) else 0.0
+        a move applied before (``tot``: the flight's length, for the least gain); the gain."""
         order = np.argsort(delta, kind="stable")
         taken: list[tuple[int, int]] = []
         gain = 0.0
@@ -374,13 +383,12 @@ class _Visits:
         return gain
 
 
-def _nearest_on_segments(a: np.ndarray, b: np.ndarray, c: np.ndarray
-                         ) -> tuple[np.ndarray, np.ndarray]:
-    """The point of each segment ``a[i] b[i]`` nearest ``c[i]`` (and a mask of all True)."""
+def _nearest_on_segments(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The point of each segment ``a[i] b[i]`` nearest ``c[i]``."""
     d = b - a
     ll = np.einsum("ij,ij->i", d, d)
     t = np.clip(np.einsum("ij,ij->i", c - a, d) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
-    return a + t[:, None] * d, np.ones(len(a), bool)
+    return a + t[:, None] * d
 
 
 #: golden-section steps of :func:`_best_on_circles` (the bracket shrinks by 0.618 each)
@@ -391,7 +399,7 @@ def _best_on_circles(u: np.ndarray, w: np.ndarray, c: np.ndarray, r: np.ndarray
                      ) -> np.ndarray:
     """For each disk, the point minimising ``|u q| + |q w|``: on segment ``u w`` when it
     meets the disk, else on the half circle facing it (golden section on the angle)."""
-    m, _ = _nearest_on_segments(u, w, c)
+    m = _nearest_on_segments(u, w, c)
     v = m - c
     dist = np.hypot(v[:, 0], v[:, 1])
     out = m.copy()
@@ -434,18 +442,20 @@ def improve_visits(router: Any, c: np.ndarray, r: np.ndarray, start: np.ndarray,
     v = _Visits(router, c, r, np.asarray(start, float), np.asarray(end, float), sensors,
                 points)
     rounds = 0
+    before = v.length()
     for _ in range(max_rounds):
         if time.perf_counter() >= deadline:
             break
         rounds += 1
-        before = v.length()
         v.points_round()
         if time.perf_counter() < deadline:
             v.or_opt_round()
         if time.perf_counter() < deadline:
             v.two_opt_round()
-        if v.length() >= before - ROUND_GAIN * max(1.0, before):
+        after = v.length()
+        if after >= before - ROUND_GAIN * max(1.0, before):
             break
+        before = after
     return v.s, v.z[1:-1].copy(), rounds
 
 

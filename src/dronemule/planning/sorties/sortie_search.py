@@ -383,16 +383,11 @@ class _Model:
         """``path`` as the flight through its service points of the sensors ``idx`` (planning
         radii, else real: points of the free disks, so outside every zone) with every leg
         routed around the zones."""
-        from ..flight.zoned import inside, route_visits
+        from ..flight.zoned import route_visits, visits_of
 
         p = np.asarray(path, float)
         idx = np.asarray(idx, np.int64)
-        seg, at = self.service(p, idx)
-        # a hair inside each disk: found within the tolerance on one leg, in range on any
-        d = np.hypot(*(at - self.c[idx]).T)
-        rad = np.where(d <= self.rp[idx] * (1.0 + 1e-6), self.rp[idx], self.r[idx])
-        at = inside(at, self.c[idx], rad)
-        at = at[np.lexsort((np.arange(len(seg)), _arc_of(p, seg, at)))]
+        _, at = visits_of(p, self.c[idx], self.rp[idx], fallback=self.r[idx])
         return route_visits(self.router, p[0], at, p[-1])
 
     def service(self, path: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
