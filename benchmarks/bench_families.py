@@ -1,4 +1,4 @@
-"""Issue 14's hard families: `best` on spiral and random-radius instances against a reference.
+"""Route search across instance families: `best` on five instances of each generated family.
 
 The instances come from ``benchmarks/gen_instances.py`` (family, n, seed), generated into a
 temporary directory (or ``--keep DIR``). Each run is a child process
@@ -11,9 +11,13 @@ every feasible run of this invocation into it).
 
 Usage::
 
-    python benchmarks/bench_families.py [--quick] [--limits 10 60] [--seeds 0]
-        [--instances spiral:250:1 randrad:400:1 ...] [--no-exact] [--update-ref]
-        [--out docs/bench/families.md] [--keep /tmp/fam] [--json RUNS.json]
+    python benchmarks/bench_families.py [--families randrad bubbles spiral structured]
+        [--limits 10 60] [--seeds 0 1] [--jobs 2] [--instances spiral:250:1 ...] [--quick]
+        [--exact] [--update-ref] [--out docs/bench/families.md] [--keep /tmp/fam]
+        [--json RUNS.json]
+
+A family's table row gives the mean and the worst gap over its five instances and every search
+seed; a parameter change is kept only when it improves the family, not one instance.
 """
 
 from __future__ import annotations
@@ -25,17 +29,24 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_overlap import _read as read_instance  # noqa: E402  (the one numpy-only reader)
+from bench_overlap import read_instance  # noqa: E402  (the one numpy-only reader)
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = ROOT / "benchmarks" / "families_ref.json"
-DEFAULT = ["spiral:250:1", "spiral:400:1", "spiral:600:1",
-           "randrad:400:1", "randrad:700:1", "randrad:1000:1"]
+#: each family: five instances, instance seeds 1-5, the size growing with the seed
+FAMILY_SETS = {
+    "randrad": [f"randrad:{n}:{s}" for s, n in zip(range(1, 6), (400, 550, 700, 850, 1000))],
+    "bubbles": [f"bubbles:{n}:{s}" for s, n in zip(range(1, 6), (300, 400, 500, 600, 700))],
+    "spiral": [f"spiral:{n}:{s}" for s, n in zip(range(1, 6), (250, 350, 450, 550, 650))],
+    "structured": [f"structured:{n}:{s}" for s, n in zip(range(1, 6), (400, 550, 700, 850, 1000))],
+}
+DEFAULT = ["randrad", "bubbles", "spiral", "structured"]
 QUICK = ["spiral:250:1", "randrad:400:1"]
 
 
@@ -51,14 +62,21 @@ def misses(tour: np.ndarray, c: np.ndarray, r: np.ndarray, rel: float = 1e-9) ->
     return int(np.count_nonzero(d > r * (1 + rel)))
 
 
-def run(inst: Path, method: str, limit: float, seed: int, tmp: Path) -> dict:
-    """One child process; returns length, wall seconds, turning points, feasibility."""
+def run(inst: Path, method: str, limit: float, seed: int, tmp: Path,
+        overrides: list[str] | None = None) -> dict:
+    """One child process; returns length, wall seconds, turning points, feasibility.
+
+    With ``overrides`` (``name=value`` of SearchParams) the child is ``search_child.py``."""
     exe = Path(sys.executable).with_name("dronemule")
     out = tmp / f"{inst.stem}_{method}_{limit:g}_{seed}.json"
     t0 = time.perf_counter()
-    subprocess.run([str(exe), "cetsp", str(inst), "--method", method, "--time-limit",
-                    f"{limit:g}", "--seed", str(seed), "-o", str(out), "-q"], check=True,
-                   stdout=subprocess.DEVNULL, env=os.environ.copy())
+    cmd = [str(exe), "cetsp", str(inst), "--method", method, "--time-limit",
+           f"{limit:g}", "--seed", str(seed), "-o", str(out), "-q"]
+    if overrides:
+        cmd = [sys.executable, str(ROOT / "benchmarks" / "search_child.py"), str(inst),
+               "--time-limit", f"{limit:g}", "--seed", str(seed), "-o", str(out),
+               "--set", *overrides]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=os.environ.copy())
     wall = time.perf_counter() - t0
     tour = np.asarray(json.loads(out.read_text())["tour"], float)
     depot, c, r = read_instance(inst)
@@ -68,78 +86,130 @@ def run(inst: Path, method: str, limit: float, seed: int, tmp: Path) -> dict:
     return {"length": length, "wall": wall, "turns": int(tour.shape[0] - 1), "feasible": ok}
 
 
+def _instance(name: str, idir: Path) -> Path:
+    """The instance file of ``family:n:seed`` (generated on first use)."""
+    fam, n, gseed = name.split(":")
+    inst = idir / f"{fam}{n}_s{gseed}.cetsp"
+    if not inst.exists():
+        subprocess.run([sys.executable, str(ROOT / "benchmarks" / "gen_instances.py"), fam,
+                        n, "--seed", gseed, "--output", str(inst)], check=True)
+    return inst
+
+
+def _gap(length: float, ref: float | None) -> float | None:
+    """Percent above the reference."""
+    return None if not ref else 100.0 * (length / ref - 1.0)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Generate the instances, run them, write the markdown table (and the references)."""
+    """Generate the instances, run them, write the markdown tables (and the references)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--instances", nargs="+", default=None, help="family:n:seed ...")
+    ap.add_argument("--families", nargs="+", default=None, choices=sorted(FAMILY_SETS),
+                    help="families of five instances each (default: all)")
+    ap.add_argument("--instances", nargs="+", default=None, help="family:n:seed ... instead")
     ap.add_argument("--limits", type=float, nargs="+", default=[10.0, 60.0])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="search seeds")
+    ap.add_argument("--set", nargs="+", default=None, metavar="NAME=VALUE",
+                    help="SearchParams overrides (tuning runs, by benchmarks/search_child.py)")
+    ap.add_argument("--jobs", type=int, default=1, help="child processes at a time")
     ap.add_argument("--quick", action="store_true", help=f"{' '.join(QUICK)} at 10 s only")
-    ap.add_argument("--no-exact", action="store_true", help="skip the `exact` column")
+    ap.add_argument("--exact", action="store_true", help="add an `exact` column")
     ap.add_argument("--update-ref", action="store_true",
                     help=f"fold every feasible tour into the references ({REF.name})")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "bench" / "families.md")
     ap.add_argument("--keep", type=Path, default=None, help="generate the instances here")
     ap.add_argument("--json", type=Path, default=None, help="also write every run's numbers here")
     a = ap.parse_args(argv)
-    names = a.instances or (QUICK if a.quick else DEFAULT)
+    if a.instances:
+        groups = {"instances": a.instances}
+    elif a.quick:
+        groups = {"quick": QUICK}
+    else:
+        groups = {f: FAMILY_SETS[f] for f in (a.families or DEFAULT)}
     limits = [10.0] if a.quick else a.limits
+    seeds = [0] if a.quick else a.seeds
     refs = json.loads(REF.read_text()) if REF.exists() else {}
     tmp = Path(tempfile.mkdtemp(prefix="fam"))
     idir = a.keep or tmp
     idir.mkdir(parents=True, exist_ok=True)
     argv_s = " ".join(sys.argv[1:]) if argv is None else " ".join(argv)
-    head = ["## Hard families: spirals and random radii", "",
-            f"Command: `{('python benchmarks/bench_families.py ' + argv_s).strip()}`"
-            " (2-core machine shared with other jobs). Instances from "
-            "`benchmarks/gen_instances.py FAMILY N --seed S`; each run is a child process "
-            "`dronemule cetsp INSTANCE --method M --time-limit T --seed S`, its length recomputed "
-            "from the tour and the tour checked independently (numpy point-segment distances). "
-            "Reference: the shortest tour measured on the instance (long runs of `best`, "
-            f"`benchmarks/{REF.name}`); gap = length / reference - 1.", ""]
-    cols = ["instance", "n"] + ([] if a.no_exact else ["exact"])
-    for lim in limits:
-        for s in a.seeds:
-            cols += [f"best {lim:g} s" + (f" (seed {s})" if len(a.seeds) > 1 else ""), "gap %"]
-    cols += ["reference", "wall s (longest)", "feasible"]
-    lines = head + ["| " + " | ".join(cols) + " |",
-                    "|" + "|".join(["---"] + ["---:"] * (len(cols) - 2) + ["---"]) + "|"]
-    for line in lines:
-        print(line, flush=True)
-    all_ok = True
-    raw = []
-    for name in names:
-        fam, n, gseed = name.split(":")
-        inst = idir / f"{fam}{n}_s{gseed}.cetsp"
-        if not inst.exists():
-            subprocess.run([sys.executable, str(ROOT / "benchmarks" / "gen_instances.py"), fam,
-                            n, "--seed", gseed, "--output", str(inst)], check=True)
-        key = inst.stem
-        res = []
-        if not a.no_exact:
-            res.append(("exact", 60.0, 0, run(inst, "exact", 60.0, 0, tmp)))
+    jobs = []
+    for fam, names in groups.items():
+        for name in names:
+            inst = _instance(name, idir)
+            if a.exact:
+                jobs.append((fam, inst, "exact", 60.0, 0))
+            jobs += [(fam, inst, "best", lim, s) for lim in limits for s in seeds]
+    # the longest runs first, so the pool ends together
+    order = sorted(range(len(jobs)), key=lambda i: -jobs[i][3])
+    done: dict[int, dict] = {}
+    with ThreadPoolExecutor(max(1, a.jobs)) as pool:
+        futs = {pool.submit(run, jobs[i][1], jobs[i][2], jobs[i][3], jobs[i][4], tmp, a.set): i
+                for i in order}
+        for f in as_completed(futs):
+            i = futs[f]
+            done[i] = f.result()
+            fam, inst, meth, lim, s = jobs[i]
+            print(f"{inst.stem} {meth} {lim:g} s seed {s}: {done[i]['length']:.4f}"
+                  f" ({done[i]['wall']:.1f} s)", file=sys.stderr, flush=True)
+    raw = [{"family": j[0], "instance": j[1].stem, "method": j[2], "limit": j[3], "seed": j[4],
+            **done[i]} for i, j in enumerate(jobs)]
+    all_ok = all(r["feasible"] for r in raw)
+    if a.update_ref:
+        for r in raw:
+            key = r["instance"]
+            if r["feasible"] and (key not in refs or r["length"] < refs[key]["length"]):
+                refs[key] = {"length": r["length"],
+                             "made_by": f"{r['method']} --time-limit {r['limit']:g} "
+                                        f"--seed {r['seed']}"}
+    lines = ["## Instance families: random radii, bubbles, spirals, lattices", "",
+             f"Command: `{('.venv/bin/python benchmarks/bench_families.py ' + argv_s).strip()}`"
+             " (2-core machine shared with other jobs). Each family is five instances of "
+             "`benchmarks/gen_instances.py FAMILY N --seed S` (instance seeds 1-5, the size "
+             "growing with the seed); each run is a child process `dronemule cetsp INSTANCE "
+             "--method best --time-limit T --seed S` (search seeds "
+             f"{', '.join(map(str, seeds))}), its length recomputed from the tour and the tour "
+             "checked independently (numpy point-segment distances). Reference: the shortest "
+             f"tour ever measured on the instance (`benchmarks/{REF.name}`, long runs included); "
+             "gap = length / reference - 1.", "",
+             "| family | limit s | runs | mean gap % | worst gap % | worst run | feasible |",
+             "|---|---:|---:|---:|---:|---|---|"]
+    for fam in groups:
         for lim in limits:
-            for s in a.seeds:
-                res.append(("best", lim, s, run(inst, "best", lim, s, tmp)))
-        raw += [{"instance": key, "method": meth, "limit": lim, "seed": s, **r}
-                for meth, lim, s, r in res]
-        feas = all(r["feasible"] for *_, r in res)
-        all_ok &= feas
-        if a.update_ref:
-            for meth, lim, s, r in res:
-                if r["feasible"] and (key not in refs or r["length"] < refs[key]["length"]):
-                    refs[key] = {"length": r["length"],
-                                 "made_by": f"{meth} --time-limit {lim:g} --seed {s}"}
+            rs = [r for r in raw if r["family"] == fam and r["method"] == "best"
+                  and r["limit"] == lim]
+            gaps = [(_gap(r["length"], refs.get(r["instance"], {}).get("length")), r)
+                    for r in rs]
+            gaps = [(g, r) for g, r in gaps if g is not None]
+            if not gaps:
+                continue
+            g_w, r_w = max(gaps, key=lambda t: t[0])
+            lines.append(f"| {fam} | {lim:g} | {len(gaps)} | "
+                         f"{sum(g for g, _ in gaps) / len(gaps):+.2f} | {g_w:+.2f} | "
+                         f"{r_w['instance']} seed {r_w['seed']} | "
+                         f"{'yes' if all(r['feasible'] for r in rs) else 'NO'} |")
+    cols = ["instance", "n"] + (["exact"] if a.exact else [])
+    cols += [f"{lim:g} s seed {s}" for lim in limits for s in seeds]
+    cols += ["reference", "feasible"]
+    lines += ["", "Every run (length, gap %):", "",
+              "| " + " | ".join(cols) + " |",
+              "|" + "|".join(["---"] + ["---:"] * (len(cols) - 2) + ["---"]) + "|"]
+    for key in dict.fromkeys(r["instance"] for r in raw):
+        rs = [r for r in raw if r["instance"] == key]
         ref = refs.get(key, {}).get("length")
-        cells = [key, n]
-        for meth, lim, s, r in res:
-            cells.append(f"{r['length']:.4f}")
-            if meth == "best":
-                cells.append(f"{100 * (r['length'] / ref - 1):+.2f}" if ref else "")
-        cells += [f"{ref:.4f}" if ref else "", f"{max(r['wall'] for *_, r in res):.1f}",
-                  "yes" if feas else "NO"]
-        lines.append("| " + " | ".join(map(str, cells)) + " |")
-        print(lines[-1], flush=True)
+        cells = [key, key.split("_")[0].lstrip("abcdefghijklmnopqrstuvwxyz")]
+        if a.exact:
+            cells += [f"{r['length']:.2f}" for r in rs if r["method"] == "exact"]
+        for lim in limits:
+            for s in seeds:
+                for r in rs:
+                    if r["method"] == "best" and r["limit"] == lim and r["seed"] == s:
+                        g = _gap(r["length"], ref)
+                        cells.append(f"{r['length']:.2f} ({g:+.2f})" if g is not None
+                                     else f"{r['length']:.2f}")
+        cells += [f"{ref:.4f}" if ref else "", "yes" if all(r["feasible"] for r in rs) else "NO"]
+        lines.append("| " + " | ".join(cells) + " |")
+    print("\n".join(lines), flush=True)
     if a.json is not None:
         a.json.write_text(json.dumps(raw, indent=1) + "\n")
     if a.update_ref:

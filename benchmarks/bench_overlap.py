@@ -37,7 +37,7 @@ SIZES = {"random": [1024, 4096, 16384, 65536, 262144, 1048576],
          "structured": [1024, 4096, 16384, 65536, 262144, 1046529]}
 
 
-def _read(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def read_instance(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Depot, centres and radii of a Mennell .cetsp file (numpy only)."""
     rows = []
     depot = None
@@ -50,7 +50,7 @@ def _read(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return depot, a[:, :2], a[:, 3]
 
 
-def _serves(tour: np.ndarray, c: np.ndarray, r: np.ndarray) -> bool:
+def serves(tour: np.ndarray, c: np.ndarray, r: np.ndarray) -> bool:
     """Closed tour within r (1 + 1e-9) of every centre (scipy k-d tree + numpy distances,
     independent of the package: each segment is tested against the centres within half its
     length plus the largest radius of its midpoint)."""
@@ -83,7 +83,7 @@ def _serves(tour: np.ndarray, c: np.ndarray, r: np.ndarray) -> bool:
     return bool(ok.all())
 
 
-def _run(argv: list[str]) -> tuple[int, float, float, str]:
+def run_child(argv: list[str]) -> tuple[int, float, float, str]:
     """Run a child; returns (exit code, wall s, peak RSS MB, stderr's last line)."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -136,13 +136,13 @@ def main() -> int:
         inst = tmp / f"{a.family}{n}.cetsp"
         subprocess.run([sys.executable, str(ROOT / "benchmarks" / "gen_instances.py"), a.family,
                         str(n), "--seed", str(a.seed), "--output", str(inst)], check=True)
-        _, c, r = _read(inst)
+        _, c, r = read_instance(inst)
         runs = [("exact", max(a.limits))] + [("best", t) for t in a.limits]
         if a.long > 0 and n >= 1_000_000:
             runs.append(("best", a.long))
         for method, lim in runs:
             out = tmp / f"{a.family}{n}_{method}_{lim:g}.json"
-            code, wall, mb, last = _run([str(DRONEMULE), "cetsp", str(inst), "--method", method,
+            code, wall, mb, last = run_child([str(DRONEMULE), "cetsp", str(inst), "--method", method,
                                          "--time-limit", f"{lim:g}", "--seed", "0",
                                          "--output", str(out), "-q"])
             if code == 2 and "set-up" in last:
@@ -159,7 +159,7 @@ def main() -> int:
             gap = f"{100 * (length / ref - 1):+.2f}" if ref else ""
             lines.append(f"| {n} | {method} | {lim:g} | {length:.7g} | {gap} | "
                          f"{tour.shape[0] - 1} | {wall:.1f} | {mb:.0f} | "
-                         f"{'yes' if _serves(tour, c, r) else 'NO'} |")
+                         f"{'yes' if serves(tour, c, r) else 'NO'} |")
             print(lines[-1], flush=True)
             key = f"{method} {lim:g} s"
             f = fits.setdefault(key, ([], [], []))

@@ -1,4 +1,4 @@
-"""Generate the CETSP instance families of the scale and overlap benchmarks as ``.cetsp`` files (seeded, reproducible).
+"""Generate the CETSP instance families of the benchmarks as ``.cetsp`` files (seeded).
 
 Families
 --------
@@ -15,6 +15,11 @@ spiral
 randrad
     Random centres in a square of side ``10 sqrt(n)`` with random radii U(0.1, 3) x spacing
     (in the style of Mennell's ``*rdmRad`` instances).
+bubbles
+    Heavily overlapping clusters in the style of Mennell's ``bubbles``: groups of 2-4 nested
+    rings (square frames or circles) of disks spaced 10 apart along the ring and 10 between
+    rings, radius 10 x U(0.8, 1.25) (every disk overlaps its ring and ring neighbours), the
+    groups scattered over the plane; depot at the plane's centre.
 
 Usage::
 
@@ -73,7 +78,47 @@ def randrad_family(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.nda
     return c, r, (side / 2.0, side / 2.0)
 
 
-FAMILIES = {"random": random_family, "structured": structured_family,
+def _ring(shape: str, half: float, step: float) -> np.ndarray:
+    """Points every ``step`` along a square frame of half-side ``half`` or a circle of radius
+    ``half`` (centred at the origin)."""
+    if shape == "circle":
+        k = max(3, int(round(2 * math.pi * half / step)))
+        a = 2 * math.pi * np.arange(k) / k
+        return half * np.stack([np.cos(a), np.sin(a)], 1)
+    k = max(1, int(round(2 * half / step)))
+    t = np.linspace(-half, half, k + 1)[:-1]
+    return np.concatenate([np.stack([t, np.full_like(t, -half)], 1),
+                           np.stack([np.full_like(t, half), t], 1),
+                           np.stack([-t, np.full_like(t, half)], 1),
+                           np.stack([np.full_like(t, -half), -t], 1)])
+
+
+def bubbles_family(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """Groups of nested rings of heavily overlapping disks (Mennell's bubbles style)."""
+    step = 10.0
+    groups = []
+    total = 0
+    while total < n:
+        shape = "square" if rng.random() < 0.5 else "circle"
+        inner = step * int(rng.integers(2, 5))
+        rings = int(rng.integers(2, 5))
+        pts = np.concatenate([_ring(shape, inner + j * step, step) for j in range(rings)])
+        groups.append(pts)
+        total += pts.shape[0]
+    cells = int(math.ceil(math.sqrt(len(groups))))
+    pitch = 2 * (4 + 4) * step + 4 * step
+    slots = rng.permutation(cells * cells)[: len(groups)]
+    cs = []
+    for g, slot in zip(groups, slots):
+        off = pitch * np.array([slot % cells, slot // cells], float) + rng.uniform(-2, 2, 2) * step
+        cs.append(g + off)
+    c = np.concatenate(cs)[:n] + rng.uniform(-0.05, 0.05, (n, 2)) * step
+    r = step * rng.uniform(0.8, 1.25, n)
+    mid = (c.min(0) + c.max(0)) / 2
+    return c, r, (float(mid[0]), float(mid[1]))
+
+
+FAMILIES = {"bubbles": bubbles_family, "random": random_family, "structured": structured_family,
             "spiral": spiral_family, "randrad": randrad_family}
 
 

@@ -125,3 +125,36 @@ def test_search_with_crossover_same_seed_same_tour():
     assert np.array_equal(r1.waypoints, r2.waypoints)
     path = np.vstack([p.start, r1.waypoints, p.end])
     assert np.all(_dist_to_path(path, p.centers) <= p.radii * (1 + 1e-9))
+
+
+def test_tour_distance_counts_shared_edges():
+    p = _problem(40, 11)
+    ctx, a, b = _parents(p, 11)
+    ea, eb = ils.tour_edges(a), ils.tour_edges(b)
+    assert ea.size == a.m + 1 and ils.tour_distance(ea, ea) == 0.0
+    # reversing the whole turning sequence keeps every (undirected) edge
+    r = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    r.copy_from(a)
+    r.seq[1: r.m + 1] = a.seq[1: a.m + 1][::-1].copy()
+    er = ils.tour_edges(r)
+    assert ils.tour_distance(ea, er) == pytest.approx(2 / (a.m + 1))  # only the two ends differ
+    # a 2-opt move of the middle changes exactly two edges
+    t = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    t.copy_from(a)
+    i, j = 3, a.m - 3
+    t.seq[i: j + 1] = a.seq[i: j + 1][::-1].copy()
+    assert ils.tour_distance(ea, ils.tour_edges(t)) == pytest.approx(2 / (a.m + 1))
+    d = ils.tour_distance(ea, eb)
+    assert 0.0 < d <= 1.0 and d == pytest.approx(ils.tour_distance(eb, ea), abs=1 / a.m)
+
+
+def test_search_with_diversity_same_seed_same_tour():
+    p = _problem(60, 9)
+    prm = SearchParams(xover_prob=0.5, xover_distance=True, diverse_min=0.5, diverse_every=5,
+                       elite_restart=True, restart_after=30)
+    r1 = search(p, MaxIterations(300), seed=4, params=prm)
+    r2 = search(p, MaxIterations(300), seed=4, params=prm)
+    assert r1.length == r2.length
+    assert np.array_equal(r1.waypoints, r2.waypoints)
+    path = np.vstack([p.start, r1.waypoints, p.end])
+    assert np.all(_dist_to_path(path, p.centers) <= p.radii * (1 + 1e-9))

@@ -94,7 +94,15 @@ class SearchParams:
     sweep_min_overlap: float = 4.0  # ... gated ones whose centres lie in >= this many other disks
     window_width: int = 40        # ... then improve it stretch by stretch (:mod:`.windows`) of
     window_iterations: int = 30   # ... this many waypoints, each searched for this many iterations
-    window_above: int = 20000     # windows instead of whole-tour iterations above this many disks
+    window_population: int = 4    # ... by a pool of this many trajectories
+    window_warm: bool = False     # ... starting from the stretch's own sequence too
+    window_above: int = 6000      # windows instead of whole-tour iterations above this many disks
+    full_improve_max: int = 20000  # the start tour's full local search up to this many disks
+    # pool diversity (distance = share of a tour's edges between turning disks the other lacks)
+    xover_distance: bool = False  # pick the crossover donor with probability ~ its distance
+    diverse_min: float = 0.0      # a trailing member closer than this to the best restarts ...
+    diverse_every: int = 50       # ... (checked every this many of its iterations) ...
+    elite_restart: bool = False   # ... and a stalled trailing one, from the best, kicked
 
 
 @dataclass(frozen=True)
@@ -139,6 +147,23 @@ class _State:
     def length(self) -> float:
         """Length of the path start -> waypoints -> end."""
         return float(path_length(self.P, self.m))
+
+
+def tour_edges(s: _State) -> np.ndarray:
+    """The undirected edges between consecutive turning disks of s (start and end included),
+    as sorted integer keys: the pool's measure of how much two tours share."""
+    K = s.pos.shape[0]
+    seq = s.seq[: s.m + 2].copy()
+    seq[0] = K
+    seq[s.m + 1] = K + 1
+    a, b = seq[:-1], seq[1:]
+    return np.unique(np.minimum(a, b) * (K + 2) + np.maximum(a, b))
+
+
+def tour_distance(ea: np.ndarray, eb: np.ndarray) -> float:
+    """1 - shared edges / edges of the longer: 0 for the same tour, 1 for disjoint ones."""
+    n = max(ea.size, eb.size, 1)
+    return 1.0 - np.intersect1d(ea, eb, assume_unique=True).size / n
 
 
 class _Member:
@@ -495,7 +520,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
             n_done = [0]
 
             gained, n_win = window_search(ctx, best, more, seed,
-                                          dataclasses.replace(params, reduce=False),
+                                          dataclasses.replace(
+                                              params, reduce=False,
+                                              population=params.window_population),
                                           params.window_width, params.window_iterations)
             polish = gained > 0.0 or not swept  # (a sweep's points are exact already)
             it += n_win
@@ -527,7 +554,10 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
             if (params.xover_prob > 0 and len(pop) >= 2
                     and rng.random_sample() < params.xover_prob):
                 # recombination: a block of another member's best inside this one
-                donor = pop[(pop.index(mb) + 1 + rng.randint(0, len(pop) - 1)) % len(pop)]
+                donor = _donor(pop, mb, rng, params)
+            else:
+                donor = None
+            if donor is not None:
                 ok, L = ctx.recombine(cand, donor.best, int(rng.randint(0, 2**31 - 1)),
                                       order_mode, safe and params.safe_moves)
             else:
@@ -569,9 +599,18 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
                                 history.append((time.perf_counter() - t0, best_len))
                     mb.lahc[:] = mb.cur_len
                     mb.last_imp = mb.iters
+                elif params.elite_restart:
+                    # a trailing trajectory stalled: restart it from the best, kicked
+                    _restart_from(ctx, mb, best, cand, rng, params)
                 else:
                     # a trailing trajectory stalled: replace it by a fresh construction
                     pop.remove(mb)
+            elif (params.diverse_min > 0 and len(pop) > 1
+                  and mb.iters % max(1, params.diverse_every) == 0
+                  and mb.best_len > best_len + ctx.eps
+                  and tour_distance(tour_edges(mb.cur), tour_edges(best)) < params.diverse_min):
+                # the pool collapses onto the best tour: this member starts over from it, kicked
+                _restart_from(ctx, mb, best, cand, rng, params)
             if progress is not None and time.perf_counter() - last_prog >= 1.0:
                 last_prog = time.perf_counter()
                 progress(last_prog - t0, best_len, it)
@@ -604,16 +643,53 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
                         iterations=it, seconds=secs, history=history, interrupted=interrupted)
 
 
+def _donor(pop: list[_Member], mb: _Member, rng: np.random.RandomState,
+           params: SearchParams) -> _Member | None:
+    """The crossover's donor for mb: another member, at random or (``xover_distance``) with
+    probability proportional to the distance of its best from mb's tour; None when every
+    other member's best is mb's tour (nothing to transplant)."""
+    others = [o for o in pop if o is not mb]
+    if not params.xover_distance:
+        return others[rng.randint(0, len(others))]
+    e = tour_edges(mb.cur)
+    d = np.array([tour_distance(e, tour_edges(o.best)) for o in others])
+    if d.sum() <= 1e-12:
+        return None
+    k = int(np.searchsorted(np.cumsum(d / d.sum()), rng.random_sample()))
+    return others[min(k, len(others) - 1)]
+
+
+def _restart_from(ctx: _Ctx, mb: _Member, elite: _State, cand: _State,
+                  rng: np.random.RandomState, params: SearchParams) -> None:
+    """Restart mb from the elite tour after ``kick_steps`` large ruin-and-recreate steps (a
+    perturbed elite: the pool's new member starts good but elsewhere); its history reset."""
+    mb.cur.copy_from(elite)
+    mb.cur_len = elite.length()
+    kick = max(2, int(params.kick_fraction * mb.cur.m) + 1)
+    for _ in range(params.kick_steps):
+        cand.copy_from(mb.cur)
+        ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)), int(rng.randint(0, 3)), kick,
+                         int(rng.randint(0, 2)))
+        if ok:
+            mb.cur.copy_from(cand)
+            mb.cur_len = L
+    mb.best.copy_from(mb.cur)
+    mb.best_len = mb.cur_len
+    mb.lahc[:] = mb.cur_len
+    mb.last_imp = mb.iters
+
+
 #: seconds per essential disk of one round of the whole-tour local search (measured 2.8e-4 at
 #: 262k disks of the structured family on the 2-core machine)
 _IMPROVE_S = 3e-4
 
 def _rounds_left(stop: StoppingCriterion, K: int, params: SearchParams) -> int:
     """Rounds of the whole-tour local search to spend on the start tour: 8, but on a very long
-    one (above ``window_above`` disks) none unless the time left holds three rounds (free and
-    strict), at most 8 (all of them without a clock)."""
+    one (above ``full_improve_max`` disks) none unless the time left holds three rounds (free
+    and strict), at most 8 (all of them without a clock). (The reduced starts' constructions
+    run with no time left: below the bound they get their 8 rounds.)"""
     left = stop.remaining()
-    if K <= params.window_above or not math.isfinite(left):
+    if K <= params.full_improve_max or not math.isfinite(left):
         return 8
     return int(min(8, left / (6.0 * _IMPROVE_S * K)))
 
@@ -668,7 +744,10 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
     left = stop.remaining()
     budget = (params.reduce_share * left - _POLISH_S * ctx.K) if math.isfinite(left) else math.inf
     deadline = time.perf_counter() + budget
-    sub_params = dataclasses.replace(params, reduce=False)
+    # (the proxies' constructions as a whole-tour start: full local search and exact polish)
+    sub_params = dataclasses.replace(params, reduce=False,
+                                     window_above=max(params.window_above,
+                                                      params.full_improve_max))
     tmp = _State(ctx.K, ctx.K, ctx.start, ctx.end)
     best_len = math.inf
     its = 0
