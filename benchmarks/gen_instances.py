@@ -16,10 +16,11 @@ randrad
     Random centres in a square of side ``10 sqrt(n)`` with random radii U(0.1, 3) x spacing
     (in the style of Mennell's ``*rdmRad`` instances).
 bubbles
-    Heavily overlapping clusters in the style of Mennell's ``bubbles``: groups of 2-4 nested
-    rings (square frames or circles) of disks spaced 10 apart along the ring and 10 between
-    rings, radius 10 x U(0.8, 1.25) (every disk overlaps its ring and ring neighbours), the
-    groups scattered over the plane; depot at the plane's centre.
+    Heavily overlapping bands in the style of Mennell's ``bubbles``: groups of 3-9 nested
+    rings (square frames, or circles) of disks spaced 10 apart along the ring and 10 between
+    rings, one radius per group of 10 x U(0.9, 1.1) (every disk overlaps its ring and ring
+    neighbours; a band is wider than a disk, so the tour must weave through it), the groups
+    on a grid; depot at the plane's centre (a lone band's centre, as in Mennell's).
 
 Usage::
 
@@ -94,26 +95,25 @@ def _ring(shape: str, half: float, step: float) -> np.ndarray:
 
 
 def bubbles_family(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, tuple]:
-    """Groups of nested rings of heavily overlapping disks (Mennell's bubbles style)."""
+    """Thick bands of nested rings of heavily overlapping disks (Mennell's bubbles style)."""
     step = 10.0
     groups = []
     total = 0
     while total < n:
-        shape = "square" if rng.random() < 0.5 else "circle"
-        inner = step * int(rng.integers(2, 5))
-        rings = int(rng.integers(2, 5))
+        shape = "square" if rng.random() < 0.7 else "circle"
+        inner = step * int(rng.integers(2, 6))
+        rings = int(rng.integers(3, 10))
         pts = np.concatenate([_ring(shape, inner + j * step, step) for j in range(rings)])
-        groups.append(pts)
+        rad = step * rng.uniform(0.9, 1.1)   # one radius per band, as in Mennell's
+        groups.append((pts, np.full(pts.shape[0], rad)))
         total += pts.shape[0]
     cells = int(math.ceil(math.sqrt(len(groups))))
-    pitch = 2 * (4 + 4) * step + 4 * step
+    pitch = 2 * (5 + 9) * step + 4 * step
     slots = rng.permutation(cells * cells)[: len(groups)]
-    cs = []
-    for g, slot in zip(groups, slots):
-        off = pitch * np.array([slot % cells, slot // cells], float) + rng.uniform(-2, 2, 2) * step
-        cs.append(g + off)
-    c = np.concatenate(cs)[:n] + rng.uniform(-0.05, 0.05, (n, 2)) * step
-    r = step * rng.uniform(0.8, 1.25, n)
+    cs = [g + pitch * np.array([slot % cells, slot // cells], float)
+          for (g, _), slot in zip(groups, slots)]
+    c = np.concatenate(cs)[:n]
+    r = np.concatenate([rr for _, rr in groups])[:n]
     mid = (c.min(0) + c.max(0)) / 2
     return c, r, (float(mid[0]), float(mid[1]))
 

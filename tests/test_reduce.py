@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -154,3 +156,25 @@ def test_dense_cluster_with_far_outliers():
     for q in range(red.size):
         mem = red.members_of(q)
         assert np.all(np.hypot(*(c[mem] - red.centers[q]).T) + red.radii[q] <= r[mem])
+
+
+def test_reduced_starts_keep_their_local_search_below_windows(monkeypatch):
+    """The proxies' constructions run with no time left; above the window bound they still
+    get the full local search and exact polish of a whole-tour start (without it a start
+    tour here is 20% longer), so the start does not depend on where windows begin."""
+    starts = []
+    orig = ils._load_unfolded
+
+    def spy(ctx, s, red, sub):
+        starts.append(sub.length)
+        return orig(ctx, s, red, sub)
+
+    monkeypatch.setattr(ils, "_load_unfolded", spy)
+    p = _overlapping(900, 6)
+    base = dataclasses.replace(_gated_params(), reduce_starts=2, window_reduce_starts=2)
+    search(p, MaxIterations(3), seed=2, params=base)
+    whole = list(starts)
+    starts.clear()
+    # windows above 50 disks: the main search windows, the proxies' constructions must not
+    search(p, MaxIterations(3), seed=2, params=dataclasses.replace(base, window_above=50))
+    assert len(whole) == 2 and starts == whole

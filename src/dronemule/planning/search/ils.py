@@ -86,16 +86,16 @@ class SearchParams:
     reduce_min_overlap: float = 1.0  # ... at least this many other disks
     reduce_ratio: float = 0.7     # a proxy keeps >= this fraction of its smallest member radius
     reduce_share: float = 0.7     # share of the time left for the reduced starts ...
-    reduce_starts: int = 24       # ... at most this many (proxy radius ratios differ)
+    reduce_starts: int = 24       # ... at most this many (proxy radius ratios differ; when
+    window_reduce_starts: int = 8  # ... windows follow, at most this many: they gain more)
     xover_prob: float = 0.3       # share of pool iterations that recombine two members
     xover_min: float = 0.1        # ... (:mod:`.crossover`): the donor's block is this ...
     xover_max: float = 0.5        # ... to this fraction of its waypoints
     sweep: bool = True            # on dense instances start from a sweep instead (:mod:`.sweep`):
     sweep_min_overlap: float = 4.0  # ... gated ones whose centres lie in >= this many other disks
-    window_width: int = 40        # ... then improve it stretch by stretch (:mod:`.windows`) of
-    window_iterations: int = 30   # ... this many waypoints, each searched for this many iterations
+    window_width: int = 60        # ... then improve it stretch by stretch (:mod:`.windows`) of
+    window_iterations: int = 40   # ... this many waypoints, each searched for this many iterations
     window_population: int = 4    # ... by a pool of this many trajectories
-    window_warm: bool = False     # ... starting from the stretch's own sequence too
     window_above: int = 6000      # windows instead of whole-tour iterations above this many disks
     full_improve_max: int = 20000  # the start tour's full local search up to this many disks
     # pool diversity (distance = share of a tour's edges between turning disks the other lacks)
@@ -522,7 +522,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
             gained, n_win = window_search(ctx, best, more, seed,
                                           dataclasses.replace(
                                               params, reduce=False,
-                                              population=params.window_population),
+                                              population=params.window_population,
+                                              xover_distance=False, diverse_min=0.0,
+                                              elite_restart=False),
                                           params.window_width, params.window_iterations)
             polish = gained > 0.0 or not swept  # (a sweep's points are exact already)
             it += n_win
@@ -735,9 +737,9 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
                     seed: int, params: SearchParams
                     ) -> tuple[int, bool, bool, tuple[Reduction, SearchResult] | None]:
     """Start tours from proxy reductions, each unfolded onto the original disks and polished
-    there; the shortest goes into ``best``. Up to ``reduce_starts`` of them within
-    ``reduce_share`` of the time left (at least one; each calls ``stop`` once, so a
-    MaxIterations budget gives the same starts every run).
+    there; the shortest goes into ``best``. Up to ``reduce_starts`` of them (when windows
+    follow, ``window_reduce_starts``) within ``reduce_share`` of the time left (at least one;
+    each calls ``stop`` once, so a MaxIterations budget gives the same starts every run).
 
     Returns (iterations, interrupted, loaded, a reduced tour kept for the case none loaded).
     """
@@ -754,7 +756,10 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
     fallback = None
     interrupted = False
     try:
-        for k in range(max(1, params.reduce_starts)):
+        starts = params.reduce_starts
+        if ctx.K > params.window_above:
+            starts = min(starts, params.window_reduce_starts)
+        for k in range(max(1, starts)):
             if k > 0 and (stop(best_len) or time.perf_counter() >= deadline):
                 break
             red = reduce_disks(ctx.ce, ctx.re, _start_ratio(params.reduce_ratio, k))

@@ -48,9 +48,8 @@ def window_pass(ctx, s, out_of_time: Callable[[], bool], solve_window: Callable,
                 width: int = 40, offset: int = 0) -> float:
     """One pass of windows over the tour in s (a ``_State`` of :mod:`.ils`), in place.
 
-    ``solve_window(problem, current)`` returns (waypoints, order into the problem's disks) of
-    an open path (``current``: the stretch's turning sequence in those indices); returns the
-    total length gained.
+    ``solve_window(problem)`` returns (waypoints, order into the problem's disks) of an open
+    path; returns the total length gained.
     """
     cov = ctx.cov
     K = ctx.K
@@ -89,11 +88,7 @@ def window_pass(ctx, s, out_of_time: Callable[[], bool], solve_window: Callable,
             new_seq = np.zeros(0, np.int64)
         else:
             sub = Problem(ctx.ce[own], ctx.re[own], P[a].copy(), P[b].copy(), closed=False)
-            # the stretch's own turning sequence, in the window's disk indices (a warm start)
-            cur = s.seq[a + 1: b]
-            where = np.minimum(np.searchsorted(own, cur), own.size - 1)
-            where = where[own[where] == cur]
-            wp, order = solve_window(sub, where)
+            wp, order = solve_window(sub)
             new_wp = np.asarray(wp, float).reshape(-1, 2)
             new_seq = own[np.asarray(order, np.int64)]
         Q = np.vstack([P[a][None], new_wp, P[b][None]])
@@ -136,10 +131,9 @@ def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
 
     count = [0]
 
-    def solve_window(sub: Problem, current: np.ndarray):
+    def solve_window(sub: Problem):
         count[0] += 1
-        r = search(sub, MaxIterations(iterations), seed=seed + count[0], params=params,
-                   initial_order=current if params.window_warm else None)
+        r = search(sub, MaxIterations(iterations), seed=seed + count[0], params=params)
         if r.interrupted:  # the inner search caught a Ctrl-C: it is the outer search's
             raise KeyboardInterrupt
         return r.waypoints, r.order
