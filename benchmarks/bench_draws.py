@@ -9,7 +9,7 @@ checked independently (scipy k-d tree + numpy point-segment distances). Gap = sh
 Usage::
 
     python benchmarks/bench_draws.py [--n 16384] [--draws 1 2 3 4 5] [--limits 60 600]
-        [--jobs 2] [--out docs/bench/overlap_draws.md]
+        [--jobs 2] [--out docs/bench/draws.md]
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def main() -> int:
     ap.add_argument("--draws", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--limits", type=float, nargs=2, default=[60.0, 600.0])
     ap.add_argument("--jobs", type=int, default=2, help="child processes at a time")
-    ap.add_argument("--out", type=Path, default=bo.ROOT / "docs" / "bench" / "overlap_draws.md")
+    ap.add_argument("--out", type=Path, default=bo.ROOT / "docs" / "bench" / "draws.md")
     a = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="draws"))
     insts = []

@@ -1,7 +1,7 @@
 """``make bench``: run every benchmark and assemble docs/benchmarks.md from docs/bench/*.md.
 
-    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,overlap,families,upload,
-        margin,sorties,airspace,terrain]
+    .venv/bin/python benchmarks/run.py [--only points,methods,cetsp,scale,overlap,draws,families,
+        upload,margin,sorties,airspace,terrain]
         [--time-limit 60]
 
 Each ``benchmarks/bench_NAME.py`` writes its own section ``docs/bench/NAME.md``; a benchmark
@@ -17,8 +17,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ORDER = ("points", "methods", "cetsp", "scale", "overlap", "families", "upload", "margin",
-         "sorties", "airspace", "terrain")
+ORDER = ("points", "methods", "cetsp", "scale", "overlap", "draws", "families", "upload",
+         "margin", "sorties", "airspace", "terrain")
 
 
 def main() -> int:
@@ -39,6 +39,8 @@ def main() -> int:
         if name == "sorties":   # N = 200 only (about 9 min); the N = 1,000 rows take 15 min
             cmd += ["--quick"]
         cmds = [cmd]
+        if name == "families":  # four families of five instances, 10 s and 60 s (about 25 min)
+            cmd += ["--jobs", "2"]
         if name == "overlap":   # n = 1k .. 1M, random then structured (about 35 + 25 min)
             cmds = [cmd + ["--family", "random"], cmd + ["--family", "structured"]]
         for c in cmds:

@@ -67,7 +67,7 @@ class SearchParams:
     lahc_length: int = 100        # late-acceptance history length
     population: int = 4           # trajectories run side by side (stalled trailing ones restart)
     population_max_disks: int = 3000  # ... only one above this many essential disks
-    restart_after: int = 2000     # iterations without a new best before a kicked restart
+    restart_after: int = 75       # iterations without a new best before a kicked restart
     kick_steps: int = 3           # ... made of this many large ruin-and-recreate steps
     kick_fraction: float = 0.3    # ... each removing up to this fraction of the waypoints
     sweeps: int = 60              # Gauss-Seidel sweeps per point re-optimisation
@@ -524,7 +524,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
                                               params, reduce=False,
                                               population=params.window_population,
                                               xover_distance=False, diverse_min=0.0,
-                                              elite_restart=False),
+                                              elite_restart=False,
+                                              # (a window is never windowed itself)
+                                              window_above=2**62),
                                           params.window_width, params.window_iterations)
             polish = gained > 0.0 or not swept  # (a sweep's points are exact already)
             it += n_win
