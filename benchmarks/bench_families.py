@@ -119,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "bench" / "families.md")
     ap.add_argument("--keep", type=Path, default=None, help="generate the instances here")
     ap.add_argument("--json", type=Path, default=None, help="also write every run's numbers here")
+    ap.add_argument("--from-json", type=Path, default=None,
+                    help="no runs: the tables of these runs (a --json file) against the "
+                         "references as they are now")
     a = ap.parse_args(argv)
     if a.instances:
         groups = {"instances": a.instances}
@@ -143,6 +146,8 @@ def main(argv: list[str] | None = None) -> int:
     # the longest runs first, so the pool ends together
     order = sorted(range(len(jobs)), key=lambda i: -jobs[i][3])
     done: dict[int, dict] = {}
+    if a.from_json is not None:
+        order, jobs = [], []
     with ThreadPoolExecutor(max(1, a.jobs)) as pool:
         futs = {pool.submit(run, jobs[i][1], jobs[i][2], jobs[i][3], jobs[i][4], tmp, a.set): i
                 for i in order}
@@ -154,6 +159,11 @@ def main(argv: list[str] | None = None) -> int:
                   f" ({done[i]['wall']:.1f} s)", file=sys.stderr, flush=True)
     raw = [{"family": j[0], "instance": j[1].stem, "method": j[2], "limit": j[3], "seed": j[4],
             **done[i]} for i, j in enumerate(jobs)]
+    if a.from_json is not None:
+        raw = json.loads(a.from_json.read_text())
+        groups = {r["family"]: [] for r in raw}
+        limits = sorted({r["limit"] for r in raw if r["method"] == "best"})
+        seeds = sorted({r["seed"] for r in raw if r["method"] == "best"})
     all_ok = all(r["feasible"] for r in raw)
     if a.update_ref:
         for r in raw:
