@@ -414,3 +414,69 @@ def test_segment_disk_candidates_hold_every_reaching_pair(seed):
         for j in range(n):
             if g.seg_dist(*a[i], *b[i], *c[j]) <= r[j]:
                 assert (i, j) in got
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_nearest_overlapping_is_each_disks_k_nearest_overlapping_ones(seed):
+    from dronemule.planning.core.spatial import nearest_overlapping
+
+    rng = np.random.default_rng(seed)
+    n, k = int(rng.integers(1, 300)), int(rng.integers(1, 30))
+    c = rng.uniform(-50, 50, (n, 2))
+    r = rng.uniform(0.5, 15, n) * rng.choice([1.0, 3.0], n)
+    indptr, idx = nearest_overlapping(c, r, k, block=int(rng.integers(1, 64)))
+    assert indptr.shape == (n + 1,) and indptr[-1] == idx.size
+    for i in range(n):
+        d = np.hypot(*(c - c[i]).T)
+        near = [j for j in np.lexsort((np.arange(n), d)) if j != i][:k]
+        want = [int(j) for j in near if d[j] <= r[i] + r[j]]
+        assert idx[indptr[i]: indptr[i + 1]].tolist() == want
+
+
+def test_nearest_overlapping_memory_stays_linear_where_every_disk_overlaps():
+    """4,000 disks that all overlap: all pairs within reach would be 16e6 (128 MB of keys
+    alone); the k-nearest query holds a few MB."""
+    import tracemalloc
+
+    from dronemule.planning.core.spatial import nearest_overlapping
+
+    rng = np.random.default_rng(3)
+    n, k = 4000, 96
+    c = rng.uniform(0, 10, (n, 2))
+    r = np.full(n, 20.0)
+    tracemalloc.start()
+    indptr, idx = nearest_overlapping(c, r, k)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert idx.size == n * k and np.all(np.diff(indptr) == k)
+    assert peak < 40e6, peak
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_segment_disk_candidates_on_grid_lines_steep_and_tangent_segments(seed):
+    """Adversarial layouts for the grid walk: integer coordinates on cell boundaries,
+    vertical, horizontal and nearly vertical segments, disks touching a segment exactly,
+    far-off coordinates, segments that leave the disks' area."""
+    from dronemule.planning.core.spatial import segment_disk_candidates
+
+    rng = np.random.default_rng(100 + seed)
+    off = rng.choice([0.0, 1e6, -3.7e7])
+    n = 150
+    c = rng.integers(0, 40, (n, 2)).astype(float) * 2.5
+    r = rng.choice([0.5, 1.25, 2.5, 5.0], n)
+    a = rng.integers(-10, 50, (60, 2)).astype(float) * 2.5
+    b = a.copy()
+    kind = rng.integers(0, 4, 60)
+    b[kind == 0, 1] += rng.integers(1, 40, (kind == 0).sum()) * 2.5          # vertical
+    b[kind == 1, 0] += rng.integers(1, 40, (kind == 1).sum()) * 2.5          # horizontal
+    b[kind == 2] += np.c_[np.full((kind == 2).sum(), 1e-9), rng.uniform(20, 90, (kind == 2).sum())]
+    b[kind == 3] = rng.uniform(-200, 300, ((kind == 3).sum(), 2))            # anything
+    # disks touching segments exactly: centres at distance r from a segment end
+    t = rng.integers(0, 60, 30)
+    c[:30] = a[t] + np.c_[r[:30], np.zeros(30)]
+    seg, disk = segment_disk_candidates(a + off, b + off, c + off, r)
+    got = set(zip(seg.tolist(), disk.tolist()))
+    for i in range(a.shape[0]):
+        for j in range(n):
+            if g.seg_dist(*a[i], *b[i], *c[j]) <= r[j]:
+                assert (i, j) in got, (i, j)

@@ -1,9 +1,11 @@
 """The spatial queries of the planners: which disks can these segments reach?
 
-:func:`segment_disk_candidates` is the one numpy/scipy query (a k-d tree): for segments
-``a[i] b[i]`` and disks ``(centers[j], radii[j])`` it returns the pairs ``(i, j)`` whose
-distance may be at most ``radii[j]``, a superset that the callers filter with the exact
-predicates of :mod:`dronemule.planning.core.geometry`. :class:`Grid` is the one uniform grid of
+:func:`segment_disk_candidates` is the one numpy/scipy query (a k-d tree) of segments against
+disks: for segments ``a[i] b[i]`` and disks ``(centers[j], radii[j])`` it returns the pairs
+``(i, j)`` whose distance may be at most ``radii[j]``, a superset that the callers filter with
+the exact predicates of :mod:`dronemule.planning.core.geometry`. :func:`nearest_overlapping`
+is its bounded cousin for disks against disks: each disk's few nearest overlapping ones, in
+memory linear in the disks however many overlap. :class:`Grid` is the one uniform grid of
 the numba kernels (cells ``iy * nx + ix``, :func:`cell`, :func:`cell_id`): of disks registered
 in every cell their bounding box overlaps (:func:`disk_grid`) or of points (:func:`point_grid`).
 """
@@ -17,11 +19,12 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from .geometry import QUERY_REL, ROUND_REL, segment_lengths
+from .geometry import QUERY_REL, ROUND_REL, seg_d2
 
-__all__ = ["Grid", "cell", "cell_id", "disk_grid", "point_grid", "segment_disk_candidates"]
+__all__ = ["Grid", "cell", "cell_id", "disk_grid", "nearest_overlapping", "point_grid",
+           "segment_disk_candidates"]
 
-#: Disks per k-d tree query block (bounds the memory of the neighbour lists).
+#: Disks per k-d tree query block of :func:`nearest_overlapping` (bounds its memory).
 _BLOCK = 4096
 
 
@@ -31,11 +34,11 @@ def segment_disk_candidates(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
     ``a[i] b[i]`` (K, 2) and disk ``(centers[j], radii[j])`` (N, 2), (N,) within distance
     ``radii[j]`` of each other -- a superset: callers decide each pair exactly.
 
-    The segments are cut (for indexing only) into pieces no longer than about the median
-    radius, a k-d tree holds the pieces' midpoints and each disk queries the ball of its radius
-    plus the longest half piece (grown by :data:`QUERY_REL` and the rounding term
-    :data:`ROUND_REL`), so long segments and mixed radii stay cheap: O((K + N) log K) for
-    bounded overlap, in blocks of disks. Zero-length segments are points.
+    The disks go into a uniform grid (:func:`disk_grid`, by the bounding boxes of their radii
+    grown by :data:`QUERY_REL` and the rounding term :data:`ROUND_REL`); each segment walks the
+    cells it passes through, column by column with a margin, and keeps the disks whose centre
+    lies within the grown radius of it. Compiled, in two passes (count, fill): O(K + N +
+    pairs) time and memory, whatever the overlap. Zero-length segments are points.
     """
     a, b, c = (np.ascontiguousarray(v, dtype=np.float64).reshape(-1, 2) for v in (a, b, centers))
     r = np.ascontiguousarray(np.broadcast_to(np.asarray(radii, dtype=np.float64), (len(c),)))
@@ -43,37 +46,108 @@ def segment_disk_candidates(a: np.ndarray, b: np.ndarray, centers: np.ndarray,
     none = np.zeros(0, np.int64)
     if nseg == 0 or n == 0:
         return none, none
-    seg_len = segment_lengths(a, b)
-    total = float(seg_len.sum())
-    piece = max(float(np.median(r)), total / (8.0 * (nseg + n)))
-    k = np.ones(nseg, np.int64)
-    if piece > 0.0:
-        k = np.maximum(1, np.ceil(seg_len / piece)).astype(np.int64)
-    owner = np.repeat(np.arange(nseg), k)
-    j = np.arange(owner.size) - np.repeat(np.cumsum(k) - k, k)
-    d = (b - a)[owner]
-    kk = k[owner][:, None]
-    pa = a[owner] + (j[:, None] / kk) * d
-    pb = a[owner] + ((j[:, None] + 1) / kk) * d
-    half = 0.5 * float(np.max(segment_lengths(pa, pb)))
     scale = max(1.0, float(np.max(np.abs(a))), float(np.max(np.abs(b))),
                 float(np.max(np.abs(c))))
-    tree = cKDTree(0.5 * (pa + pb))
-    keys = []
-    for lo in range(0, n, _BLOCK):
-        hi = min(n, lo + _BLOCK)
-        near = tree.query_ball_point(c[lo:hi], (r[lo:hi] + half) * (1.0 + QUERY_REL)
-                                     + ROUND_REL * scale, return_sorted=False)
-        counts = np.fromiter((len(x) for x in near), np.int64, hi - lo)
-        if not counts.sum():
-            continue
-        disk = np.repeat(np.arange(lo, hi, dtype=np.int64), counts)
-        pieces = np.fromiter((q for x in near for q in x), np.int64, int(counts.sum()))
-        keys.append(owner[pieces] * n + disk)
-    if not keys:
-        return none, none
-    key = np.unique(np.concatenate(keys))
-    return key // n, key % n
+    reach = np.maximum(r, 0.0) * (1.0 + QUERY_REL) + ROUND_REL * scale
+    g = disk_grid(c, reach)
+    eps = 4.0 * ROUND_REL * scale
+    mark = np.zeros(n, np.int64)
+    indptr = np.zeros(nseg + 1, np.int64)
+    _segment_pairs(a, b, c, reach, g.x0, g.y0, g.cs, g.nx, g.ny, g.start, g.items, eps, mark,
+                   0, indptr, none)
+    np.cumsum(indptr, out=indptr)
+    disk = np.empty(int(indptr[-1]), np.int64)
+    _segment_pairs(a, b, c, reach, g.x0, g.y0, g.cs, g.nx, g.ny, g.start, g.items, eps, mark,
+                   nseg, indptr, disk)
+    seg = np.repeat(np.arange(nseg, dtype=np.int64), np.diff(indptr))
+    return seg, disk
+
+
+@njit(cache=True, nogil=True)
+def _segment_pairs(a, b, c, reach, x0, y0, cs, nx, ny, gstart, gitems, eps, mark, stamp0,
+                   indptr, out):
+    """The grid walk of :func:`segment_disk_candidates`: with an empty ``out``, each segment's
+    count into ``indptr[i + 1]``; else its disks, sorted, into ``out[indptr[i]:]`` (``mark``
+    is scratch, stamped ``stamp0 + i + 1`` for segment i)."""
+    fill = out.shape[0] > 0
+    delta = 1e-7 * cs  # (a column's x-range grows by this: rounding of steep segments)
+    for i in range(a.shape[0]):
+        stamp = stamp0 + i + 1
+        ax, ay, bx, by = a[i, 0], a[i, 1], b[i, 0], b[i, 1]
+        minx = min(ax, bx) - eps
+        maxx = max(ax, bx) + eps
+        dx = bx - ax
+        k = indptr[i] if fill else 0
+        k0 = k
+        for ix in range(cell(minx, x0, cs, nx), cell(maxx, x0, cs, nx) + 1):
+            xl = minx if ix == 0 else max(minx, x0 + ix * cs - delta)
+            xr = maxx if ix == nx - 1 else min(maxx, x0 + (ix + 1) * cs + delta)
+            if dx != 0.0 and xr >= xl:
+                tl = min(1.0, max(0.0, (xl - ax) / dx))
+                tr = min(1.0, max(0.0, (xr - ax) / dx))
+                ya = ay + tl * (by - ay)
+                yb = ay + tr * (by - ay)
+                ylo = min(ya, yb) - eps
+                yhi = max(ya, yb) + eps
+            else:
+                ylo = min(ay, by) - eps
+                yhi = max(ay, by) + eps
+            for iy in range(cell(ylo, y0, cs, ny), cell(yhi, y0, cs, ny) + 1):
+                q = cell_id(ix, iy, nx)
+                for t in range(gstart[q], gstart[q + 1]):
+                    d = gitems[t]
+                    if mark[d] == stamp:
+                        continue
+                    mark[d] = stamp
+                    rr = reach[d] + eps
+                    if seg_d2(ax, ay, bx, by, c[d, 0], c[d, 1]) <= rr * rr:
+                        if fill:
+                            out[k] = d
+                        k += 1
+        if fill:
+            out[k0:k] = np.sort(out[k0:k])
+        else:
+            indptr[i + 1] = k
+
+
+def nearest_overlapping(centers: np.ndarray, radii: np.ndarray, k: int,
+                        block: int = 2 * _BLOCK) -> tuple[np.ndarray, np.ndarray]:
+    """For each disk i, the other disks j among its ``k`` nearest centres (within
+    ``r_i + r_max``, nearest first, ties by index) whose disks overlap its own
+    (``|c_i - c_j| <= r_i + r_j``), as CSR arrays ``(indptr, indices)``.
+
+    A k-nearest k-d tree query in blocks of disks: O(N k) memory and O(N k log N) time even
+    where every centre lies in hundreds of disks (all pairs within reach would be O(N^2) there).
+    """
+    c = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
+    r = np.ascontiguousarray(radii, dtype=np.float64).reshape(-1)
+    n = r.size
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    kk = min(int(k) + 1, n)   # the disk itself is its own nearest
+    if n < 2 or kk < 2:
+        return indptr, np.zeros(0, np.int64)
+    reach = r + float(r.max())
+    tree = cKDTree(c)
+    counts = np.zeros(n, dtype=np.int64)
+    parts = []
+    for lo in range(0, n, block):
+        hi = min(n, lo + block)
+        bound = float(reach[lo:hi].max()) * (1.0 + QUERY_REL) + 1e-300
+        d, j = tree.query(c[lo:hi], k=kk, distance_upper_bound=bound)
+        rows = np.repeat(np.arange(lo, hi, dtype=np.int64), kk)
+        j = np.asarray(j, dtype=np.int64).reshape(-1)
+        ok = (j < n)
+        rows, j = rows[ok], j[ok]
+        ok = rows != j
+        rows, j = rows[ok], j[ok]
+        d = np.hypot(c[j, 0] - c[rows, 0], c[j, 1] - c[rows, 1])
+        ok = (d <= reach[rows]) & (d <= r[rows] + r[j])
+        rows, j, d = rows[ok], j[ok], d[ok]
+        o = np.lexsort((j, d, rows))
+        counts[lo:hi] = np.bincount(rows - lo, minlength=hi - lo)
+        parts.append(j[o])
+    np.cumsum(counts, out=indptr[1:])
+    return indptr, np.concatenate(parts)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 from ..core.geometry import circle_crossings, seg_covers
-from ..core.spatial import segment_disk_candidates
+from ..core.spatial import nearest_overlapping
 
 #: largest cluster considered (the exact emptiness test is O(k^3) in the cluster size)
 MAX_CLUSTER = 24
@@ -100,31 +100,6 @@ def _cluster_kernel(cx: np.ndarray, cy: np.ndarray, r: np.ndarray, order: np.nda
     return flat[:k], starts[: nc + 1]
 
 
-def _overlap_lists(c: np.ndarray, r: np.ndarray, near: int) -> tuple[np.ndarray, np.ndarray]:
-    """For each sensor, the others whose disks overlap its own among its ``near`` nearest,
-    sorted by (distance, index); CSR arrays. The neighbours within ``r + r_max`` (every
-    overlapping disk is) come from the core's spatial query, nearest first, as a k-nearest
-    query bounded by ``r + r_max`` would give them."""
-    n = len(r)
-    k = min(near + 1, n)
-    reach = r + float(r.max())
-    # the points j within reach[i] of disk i's centre (the distance is symmetric)
-    j, rows = segment_disk_candidates(c, c, c, reach)
-    d = np.hypot(c[j, 0] - c[rows, 0], c[j, 1] - c[rows, 1])
-    ok = d <= reach[rows]
-    rows, j, d = rows[ok], j[ok], d[ok]
-    o = np.lexsort((j, d, rows))
-    rows, j, d = rows[o], j[o], d[o]
-    rank = np.arange(rows.size) - np.searchsorted(rows, rows)
-    ok = (rank < k) & (rows != j)
-    rows, j, d = rows[ok], j[ok], d[ok]
-    ok = d <= r[rows] + r[j]
-    rows, j = rows[ok], j[ok]
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
-    return indptr, j.astype(np.int64)
-
-
 def cluster_in_order(centers: np.ndarray, radii: np.ndarray, order: np.ndarray) -> list[Cluster]:
     """Greedy clustering along the visiting ``order`` (deterministic).
 
@@ -139,7 +114,7 @@ def cluster_in_order(centers: np.ndarray, radii: np.ndarray, order: np.ndarray) 
     n = len(r)
     if n == 0:
         return []
-    indptr, indices = _overlap_lists(c, r, NEAR_CANDIDATES)
+    indptr, indices = nearest_overlapping(c, r, NEAR_CANDIDATES)
     flat, starts = _cluster_kernel(np.ascontiguousarray(c[:, 0]), np.ascontiguousarray(c[:, 1]),
                                    r, np.asarray(order, dtype=np.int64), indptr, indices,
                                    MAX_CLUSTER)
