@@ -39,8 +39,11 @@ def main() -> int:
         if name == "sorties":   # N = 200 only (about 9 min); the N = 1,000 rows take 15 min
             cmd += ["--quick"]
         cmds = [cmd]
-        if name == "families":  # four families of five instances, 10 s and 60 s (about 25 min)
-            cmd += ["--jobs", "2"]
+        # one run at a time: `best` uses both cores (window workers, the twin pool)
+        if name == "families":  # four families of five instances, 10 s and 60 s (about 50 min)
+            cmd += ["--jobs", "1"]
+        if name == "draws":     # five draws of 16k, 60 s and 600 s (about 55 min)
+            cmd += ["--jobs", "1"]
         if name == "overlap":   # n = 1k .. 1M, random then structured (about 35 + 25 min)
             cmds = [cmd + ["--family", "random"], cmd + ["--family", "structured"]]
         for c in cmds:

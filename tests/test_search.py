@@ -236,3 +236,96 @@ def test_keyboard_interrupt_returns_best():
     res = search(p, Interrupt(), seed=0)
     assert res.interrupted
     _check(p, res)
+
+
+def _twin_problem(n: int = 150, seed: int = 4) -> Problem:
+    rng = np.random.RandomState(seed)
+    return Problem.from_points(rng.uniform(0, 1000, (n, 2)), rng.uniform(10, 60, n),
+                               start=(0.0, 0.0), closed=True)
+
+
+def test_a_time_limit_forks_a_twin_pool_and_keeps_a_serving_tour(monkeypatch):
+    from dronemule.planning.search import ils
+
+    forked, adopted = [], []
+    orig_init, orig_adopt = ils._Twin.__init__, ils._adopt
+
+    def init(self, target):
+        forked.append(1)
+        orig_init(self, target)
+
+    def adopt(ctx, best, got):
+        adopted.append(got[3])  # the twin's iterations: it ran and answered
+        return orig_adopt(ctx, best, got)
+
+    monkeypatch.setattr(ils._Twin, "__init__", init)
+    monkeypatch.setattr(ils, "_adopt", adopt)
+    monkeypatch.setattr(ils, "fork_allowed", lambda: True)  # (threads other tests left)
+    p = _twin_problem()
+    res = search(p, MaxRuntime(1.5), seed=0)
+    assert forked == [1] and adopted and adopted[0] > 0
+    _check(p, res)
+    # an iteration budget is one stream: no twin, the same tour every run
+    forked.clear()
+    r1 = search(p, MaxIterations(150), seed=0)
+    r2 = search(p, MaxIterations(150), seed=0)
+    assert not forked and np.array_equal(r1.waypoints, r2.waypoints)
+    # one worker: no twin under a time limit either
+    search(p, MaxRuntime(1.2), seed=0, params=SearchParams(workers=1))
+    assert not forked
+
+
+def test_the_twins_tour_is_adopted_only_when_shorter_and_serving():
+    from dronemule.planning.search import ils
+
+    p = _twin_problem(80, 5)
+    ctx = ils._Ctx(p, SearchParams())
+    best = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    ctx.load_order(best, ils._centre_tour(ctx), 40)
+    ctx.repair(best)
+    good = search(p, MaxIterations(300), seed=1)
+    t = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    inv = {int(e): k for k, e in enumerate(ctx.E)}
+    seq = np.array([inv[int(o)] for o in good.order if int(o) in inv], np.int64)
+    ctx.load_order(t, seq, 200)
+    ctx.repair(t)
+    assert t.length() < best.length() and ctx.feasible(t)
+    m = t.m
+    got = (t.P[: m + 2].copy(), t.seq[: m + 2].copy(), m, 10)
+    worse = best.length()
+    # a tour that misses disks (its middle dropped) is refused, a repeated disk too
+    cut = (np.vstack([t.P[:1], t.P[m + 1: m + 2]]), np.array([-1, -1]), 0, 1)
+    assert ils._adopt(ctx, best, cut) == pytest.approx(worse)
+    dup = got[1].copy()
+    dup[2] = dup[1]
+    assert ils._adopt(ctx, best, (got[0], dup, m, 1)) == pytest.approx(worse)
+    assert ils._adopt(ctx, best, got) == pytest.approx(t.length())
+    assert ctx.feasible(best) and best.m == m
+
+
+def test_ctrl_c_with_a_twin_keeps_the_best_and_ends_the_twin(monkeypatch):
+    import multiprocessing
+
+    from dronemule.planning.search import ils
+
+    forked = []
+    orig_init = ils._Twin.__init__
+
+    def init(self, target):
+        forked.append(1)
+        orig_init(self, target)
+
+    monkeypatch.setattr(ils._Twin, "__init__", init)
+    monkeypatch.setattr(ils, "fork_allowed", lambda: True)
+    p = _twin_problem(200, 6)
+    calls = []
+
+    def progress(t, length, it):
+        calls.append(it)
+        if len(calls) >= 2:
+            raise KeyboardInterrupt
+
+    res = search(p, MaxRuntime(30), seed=0, progress=progress)
+    assert forked and res.interrupted and res.seconds < 20
+    _check(p, res)
+    assert not [c for c in multiprocessing.active_children() if c.is_alive()]

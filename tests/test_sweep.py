@@ -3,6 +3,8 @@ windows.py), checked with plain numpy geometry."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -201,3 +203,81 @@ def test_dense_open_path_from_corner_to_corner():
     assert path[0].tolist() == [-20.0, -20.0] and path[-1].tolist() == [130.0, 120.0]
     assert _serves_all(path, c, r)
     assert res.length <= solve(p, "exact").length * (1 + 1e-12)
+
+
+def test_two_window_workers_give_the_tour_of_one(monkeypatch):
+    """The second window of each pair is searched in a forked process: the same tour as in
+    this process alone (seeds and schedule do not depend on who solves), every disk served."""
+    from dronemule.planning.search import windows
+
+    rng = np.random.RandomState(11)
+    c = rng.uniform(0, 2000, (900, 2))
+    r = rng.uniform(5, 25, 900)
+    p = Problem.from_points(c, r, start=(0.0, 0.0))
+    forked = []
+    orig = windows._ForkedSolver.solve_pair
+
+    def spy(self, first, second):
+        forked.append(self.proc.pid)
+        return orig(self, first, second)
+
+    monkeypatch.setattr(windows._ForkedSolver, "solve_pair", spy)
+    monkeypatch.setattr(windows, "fork_allowed", lambda: True)  # (threads other tests left)
+    runs = [search(p, MaxIterations(120), seed=2,
+                   params=SearchParams(window_above=100, window_width=20, window_iterations=8,
+                                       workers=w)) for w in (1, 2)]
+    assert forked, "no window pair went to the worker"
+    assert np.array_equal(runs[0].waypoints, runs[1].waypoints)
+    assert runs[0].length == runs[1].length
+    assert _serves_all(np.vstack([p.start, runs[1].waypoints, p.end]), c, r)
+
+
+def test_a_dead_window_worker_leaves_the_windows_to_this_process(monkeypatch):
+    from dronemule.planning.search import windows
+
+    monkeypatch.setattr(windows, "fork_allowed", lambda: True)
+
+    rng = np.random.RandomState(12)
+    c = rng.uniform(0, 2000, (700, 2))
+    r = rng.uniform(5, 25, 700)
+    p = Problem.from_points(c, r, start=(0.0, 0.0))
+    prm = SearchParams(window_above=100, window_width=20, window_iterations=8)
+    ctx = ils._Ctx(p, prm)
+    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    ctx.load_order(s, ils._centre_tour(ctx), 40)
+    ctx.repair(s)
+    L0 = s.length()
+    solver = windows.window_solver(8, dataclasses.replace(prm, window_above=2**62), 2)
+    assert isinstance(solver, windows._ForkedSolver)
+    solver.proc.kill()
+    solver.proc.join()
+    n = [0]
+
+    def more():
+        n[0] += 1
+        return n[0] <= 60
+
+    try:
+        gained, count = windows.window_pass(ctx, s, lambda: not more(), solver, 20)
+    finally:
+        solver.close()
+    assert count > 0 and gained > 0 and not solver.alive
+    assert s.length() == pytest.approx(L0 - gained, rel=1e-9)
+    assert _serves_all(s.P[: s.m + 2], ctx.ce, ctx.re)
+
+
+def test_no_fork_while_another_thread_runs():
+    import threading
+
+    from dronemule.planning.search import windows
+
+    ev = threading.Event()
+    t = threading.Thread(target=ev.wait, daemon=True)
+    t.start()
+    try:
+        assert not windows.fork_allowed()
+        solver = windows.window_solver(5, SearchParams(), 2)
+        assert type(solver) is windows._LocalSolver
+    finally:
+        ev.set()
+        t.join()

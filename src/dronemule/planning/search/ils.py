@@ -27,7 +27,11 @@ Outline
    trajectory uses late-acceptance hill climbing; a stalled trailing trajectory is replaced
    by a fresh construction, a stalled leading one restarts from its best with large kicks.
    Above ``window_above`` essential disks, and after a sweep, step 3 is replaced by window
-   re-optimisation (:mod:`.windows`): an iteration there is O(tour), a window O(window).
+   re-optimisation (:mod:`.windows`): an iteration there is O(tour), a window O(window); with
+   ``workers`` >= 2 a forked worker searches every other window (the same tour). Below the
+   windows and under a time limit, a twin pool in a forked process runs step 3 from the same
+   start on its own random stream; the shorter of the two tours goes on (iteration budgets
+   stay one stream, so they stay reproducible).
 4. Finish: exact point re-solve of the best sequence, strict feasibility check of all disks.
 """
 
@@ -35,9 +39,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing
+import signal
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +60,7 @@ from .construct import essential_disks, hilbert_order, knn_lists
 from .coverage import uncovered_disks
 from .reduce import Reduction, overlap_degree, reduce_disks, unfold
 from .sweep import best_sweep, turning_only
-from .windows import window_search
+from .windows import fork_allowed, window_search
 
 
 @dataclass(frozen=True)
@@ -97,6 +104,10 @@ class SearchParams:
     window_iterations: int = 40   # ... this many waypoints, each searched for this many iterations
     window_population: int = 4    # ... by a pool of this many trajectories
     window_above: int = 6000      # windows instead of whole-tour iterations above this many disks
+    # processes the search may use: a window pair's second window goes to a forked worker
+    # (the same tour as with one); under a time limit, below the windows, a twin pool runs
+    # from the same start on its own random stream and the shorter tour is kept
+    workers: int = 2
     full_improve_max: int = 20000  # the start tour's full local search up to this many disks
     # pool diversity (distance = share of a tour's edges between turning disks the other lacks)
     xover_distance: bool = False  # pick the crossover donor with probability ~ its distance
@@ -527,97 +538,129 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
                                               elite_restart=False,
                                               # (a window is never windowed itself)
                                               window_above=2**62),
-                                          params.window_width, params.window_iterations)
+                                          params.window_width, params.window_iterations,
+                                          params.workers)
             polish = gained > 0.0 or not swept  # (a sweep's points are exact already)
             it += n_win
             best_len = best.length()
             history.append((time.perf_counter() - t0, best_len))
-        while (K > 0 and not windowed and not stop(best_len)
-               and not (reserve and stop.remaining() < reserve)):
-            if len(pop) < npop:
-                # another trajectory from a random-insertion construction (counts as an iteration)
+        def reseed() -> None:
+            """The twin's own random stream (and no progress lines from it)."""
+            nonlocal rng, progress
+            rng = np.random.RandomState((seed * 1_000_003 + 7_777_777) % 2**31)
+            ls.seed_rng(int(rng.randint(0, 2**31 - 1)))
+            progress = None
+
+        def pool_loop() -> None:
+            """Step 3 on the pool until the stopping criterion (or the reserve) says so."""
+            nonlocal it, best_len, last_prog
+            mb: _Member
+            while (K > 0 and not windowed and not stop(best_len)
+                   and not (reserve and stop.remaining() < reserve)):
+                if len(pop) < npop:
+                    # another trajectory from a random-insertion construction (an iteration)
+                    it += 1
+                    st = _State(K, K, ctx.start, ctx.end)
+                    _random_construct(ctx, st)
+                    L = st.length()
+                    pop.append(_Member(st, L, params))
+                    if L < best_len - ctx.eps:
+                        best.copy_from(st)
+                        best_len = L
+                        history.append((time.perf_counter() - t0, best_len))
+                    continue
                 it += 1
-                st = _State(K, K, ctx.start, ctx.end)
-                _random_construct(ctx, st)
-                L = st.length()
-                pop.append(_Member(st, L, params))
-                if L < best_len - ctx.eps:
-                    best.copy_from(st)
-                    best_len = L
-                    history.append((time.perf_counter() - t0, best_len))
-                continue
-            it += 1
-            mb = pop[it % len(pop)]
-            mb.iters += 1
-            cand.copy_from(mb.cur)
-            m = cand.m
-            strength = max(1, min(params.max_ruin, int(params.ruin_fraction * m) + 1))
-            mode = int(rng.randint(0, 4))
-            order_mode = int(rng.randint(0, 2))
-            safe = bool(rng.random_sample() >= params.free_ls_prob)
-            if (params.xover_prob > 0 and len(pop) >= 2
-                    and rng.random_sample() < params.xover_prob):
-                # recombination: a block of another member's best inside this one
-                donor = _donor(pop, mb, rng, params)
-            else:
-                donor = None
-            if donor is not None:
-                ok, L = ctx.recombine(cand, donor.best, int(rng.randint(0, 2**31 - 1)),
-                                      order_mode, safe and params.safe_moves)
-            else:
-                ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)), mode, strength,
-                                 order_mode, safe and params.safe_moves)
-            if ok:
-                v = mb.iters % mb.lahc.size
-                if L < mb.cur_len - ctx.eps or L <= mb.lahc[v]:
-                    mb.cur.copy_from(cand)
-                    mb.cur_len = L
-                if mb.cur_len < mb.lahc[v]:
-                    mb.lahc[v] = mb.cur_len
-                if L < mb.best_len - ctx.eps:
-                    mb.best_len = L
-                    mb.best.copy_from(cand)
-                    mb.last_imp = mb.iters
-                if L < best_len - ctx.eps:
-                    best.copy_from(cand)
-                    best_len = L
-                    history.append((time.perf_counter() - t0, best_len))
-            if mb.iters - mb.last_imp > params.restart_after:
-                if mb.best_len <= best_len + ctx.eps or len(pop) == 1:
-                    # the leading trajectory stalled: kick its best hard
-                    mb.cur.copy_from(mb.best)
-                    mb.cur_len = mb.best_len
-                    kick = max(2, int(params.kick_fraction * mb.cur.m) + 1)
-                    for _ in range(params.kick_steps):
-                        cand.copy_from(mb.cur)
-                        ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)),
-                                         int(rng.randint(0, 3)), kick, int(rng.randint(0, 2)))
-                        if ok:
-                            mb.cur.copy_from(cand)
-                            mb.cur_len = L
-                            if L < best_len - ctx.eps:
-                                best.copy_from(cand)
-                                best_len = L
-                                mb.best.copy_from(cand)
-                                mb.best_len = L
-                                history.append((time.perf_counter() - t0, best_len))
-                    mb.lahc[:] = mb.cur_len
-                    mb.last_imp = mb.iters
-                elif params.elite_restart:
-                    # a trailing trajectory stalled: restart it from the best, kicked
-                    _restart_from(ctx, mb, best, cand, rng, params)
+                mb = pop[it % len(pop)]
+                mb.iters += 1
+                cand.copy_from(mb.cur)
+                m = cand.m
+                strength = max(1, min(params.max_ruin, int(params.ruin_fraction * m) + 1))
+                mode = int(rng.randint(0, 4))
+                order_mode = int(rng.randint(0, 2))
+                safe = bool(rng.random_sample() >= params.free_ls_prob)
+                if (params.xover_prob > 0 and len(pop) >= 2
+                        and rng.random_sample() < params.xover_prob):
+                    # recombination: a block of another member's best inside this one
+                    donor = _donor(pop, mb, rng, params)
                 else:
-                    # a trailing trajectory stalled: replace it by a fresh construction
-                    pop.remove(mb)
-            elif (params.diverse_min > 0 and len(pop) > 1
-                  and mb.iters % max(1, params.diverse_every) == 0
-                  and mb.best_len > best_len + ctx.eps
-                  and tour_distance(tour_edges(mb.cur), tour_edges(best)) < params.diverse_min):
-                # the pool collapses onto the best tour: this member starts over from it, kicked
-                _restart_from(ctx, mb, best, cand, rng, params)
-            if progress is not None and time.perf_counter() - last_prog >= 1.0:
-                last_prog = time.perf_counter()
-                progress(last_prog - t0, best_len, it)
+                    donor = None
+                if donor is not None:
+                    ok, L = ctx.recombine(cand, donor.best, int(rng.randint(0, 2**31 - 1)),
+                                          order_mode, safe and params.safe_moves)
+                else:
+                    ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)), mode, strength,
+                                     order_mode, safe and params.safe_moves)
+                if ok:
+                    v = mb.iters % mb.lahc.size
+                    if L < mb.cur_len - ctx.eps or L <= mb.lahc[v]:
+                        mb.cur.copy_from(cand)
+                        mb.cur_len = L
+                    if mb.cur_len < mb.lahc[v]:
+                        mb.lahc[v] = mb.cur_len
+                    if L < mb.best_len - ctx.eps:
+                        mb.best_len = L
+                        mb.best.copy_from(cand)
+                        mb.last_imp = mb.iters
+                    if L < best_len - ctx.eps:
+                        best.copy_from(cand)
+                        best_len = L
+                        history.append((time.perf_counter() - t0, best_len))
+                if mb.iters - mb.last_imp > params.restart_after:
+                    if mb.best_len <= best_len + ctx.eps or len(pop) == 1:
+                        # the leading trajectory stalled: kick its best hard
+                        mb.cur.copy_from(mb.best)
+                        mb.cur_len = mb.best_len
+                        kick = max(2, int(params.kick_fraction * mb.cur.m) + 1)
+                        for _ in range(params.kick_steps):
+                            cand.copy_from(mb.cur)
+                            ok, L = ctx.step(cand, int(rng.randint(0, 2**31 - 1)),
+                                             int(rng.randint(0, 3)), kick, int(rng.randint(0, 2)))
+                            if ok:
+                                mb.cur.copy_from(cand)
+                                mb.cur_len = L
+                                if L < best_len - ctx.eps:
+                                    best.copy_from(cand)
+                                    best_len = L
+                                    mb.best.copy_from(cand)
+                                    mb.best_len = L
+                                    history.append((time.perf_counter() - t0, best_len))
+                        mb.lahc[:] = mb.cur_len
+                        mb.last_imp = mb.iters
+                    elif params.elite_restart:
+                        # a trailing trajectory stalled: restart it from the best, kicked
+                        _restart_from(ctx, mb, best, cand, rng, params)
+                    else:
+                        # a trailing trajectory stalled: replace it by a fresh construction
+                        pop.remove(mb)
+                elif (params.diverse_min > 0 and len(pop) > 1
+                      and mb.iters % max(1, params.diverse_every) == 0
+                      and mb.best_len > best_len + ctx.eps
+                      and tour_distance(tour_edges(mb.cur), tour_edges(best)) < params.diverse_min):
+                    # the pool collapses onto the best tour: this member starts over from it, kicked
+                    _restart_from(ctx, mb, best, cand, rng, params)
+                if progress is not None and time.perf_counter() - last_prog >= 1.0:
+                    last_prog = time.perf_counter()
+                    progress(last_prog - t0, best_len, it)
+
+        twin = None
+        if not windowed and K > 0 and _twin_allowed(stop, K, params):
+            # a second pool in a forked process, on its own random stream, from the same
+            # start: the shorter of the two tours is kept
+            twin = _Twin(lambda conn: _twin_run(pool_loop, reseed,
+                                                lambda: (best, best_len, it), conn))
+        try:
+            pool_loop()
+        except BaseException:
+            if twin is not None:
+                twin.stop()
+            raise
+        if twin is not None:
+            got = twin.result(reserve)
+            if got is not None:
+                it += got[3]
+                if _adopt(ctx, best, got) < best_len - ctx.eps:
+                    best_len = best.length()
+                    history.append((time.perf_counter() - t0, best_len))
     except KeyboardInterrupt:
         interrupted = True
     try:
@@ -681,6 +724,91 @@ def _restart_from(ctx: _Ctx, mb: _Member, elite: _State, cand: _State,
     mb.best_len = mb.cur_len
     mb.lahc[:] = mb.cur_len
     mb.last_imp = mb.iters
+
+
+#: the twin pool only with at least this many seconds left (a fork costs milliseconds, the
+#: twin needs a few hundred iterations to matter)
+TWIN_MIN_SECONDS = 1.0
+
+
+def _twin_allowed(stop: StoppingCriterion, K: int, params: SearchParams) -> bool:
+    """A twin pool under a time limit (never under an iteration budget: those stay one
+    deterministic stream), with ``workers`` >= 2, at least :data:`TWIN_MIN_SECONDS` left and
+    a process that may fork (:func:`.windows.fork_allowed`)."""
+    left = stop.remaining()
+    return (params.workers >= 2 and K >= 2 and math.isfinite(left)
+            and left >= TWIN_MIN_SECONDS and fork_allowed())
+
+
+class _Twin:
+    """A forked process running ``target`` (it sends one message: the twin's best)."""
+
+    def __init__(self, target: Callable[[Any], None]):
+        """Fork now: the child inherits the search's state as it is."""
+        mp = multiprocessing.get_context("fork")
+        self.conn, child = mp.Pipe(duplex=False)
+        self.proc = mp.Process(target=target, args=(child,), daemon=True)
+        self.proc.start()
+        child.close()
+
+    def result(self, reserve: float) -> tuple | None:
+        """The twin's (P, seq, m, iterations), waiting a little for it (the twin stops at
+        the same deadline); None when it sends nothing in time or fails."""
+        got = None
+        try:
+            if self.conn.poll(max(0.1, min(2.0, 0.25 * reserve + 0.1))):
+                got = self.conn.recv()
+        except (EOFError, OSError):
+            got = None
+        finally:
+            self.stop()
+        return got if isinstance(got, tuple) else None
+
+    def stop(self) -> None:
+        """End the twin (at once: its result is no longer wanted)."""
+        self.conn.close()
+        if self.proc.is_alive():
+            self.proc.terminate()
+        self.proc.join(timeout=1.0)
+
+
+def _twin_run(pool_loop: Callable[[], None], reseed: Callable[[], None],
+              state: Callable[[], tuple], conn: Any = None) -> None:
+    """The twin's body: its own stream, the pool loop, then its best tour to the parent
+    (Ctrl-C is the parent's)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        reseed()
+        pool_loop()
+        best, _, it = state()
+        m = best.m
+        conn.send((best.P[: m + 2].copy(), best.seq[: m + 2].copy(), m, it))
+    except Exception:
+        pass
+    finally:
+        conn.close()
+
+
+def _adopt(ctx: _Ctx, best: _State, got: tuple) -> float:
+    """Load the twin's tour into best when it is shorter and serves every disk; returns the
+    length of best after."""
+    P, seq, m, _ = got
+    L0 = best.length()
+    if not (isinstance(m, int) and 0 <= m <= best.P.shape[0] - 2 and P.shape == (m + 2, 2)):
+        return L0
+    t = _State(best.P.shape[0] - 2, ctx.K, ctx.start, ctx.end)
+    t.m = m
+    t.P[: m + 2] = P
+    t.P[0] = ctx.start
+    t.P[m + 1] = ctx.end
+    t.seq[: m + 2] = seq
+    inner = t.seq[1: m + 1]
+    if m and (inner.min() < 0 or inner.max() >= ctx.K or np.unique(inner).size != m):
+        return L0
+    ls.set_pos(t.seq, m, t.pos)
+    if t.length() < L0 - ctx.eps and ctx.feasible(t):
+        best.copy_from(t)
+    return best.length()
 
 
 #: seconds per essential disk of one round of the whole-tour local search (measured 2.8e-4 at

@@ -9,11 +9,21 @@ search solves it for a few tenths of a second; a shorter stretch that serves all
 the search's strict predicate, checked here) replaces the old one. Windows move along the tour
 with a stride of half a width, so the cost is linear in the tour length and stops with the
 time limit.
+
+A pass runs two cursors, one from the tour's start and one from its middle, and prepares
+their windows in pairs: two stretches far apart whose disks are kept apart (a disk the first
+window answers for is not the second's), so both can be searched at once. With
+``workers=2`` a forked process searches the second window while this one searches the first;
+the schedule, the seeds and so the tour are the same with one worker or two.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import signal
+import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -44,62 +54,257 @@ def _all_served(Q, ce, re, disks):
     return True
 
 
-def window_pass(ctx, s, out_of_time: Callable[[], bool], solve_window: Callable,
-                width: int = 40, offset: int = 0) -> float:
-    """One pass of windows over the tour in s (a ``_State`` of :mod:`.ils`), in place.
+@dataclass
+class _Window:
+    """A stretch P[a] .. P[b] of the tour, the disks only it serves and their sub-problem."""
 
-    ``solve_window(problem)`` returns (waypoints, order into the problem's disks) of an open
-    path; returns the total length gained.
+    a: int
+    b: int
+    own: np.ndarray
+    old_len: float
+    sub: Problem | None = None
+    seed: int = 0
+
+
+class _Marks:
+    """The scratch arrays of the served-disk scans (one stamp per scan)."""
+
+    def __init__(self, K: int):
+        """Room for K disks."""
+        self.mark = np.zeros(K, np.int64)
+        self.out = np.empty(max(K, 1), np.int64)
+        self.stamp = 0
+
+    def served(self, ctx, P, lo: int, hi: int, collect: bool) -> int:
+        """Stamp the disks the segments P[lo] -> .. -> P[hi] serve (collected into ``out``
+        when ``collect``; returns how many, or more than ``out`` holds)."""
+        cov = ctx.cov
+        return _served_by(P, lo, hi, ctx.ce, ctx.re, cov.x0, cov.y0, cov.cs, cov.nx, cov.ny,
+                          cov.start, cov.items, self.mark, self.stamp,
+                          self.out if collect else self.out[:0])
+
+
+def _prepare(ctx, s, a: int, width: int, marks: _Marks,
+             taken: np.ndarray | None = None) -> _Window | None:
+    """The window from waypoint a (None when its stretch serves too many disks to list):
+    the disks its segments serve or its waypoints turn at, minus those the unchanged path
+    serves (own waypoint outside it, or served within a width beside it) and minus
+    ``taken`` (the other window of a pair answers for them)."""
+    m = s.m
+    b = min(a + width + 1, m + 1)
+    P = s.P
+    marks.stamp += 1
+    n = marks.served(ctx, P, a, b, True)
+    if n > marks.out.size:
+        return None
+    # (the stretch's own waypoints always, even if numerically just outside their disk)
+    cand = np.union1d(marks.out[:n], s.seq[a + 1: b]).astype(np.int64)
+    pos = s.pos[cand]
+    cand = cand[(pos < 0) | ((pos > a) & (pos < b))]
+    marks.stamp += 1
+    marks.served(ctx, P, max(0, a - width), a, False)
+    marks.served(ctx, P, b, min(m + 1, b + width), False)
+    own = cand[marks.mark[cand] != marks.stamp]
+    if taken is not None and taken.size and own.size:
+        own = own[~np.isin(own, taken)]
+    w = _Window(a, b, own, polyline_length(P[a: b + 1]))
+    if own.size:
+        w.sub = Problem(ctx.ce[own], ctx.re[own], P[a].copy(), P[b].copy(), closed=False)
+    return w
+
+
+def _accept(ctx, s, w: _Window, result) -> tuple[float, int]:
+    """Splice the window's new stretch into s when it is shorter and serves every disk the
+    window answers for; returns (length gained, waypoints added: new - old)."""
+    P = s.P
+    if w.sub is None:
+        new_wp = np.zeros((0, 2))
+        new_seq = np.zeros(0, np.int64)
+    else:
+        wp, order = result
+        new_wp = np.asarray(wp, float).reshape(-1, 2)
+        new_seq = w.own[np.asarray(order, np.int64)]
+    Q = np.vstack([P[w.a][None], new_wp, P[w.b][None]])
+    new_len = polyline_length(Q)
+    if (new_len < w.old_len - ctx.eps and np.unique(new_seq).size == new_seq.size
+            and _all_served(Q, ctx.ce, ctx.re, w.own)):
+        _splice(s, w.a, w.b, new_wp, new_seq)
+        return w.old_len - new_len, new_seq.size - (w.b - w.a - 1)
+    return 0.0, 0
+
+
+class _LocalSolver:
+    """Searches every window in this process."""
+
+    def __init__(self, iterations: int, params):
+        """Windows searched for ``iterations`` iterations with ``params``."""
+        self.iterations = iterations
+        self.params = params
+
+    def solve(self, w: _Window):
+        """(waypoints, order) of the window's open path (it has a sub-problem)."""
+        assert w.sub is not None
+        return _solve(w.sub, self.iterations, w.seed, self.params)
+
+    def solve_pair(self, first: _Window, second: _Window) -> tuple:
+        """Both windows' results (both have a sub-problem)."""
+        return self.solve(first), self.solve(second)
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def _solve(sub: Problem, iterations: int, seed: int, params):
+    """The route search on one window (a Ctrl-C it caught is raised again: it is the outer
+    search's)."""
+    from ..core.stop import MaxIterations
+    from .ils import search
+
+    r = search(sub, MaxIterations(iterations), seed=seed, params=params)
+    if r.interrupted:
+        raise KeyboardInterrupt
+    return r.waypoints, r.order
+
+
+def _serve(conn, iterations: int, params) -> None:
+    """The worker process: solve the windows sent until None (Ctrl-C is the parent's)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    while True:
+        try:
+            msg = conn.recv()
+        except EOFError:
+            return
+        if msg is None:
+            return
+        c, r, a, b, seed = msg
+        try:
+            wp, order = _solve(Problem(c, r, a, b, closed=False), iterations, seed, params)
+            conn.send((np.asarray(wp, float), np.asarray(order, np.int64)))
+        except Exception as e:  # the parent solves that window itself
+            conn.send(repr(e))
+
+
+class _ForkedSolver(_LocalSolver):
+    """Searches the second window of each pair in a forked process, the first here."""
+
+    def __init__(self, iterations: int, params):
+        """Fork the worker (it inherits the compiled kernels)."""
+        super().__init__(iterations, params)
+        mp = multiprocessing.get_context("fork")
+        self.conn, child = mp.Pipe()
+        self.proc = mp.Process(target=_serve, args=(child, iterations, params), daemon=True)
+        self.proc.start()
+        child.close()
+        self.alive = True
+
+    def solve_pair(self, first: _Window, second: _Window) -> tuple:
+        """The second window in the worker while the first is searched here."""
+        if not self.alive:
+            return super().solve_pair(first, second)
+        sub = second.sub
+        assert sub is not None
+        try:
+            self.conn.send((np.asarray(sub.centers), np.asarray(sub.radii),
+                            np.asarray(sub.start), np.asarray(sub.end), second.seed))
+        except (OSError, ValueError):
+            self.alive = False
+            return super().solve_pair(first, second)
+        r1 = self.solve(first)
+        try:
+            r2 = self.conn.recv()
+        except (EOFError, OSError):
+            self.alive = False
+            r2 = None
+        if not isinstance(r2, tuple):
+            r2 = self.solve(second)
+        return r1, r2
+
+    def close(self) -> None:
+        """Stop the worker (at once if it does not stop by itself)."""
+        try:
+            if self.alive:
+                self.conn.send(None)
+            self.proc.join(timeout=2.0)
+        except (OSError, ValueError):
+            pass
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join(timeout=2.0)
+        self.conn.close()
+
+
+def fork_allowed() -> bool:
+    """Can the search fork a helper process here? POSIX fork and no other Python thread (a
+    fork copies only this thread: a lock another one holds would never be released)."""
+    return ("fork" in multiprocessing.get_all_start_methods()
+            and threading.active_count() == 1)
+
+
+def window_solver(iterations: int, params, workers: int = 1) -> _LocalSolver:
+    """The window solver: a forked worker beside this process when ``workers`` >= 2 and
+    :func:`fork_allowed`, else this process alone. The tours are the same either way."""
+    if workers >= 2 and fork_allowed():
+        try:
+            return _ForkedSolver(iterations, params)
+        except OSError:
+            pass
+    return _LocalSolver(iterations, params)
+
+
+def window_pass(ctx, s, out_of_time: Callable[[], bool], solver: _LocalSolver,
+                width: int = 40, offset: int = 0, first_seed: int = 0) -> tuple[float, int]:
+    """One pass of windows over the tour in s (a ``_State`` of :mod:`.ils`), in place: two
+    cursors, from ``offset`` and from the middle, their windows prepared in pairs.
+
+    Returns (length gained, windows solved); the k-th window solved is seeded
+    ``first_seed + k``.
     """
-    cov = ctx.cov
-    K = ctx.K
-    mark = np.zeros(K, np.int64)
-    out = np.empty(max(K, 1), np.int64)
-    stamp = 0
+    marks = _Marks(ctx.K)
+    stride = max(1, width // 2)
     gained = 0.0
-    a = offset
-    while a + 2 <= s.m and not out_of_time():
-        m = s.m
-        b = min(a + width + 1, m + 1)
-        P = s.P
-        # the disks of the stretch's waypoints and those its segments serve ...
-        stamp += 1
-        n = _served_by(P, a, b, ctx.ce, ctx.re, cov.x0, cov.y0, cov.cs, cov.nx, cov.ny,
-                       cov.start, cov.items, mark, stamp, out)
-        if n > out.size:
-            a += max(1, width // 2)
-            continue
-        # (the stretch's own waypoints always, even if numerically just outside their disk)
-        cand = np.union1d(out[:n], s.seq[a + 1: b]).astype(np.int64)
-        # ... minus those the unchanged path serves (own waypoint outside, or beside it)
-        pos = s.pos[cand]
-        cand = cand[(pos < 0) | ((pos > a) & (pos < b))]
-        stamp += 1
-        lo, hi = max(0, a - width), min(m + 1, b + width)
-        _served_by(P, lo, a, ctx.ce, ctx.re, cov.x0, cov.y0, cov.cs, cov.nx, cov.ny,
-                   cov.start, cov.items, mark, stamp, out[:0])
-        _served_by(P, b, hi, ctx.ce, ctx.re, cov.x0, cov.y0, cov.cs, cov.nx, cov.ny,
-                   cov.start, cov.items, mark, stamp, out[:0])
-        own = cand[mark[cand] != stamp]
-        old_seg = P[a: b + 1]
-        old_len = polyline_length(old_seg)
-        if own.size == 0:
-            new_wp = np.zeros((0, 2))
-            new_seq = np.zeros(0, np.int64)
+    count = 0
+    a1 = offset
+    # the second cursor only on tours long enough that two windows and their sides fit apart
+    a2 = offset + s.m // 2 if s.m >= 8 * width + 4 else s.m + 1
+    end1 = min(a2, s.m + 1)  # where the first cursor's part ends
+    while not out_of_time():
+        act1 = a1 + 2 <= min(end1, s.m)
+        act2 = a2 + 2 <= s.m
+        if not (act1 or act2):
+            break
+        w1 = _prepare(ctx, s, a1, width, marks) if act1 else None
+        # the second cursor's window only where it lies a width after the first one's
+        go2 = act2 and (not act1 or a2 >= (w1.b if w1 is not None else a1 + width + 1) + width)
+        w2 = None
+        if go2 and (not act1 or not out_of_time()):
+            w2 = _prepare(ctx, s, a2, width, marks, None if w1 is None else w1.own)
+        pair = [w for w in (w1, w2) if w is not None and w.sub is not None]
+        for w in pair:
+            w.seed = first_seed + count
+            count += 1
+        if len(pair) == 2:
+            found = solver.solve_pair(pair[0], pair[1])
         else:
-            sub = Problem(ctx.ce[own], ctx.re[own], P[a].copy(), P[b].copy(), closed=False)
-            wp, order = solve_window(sub)
-            new_wp = np.asarray(wp, float).reshape(-1, 2)
-            new_seq = own[np.asarray(order, np.int64)]
-        Q = np.vstack([P[a][None], new_wp, P[b][None]])
-        new_len = polyline_length(Q)
-        if (new_len < old_len - ctx.eps and np.unique(new_seq).size == new_seq.size
-                and _all_served(Q, ctx.ce, ctx.re, own)):
-            _splice(s, a, b, new_wp, new_seq)
-            gained += old_len - new_len
-            b = a + 1 + new_seq.size
-        a = max(a + 1, (a + b) // 2)
-    return gained
+            found = tuple(solver.solve(w) for w in pair)
+        result = {id(w): f for w, f in zip(pair, found)}
+        # the later stretch first: the earlier one's splice shifts it, not the reverse
+        d1 = d2 = 0
+        if w2 is not None:
+            g, d2 = _accept(ctx, s, w2, result.get(id(w2)))
+            gained += g
+        if w1 is not None:
+            g, d1 = _accept(ctx, s, w1, result.get(id(w1)))
+            gained += g
+        if act1:
+            a1 = max(a1 + 1, (a1 + w1.b + d1) // 2) if w1 is not None else a1 + stride
+            end1 += d1
+        if go2 and w2 is not None:
+            a2 = max(a2 + 1, (a2 + w2.b + d2) // 2) + d1
+        elif go2 and not out_of_time():
+            a2 += stride + d1  # (its stretch serves too many disks to list)
+        else:
+            a2 += d1
+    return gained, count
 
 
 def _splice(s, a: int, b: int, new_wp: np.ndarray, new_seq: np.ndarray) -> None:
@@ -120,24 +325,12 @@ def _splice(s, a: int, b: int, new_wp: np.ndarray, new_seq: np.ndarray) -> None:
 
 
 def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
-                  width: int = 40, iterations: int = 50) -> tuple[float, int]:
+                  width: int = 40, iterations: int = 50, workers: int = 1) -> tuple[float, int]:
     """Window passes (offsets alternating by half a width) while ``more()`` (asked once per
     window: an iteration of the outer search); returns (length gained, windows solved).
 
     Each window runs :func:`.ils.search` for ``iterations`` iterations (seeded per window, so
-    an iteration budget gives the same tour every run)."""
-    from ..core.stop import MaxIterations
-    from .ils import search
-
-    count = [0]
-
-    def solve_window(sub: Problem):
-        count[0] += 1
-        r = search(sub, MaxIterations(iterations), seed=seed + count[0], params=params)
-        if r.interrupted:  # the inner search caught a Ctrl-C: it is the outer search's
-            raise KeyboardInterrupt
-        return r.waypoints, r.order
-
+    an iteration budget gives the same tour every run, with ``workers`` 1 or 2)."""
     stopped = [False]
 
     def out_of_time() -> bool:
@@ -145,11 +338,18 @@ def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
         return stopped[0]
 
     total = 0.0
+    count = 0
     k = 0
-    while not out_of_time():
-        g = window_pass(ctx, s, out_of_time, solve_window, width, (k % 2) * (width // 2))
-        total += g
-        k += 1
-        if g <= 1e-9 * max(1.0, s.length()) and k >= 2:
-            break
-    return total, count[0]
+    solver = window_solver(iterations, params, workers)
+    try:
+        while not out_of_time():
+            g, n = window_pass(ctx, s, out_of_time, solver, width, (k % 2) * (width // 2),
+                               seed + count + 1)
+            total += g
+            count += n
+            k += 1
+            if g <= 1e-9 * max(1.0, s.length()) and k >= 2:
+                break
+    finally:
+        solver.close()
+    return total, count
