@@ -329,3 +329,51 @@ def test_ctrl_c_with_a_twin_keeps_the_best_and_ends_the_twin(monkeypatch):
     assert forked and res.interrupted and res.seconds < 20
     _check(p, res)
     assert not [c for c in multiprocessing.active_children() if c.is_alive()]
+
+
+def test_a_twin_whose_parent_is_killed_stops(tmp_path):
+    """SIGKILL of the searching process (a killed web job): its twin notices and ends within
+    a second or two, not at the 60 s deadline."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "parent.py"
+    script.write_text(
+        "import sys, numpy as np\n"
+        "from dronemule.planning.core.problem import Problem\n"
+        "from dronemule.planning.core.stop import MaxRuntime\n"
+        "from dronemule.planning.search import ils, search\n"
+        "orig = ils._Twin.__init__\n"
+        "def init(self, target):\n"
+        "    orig(self, target)\n"
+        "    print('twin', self.proc.pid, flush=True)\n"
+        "ils._Twin.__init__ = init\n"
+        "rng = np.random.RandomState(4)\n"
+        "p = Problem.from_points(rng.uniform(0, 1000, (150, 2)), rng.uniform(10, 60, 150),\n"
+        "                        start=(0.0, 0.0), closed=True)\n"
+        "search(p, MaxRuntime(60), seed=0)\n")
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("twin"), line
+        twin = int(line.split()[1])
+        os.kill(twin, 0)  # it runs
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 15
+        gone = False
+        while time.monotonic() < deadline and not gone:
+            try:
+                os.kill(twin, 0)
+                with open(f"/proc/{twin}/stat") as f:
+                    gone = f.read().split()[2] == "Z"  # (a zombie until init reaps it)
+            except (ProcessLookupError, FileNotFoundError):
+                gone = True
+            time.sleep(0.1)
+        assert gone, "the orphaned twin kept running"
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -40,6 +40,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import multiprocessing
+import os
 import signal
 import time
 from collections.abc import Callable, Sequence
@@ -544,12 +545,14 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
             it += n_win
             best_len = best.length()
             history.append((time.perf_counter() - t0, best_len))
-        def reseed() -> None:
-            """The twin's own random stream (and no progress lines from it)."""
-            nonlocal rng, progress
+        def reseed(parent: int) -> None:
+            """The twin's own random stream, no progress lines from it, and its stop once
+            the parent process is gone (killed: nobody waits for its tour)."""
+            nonlocal rng, progress, stop
             rng = np.random.RandomState((seed * 1_000_003 + 7_777_777) % 2**31)
             ls.seed_rng(int(rng.randint(0, 2**31 - 1)))
             progress = None
+            stop = _OrphanStop(stop, parent)
 
         def pool_loop() -> None:
             """Step 3 on the pool until the stopping criterion (or the reserve) says so."""
@@ -646,8 +649,9 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
         if not windowed and K > 0 and _twin_allowed(stop, K, params):
             # a second pool in a forked process, on its own random stream, from the same
             # start: the shorter of the two tours is kept
+            parent = os.getpid()
             twin = _Twin(lambda conn: _twin_run(pool_loop, reseed,
-                                                lambda: (best, best_len, it), conn))
+                                                lambda: (best, best_len, it), parent, conn))
         try:
             pool_loop()
         except BaseException:
@@ -772,13 +776,33 @@ class _Twin:
         self.proc.join(timeout=1.0)
 
 
-def _twin_run(pool_loop: Callable[[], None], reseed: Callable[[], None],
-              state: Callable[[], tuple], conn: Any = None) -> None:
+class _OrphanStop:
+    """A twin's stopping criterion: the search's, or the parent process gone."""
+
+    def __init__(self, stop: StoppingCriterion, parent: int):
+        """Wrap ``stop``; ``parent`` is the pid the twin was forked from."""
+        self.stop = stop
+        self.parent = parent
+
+    def start(self) -> None:
+        """(Started in the parent already.)"""
+
+    def remaining(self) -> float:
+        """The search's time left, none once orphaned."""
+        return 0.0 if os.getppid() != self.parent else self.stop.remaining()
+
+    def __call__(self, best_length: float) -> bool:
+        """Stop when the search would, or when the parent is gone."""
+        return os.getppid() != self.parent or self.stop(best_length)
+
+
+def _twin_run(pool_loop: Callable[[], None], reseed: Callable[[int], None],
+              state: Callable[[], tuple], parent: int, conn: Any = None) -> None:
     """The twin's body: its own stream, the pool loop, then its best tour to the parent
     (Ctrl-C is the parent's)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        reseed()
+        reseed(parent)
         pool_loop()
         best, _, it = state()
         m = best.m
