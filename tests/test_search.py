@@ -261,6 +261,7 @@ def test_a_time_limit_forks_a_twin_pool_and_keeps_a_serving_tour(monkeypatch):
     monkeypatch.setattr(ils._Twin, "__init__", init)
     monkeypatch.setattr(ils, "_adopt", adopt)
     monkeypatch.setattr(ils, "fork_allowed", lambda: True)  # (threads other tests left)
+    monkeypatch.setattr(ils, "TWIN_MIN_SECONDS", 0.5)      # (short budgets for the test)
     p = _twin_problem()
     res = search(p, MaxRuntime(1.5), seed=0)
     assert forked == [1] and adopted and adopted[0] > 0
@@ -270,8 +271,10 @@ def test_a_time_limit_forks_a_twin_pool_and_keeps_a_serving_tour(monkeypatch):
     r1 = search(p, MaxIterations(150), seed=0)
     r2 = search(p, MaxIterations(150), seed=0)
     assert not forked and np.array_equal(r1.waypoints, r2.waypoints)
-    # one worker: no twin under a time limit either
+    # one worker, too few disks or too little time: no twin under a time limit either
     search(p, MaxRuntime(1.2), seed=0, params=SearchParams(workers=1))
+    search(_twin_problem(40, 2), MaxRuntime(1.2), seed=0)
+    search(p, MaxRuntime(0.4), seed=0)
     assert not forked
 
 

@@ -730,17 +730,20 @@ def _restart_from(ctx: _Ctx, mb: _Member, elite: _State, cand: _State,
     mb.last_imp = mb.iters
 
 
-#: the twin pool only with at least this many seconds left (a fork costs milliseconds, the
-#: twin needs a few hundred iterations to matter)
-TWIN_MIN_SECONDS = 1.0
+#: the twin pool only with at least this many seconds left and this many essential disks
+#: (below, one stream converges anyway; and while the twin lives, every page the parent writes
+#: is copied, which costs a large process more than a short twin can gain)
+TWIN_MIN_SECONDS = 5.0
+TWIN_MIN_DISKS = 50
 
 
 def _twin_allowed(stop: StoppingCriterion, K: int, params: SearchParams) -> bool:
     """A twin pool under a time limit (never under an iteration budget: those stay one
-    deterministic stream), with ``workers`` >= 2, at least :data:`TWIN_MIN_SECONDS` left and
-    a process that may fork (:func:`.windows.fork_allowed`)."""
+    deterministic stream), with ``workers`` >= 2, at least :data:`TWIN_MIN_SECONDS` left,
+    :data:`TWIN_MIN_DISKS` essential disks and a process that may fork
+    (:func:`.windows.fork_allowed`)."""
     left = stop.remaining()
-    return (params.workers >= 2 and K >= 2 and math.isfinite(left)
+    return (params.workers >= 2 and K >= TWIN_MIN_DISKS and math.isfinite(left)
             and left >= TWIN_MIN_SECONDS and fork_allowed())
 
 
