@@ -165,6 +165,29 @@ def test_unreachable_sensor_names_it():
     check_reachable(p, 1.01 * need, uav=UAV)     # just enough for the far sensor: no error
 
 
+def test_a_sensor_only_a_ferry_reaches_is_planned_not_refused():
+    """Base A serves a sensor west of it; a sensor north of base B is in reach of a round trip
+    from B only, and the one sortie of A cannot end at B: one UAV ferries A -> B (a flight
+    that collects nothing) and collects it from there, where it was refused as unreachable."""
+    c = np.array([[-8000.0, 0.0], [20000.0, 9000.0]])
+    p = Problem.from_points(c, np.full(2, 1500.0), start=(0.0, 0.0), ids=["west", "north"])
+    bases = np.array([[0.0, 0.0], [20000.0, 0.0]])
+    budget = 25_000 * C_J_PER_M    # a 20 km ferry fits, A -> north -> B (about 28 km) not
+    for uavs in (1, 2):
+        plan = plan_sorties(p, uav=UAV, budget_j=budget, bases=bases, uavs=uavs,
+                            stop=MaxIterations(20), seed=0, hover_power_w=P_HOVER)
+        d = check_plan(plan.to_dict(p.ids), p, budget, np.zeros(p.n), 1, plan.bases)
+        ferries = [s for s in d["sorties"] if not s["sensors"]]
+        # (two UAVs need none: the second one starts at B)
+        assert len(ferries) == (1 if uavs == 1 else 0)
+        for s in ferries:
+            assert s["schedule"] == [] and len(s["path"]) == 2
+            assert s["base_start"] != s["base_end"]
+            assert math.isclose(s["length_m"], 20000.0, rel_tol=1e-12)
+        north = [s for s in d["sorties"] if s["sensors"] == ["north"]]
+        assert north and north[0]["base_start"] == north[0]["base_end"] == [20000.0, 0.0]
+
+
 def test_fleet_makespan_not_worse_than_one_uav():
     p = _deployment(40, 12_000.0, 7)
     budget = 0.5 * 213_444.0

@@ -322,6 +322,65 @@ def test_geographic_sorties_export_per_sortie_files(tmp_path, capsys):
         {(s["uav"], s["index"]) for s in doc["sorties"]}
 
 
+def test_a_ferry_flight_is_reported_and_exported_base_to_base(tmp_path, capsys):
+    """A sensor only a round trip from base B reaches, one UAV at base A that cannot end its
+    one sortie at B: the plan has a ferry A -> B (no sensor), marked in the report, and its
+    .plan / .waypoints (pymavlink) fly take-off at A, land at B; the KML stays valid."""
+    from pymavlink import mavwp
+
+    lat0, lon0 = -38.1, 144.3
+    mlon = 111_320.0 * math.cos(math.radians(lat0))
+
+    def ll(x, y):
+        return lat0 + y / 111_000.0, lon0 + x / mlon
+
+    (w, n, b) = ll(-8000, 0), ll(20000, 9000), ll(20000, 0)
+    sensors = tmp_path / "s.csv"
+    sensors.write_text(f"id,lat,lon\nwest,{w[0]:.6f},{w[1]:.6f}\nnorth,{n[0]:.6f},{n[1]:.6f}\n")
+    bases = tmp_path / "b.csv"
+    bases.write_text(f"name,lat,lon\nA,{lat0},{lon0}\nB,{b[0]:.6f},{b[1]:.6f}\n")
+    out = tmp_path / "o"
+    code, _, err = run(["plan", sensors, "--range", 1500, "--altitude", 60,
+                        f"--start={lat0},{lon0}", "--bases", bases, "--max-iterations", 20,
+                        "--export", "all", "--output", out], capsys)
+    assert code == 0, err
+    doc = json.loads((out / "plan.json").read_text())
+    ferries = [s for s in doc["sorties"] if not s["sensors"]]
+    assert len(ferries) == 1 and err.count("ferry (no sensor)") == 1
+    f = ferries[0]
+    assert f["schedule"] == [] and len(f["path"]) == 2 and sum(f["holds_s"]) == 0
+    (la0, lo0), (la1, lo1) = f["path_latlon"]
+    assert math.dist((la0, lo0), (lat0, lon0)) < 1e-6 and math.dist((la1, lo1), b) < 1e-5
+    stem = f"plan_u{f['uav']}_s{f['index']}"
+    items = json.loads((out / f"{stem}.plan").read_text())["mission"]["items"]
+    assert items[0]["command"] == 22 and items[-1]["command"] == 21   # take-off, land
+    assert math.dist(items[-1]["params"][4:6], (la1, lo1)) < 1e-7
+    loader = mavwp.MAVWPLoader()
+    assert loader.load(str(out / f"{stem}.waypoints")) == 4  # home, take-off, speed, land
+    last = loader.wp(loader.count() - 1)
+    assert last.command == 21 and math.dist((last.x, last.y), (la1, lo1)) < 1e-7
+    # every sensor collected by a sortie whose path comes within its horizontal range
+    xy = {s["id"]: np.array([s["x"], s["y"]], float) for s in doc["sensors"]}
+    rho = math.sqrt(1500.0**2 - 60.0**2)
+    for s in doc["sorties"]:
+        path = np.asarray(s["path"], float)
+        for sid in s["sensors"]:
+            c = xy[sid]
+            d = min(float(np.hypot(*(c - (a + np.clip((c - a) @ (q - a) / max((q - a) @ (q - a),
+                                                                             1e-300), 0, 1)
+                                         * (q - a)))))
+                    for a, q in zip(path[:-1], path[1:]))
+            assert d <= rho * (1 + 1e-9), (sid, d)
+    assert sorted(x for s in doc["sorties"] for x in s["sensors"]) == ["north", "west"]
+    import fastkml
+    from lxml import etree
+
+    xsd = Path(fastkml.__file__).parent / "schema" / "ogckml22.xsd"
+    tree = etree.parse(str(out / "plan.kml"),
+                       etree.XMLParser(recover=False, resolve_entities=False, no_network=True))
+    etree.XMLSchema(etree.parse(str(xsd))).assertValid(tree)
+
+
 def test_sorties_plan_html_in_chromium(tmp_path, capsys):
     """plan.html of a CLI sorties plan draws one line per sortie."""
     from browser import chromium, console_errors, overlay_paths, wait_for

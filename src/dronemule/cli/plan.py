@@ -230,7 +230,8 @@ def write_and_report(mission: Any, out: Path, formats: list[str], fleet: Any, *,
             legs = "; ".join(
                 f"s{s['index']} {_base(s['base_start'])}->{_base(s['base_end'])} "
                 f"{s['t_takeoff_s']:,.0f}-{s['t_land_s']:,.0f} s, {s['energy_j'] / 1e3:,.1f} kJ "
-                f"({100 * s['battery_share']:.0f}%)" for s in u["sorties"])
+                f"({100 * s['battery_share']:.0f}%)"
+                f"{', ferry (no sensor)' if not s['sensors'] else ''}" for s in u["sorties"])
             sys.stderr.write(f"  UAV {u['uav']} from {_base(u['base_start'])}: {legs}\n")
     elif mission.schedule is not None:
         tl, en = mission.schedule, mission.energy_j()

@@ -412,6 +412,12 @@ class _Model:
         path = prune_waypoints(path, self.c[idx], self.rp[idx])
         return self.make(idx, bs, be, path)
 
+    def ferry(self, bs: int, be: int) -> _Cand:
+        """A flight from base ``bs`` to base ``be`` that collects nothing (it moves the UAV to
+        where the next sortie can reach its sensor)."""
+        path = np.vstack([self.bases[bs][None, :], self.bases[be][None, :]])
+        return self.make(np.zeros(0, np.int64), bs, be, path)
+
     def single(self, n: int, bs: int, be: int) -> _Cand:
         """The cheaper of the exact-points and the fly-into-the-disk one-sensor sortie."""
         a, b = self.bases[bs], self.bases[be]
@@ -834,10 +840,57 @@ class _Planner:
         if nxt is not None:           # into the next sortie, which then leaves from c's base
             add(j, [sch(m.points(np.concatenate([c.idx, nxt.idx]), c.bs, nxt.be))], 2)
         if not opts:
+            # last: ferry flights (no sensor) between bases, each within the budget, move the
+            # UAV from c's base to a base the sensor can be reached from, and from where it
+            # lands to where the chain goes on (the next sortie as it is, or re-planned to
+            # leave from the ferries' last base)
+            hops = self._ferries(sch)
+            for a in range(nb):
+                first = hops[c.bs][a]
+                if first is None:
+                    continue
+                for b in range(nb):
+                    alone = sch(m.single(n, a, b))
+                    if not self._ok(alone):
+                        continue
+                    for x in range(nb):
+                        hop = hops[b][x]
+                        goes_on = ends[x]
+                        if hop is None or goes_on is None:
+                            continue
+                        add(j, first + [alone] + hop + goes_on, 1 + len(goes_on))
+        if not opts:
             raise InfeasibleError(self._unreachable(n, c.bs))
         _, _, at, new, cut = min(opts, key=lambda o: (o[0], o[1]))
         out[at:at + cut] = new
         return max(at, 0)
+
+    def _ferries(self, sch: Callable) -> list[list[list[_Cand] | None]]:
+        """For each pair of bases (u, v), the ferry flights (no sensor, each within the budget)
+        that take a UAV from u to v in the fewest hops, then the least energy ([] for u = v,
+        None when no chain of them does)."""
+        m = self.m
+        nb = len(m.bases)
+        leg = [[sch(m.ferry(u, v)) if u != v else None for v in range(nb)] for u in range(nb)]
+        best: list[list[list[_Cand] | None]] = [[[] if u == v else None for v in range(nb)]
+                                                for u in range(nb)]
+
+        def cost(p: list[_Cand] | None) -> tuple[float, float]:
+            return (math.inf, math.inf) if p is None else \
+                (float(len(p)), float(sum(x.energy for x in p)))
+
+        for u in range(nb):
+            for v in range(nb):
+                x = leg[u][v]
+                if x is not None and self._ok(x):
+                    best[u][v] = [x]
+        for w in range(nb):           # Floyd-Warshall on (hops, energy)
+            for u in range(nb):
+                for v in range(nb):
+                    a, b = best[u][w], best[w][v]
+                    if a is not None and b is not None and cost(a + b) < cost(best[u][v]):
+                        best[u][v] = a + b
+        return best
 
     def _unreachable(self, n: int, base: int) -> str:
         """Why sensor ``n`` fits no sortie of the chain, and what would make it fit."""
