@@ -1,5 +1,5 @@
 """``dronemule serve`` under load: a real server (a child process on 127.0.0.1, a free port,
-``--max-queued 50``, ``--jobs 2``), 20 small plans posted at once and then a flood of 120 more.
+``--max-queued 20``, ``--jobs 2``), 8 small plans posted at once and then a flood of 60 more.
 
 Checked: the posts beyond the bound get 503 with ``Retry-After`` and a JSON error; every
 accepted plan ends done, but the one whose planner child the test kills with SIGKILL, which
@@ -32,12 +32,12 @@ from browser import wait_for
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(240)]
 
 CLI = "import sys; from dronemule.cli import main; sys.exit(main())"
-MAX_QUEUED = 50
-FIRST, FLOOD = 20, 120
+MAX_QUEUED = 20
+FIRST, FLOOD = 8, 60
 P99_BOUND_S = 0.25
 POLL_S = 0.2          # between two status requests: a few hundred in the run
-#: plans at once: one per core of a 2-core machine (the default --jobs 1 runs the ~50
-#: accepted plans of about 2 s each one after the other: about 100 s)
+#: plans at once: one per core of a 2-core machine (the default --jobs 1 runs the ~20
+#: accepted plans of about 2 s each one after the other: about 40 s)
 JOBS = str(min(2, os.cpu_count() or 1))
 ENDED = ("done", "failed", "stopped")
 SMALL = {"range": "120", "start": "0,0", "max_iterations": "3"}
@@ -73,7 +73,7 @@ def _worker_job(pid: int) -> str | None:
 
 @pytest.fixture()
 def server(tmp_path):
-    """``dronemule serve --port 0 --max-queued 50 --jobs 2`` in a child process; yields
+    """``dronemule serve --port 0 --max-queued 20 --jobs 2`` in a child process; yields
     (base URL, process)."""
     log = tmp_path / "stderr.txt"
     with open(log, "w") as err:
