@@ -1,11 +1,15 @@
-"""The search's preprocessing (essential disks) against a brute-force oracle."""
+"""The search's preprocessing (essential disks) against a brute-force oracle, and its orbiting
+start orders."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from dronemule.planning.search.construct import essential_disks
+from dronemule.planning.core.problem import Problem
+from dronemule.planning.core.stop import MaxIterations, MaxRuntime
+from dronemule.planning.search import SearchParams, search
+from dronemule.planning.search.construct import essential_disks, ring_order
 
 
 def brute_essential(c: np.ndarray, r: np.ndarray, start, end) -> np.ndarray:
@@ -52,3 +56,93 @@ def test_essential_matches_brute_force(seed):
     for a in dropped:
         d = np.hypot(*(c[got] - c[a]).T)
         assert np.any(d + r[got] <= r[a])
+
+
+@pytest.mark.parametrize("n,rings", [(1, 3), (2, 1), (7, 3), (100, 1), (101, 4), (300, 8)])
+def test_ring_order_layers(n, rings):
+    """A permutation in ``rings`` layers of equal size (within one), nested by distance from
+    the bounding-box centre, each layer monotone in angle, the directions alternating."""
+    rng = np.random.default_rng(n + rings)
+    c = rng.uniform(-50, 50, (n, 2))
+    o = ring_order(c, rings)
+    assert sorted(o.tolist()) == list(range(n))
+    if n < 2:
+        return
+    mid = (c.min(0) + c.max(0)) / 2
+    d = np.hypot(*(c[o] - mid).T)
+    a = np.arctan2(c[o, 1] - mid[1], c[o, 0] - mid[0])
+    # the k-th layer: the disks of distance rank i with floor(i rings / n) = k
+    sizes = np.bincount(np.arange(n) * rings // n, minlength=rings)
+    assert sizes.max() - sizes.min() <= 1
+    lo = 0
+    prev_max = -np.inf
+    for k, size in enumerate(sizes):
+        seg = slice(lo, lo + size)
+        lo += size
+        if size == 0:
+            continue
+        assert d[seg].min() >= prev_max  # the layers nest
+        prev_max = d[seg].max()
+        step = np.diff(a[seg])
+        assert np.all(step >= 0) if k % 2 == 0 else np.all(step <= 0)
+
+
+def _band(rings: int = 6, inner: float = 50.0, step: float = 10.0, r: float = 9.3) -> Problem:
+    """A lone square band of ``rings`` nested frames of disks around the depot (the bubbles
+    family's kind): nested loops serve it, the centre tour's curve zig-zags across it."""
+    pts = []
+    for j in range(rings):
+        h = inner + j * step
+        k = int(round(2 * h / step))
+        t = np.linspace(-h, h, k + 1)[:-1]
+        pts += [np.stack([t, np.full_like(t, -h)], 1), np.stack([np.full_like(t, h), t], 1),
+                np.stack([-t, np.full_like(t, h)], 1), np.stack([np.full_like(t, -h), -t], 1)]
+    c = np.concatenate(pts)
+    return Problem.from_points(c, np.full(c.shape[0], r), start=(0.0, 0.0))
+
+
+def _reaches_all(p: Problem, waypoints: np.ndarray) -> bool:
+    """Does the closed path come within range of every centre (numpy point-segment test)?"""
+    path = np.vstack([p.start, np.asarray(waypoints, float).reshape(-1, 2), p.end])
+    dmin = np.full(p.n, np.inf)
+    for a, b in zip(path[:-1], path[1:]):
+        ab = b - a
+        l2 = float(ab @ ab)
+        t = np.zeros(p.n) if l2 == 0 else np.clip(((p.centers - a) @ ab) / l2, 0, 1)
+        dmin = np.minimum(dmin, np.hypot(*(p.centers - (a + t[:, None] * ab)).T))
+    return bool(np.all(dmin <= p.radii * (1 + 1e-9)))
+
+
+def test_orbiting_start_on_a_band():
+    """On a band the orbiting starts lead to a shorter tour than the centre tour alone (same
+    seed and iterations); both tours serve every disk."""
+    p = _band()
+    with_rings = search(p, MaxIterations(0), seed=0)
+    without = search(p, MaxIterations(0), seed=0, params=SearchParams(ring_starts=0))
+    for res in (with_rings, without):
+        assert _reaches_all(p, res.waypoints)
+    assert with_rings.length < 0.97 * without.length
+
+
+def test_orbiting_starts_keep_the_shortest_and_fit_the_time_left():
+    """The start becomes the shortest serving one (here an orbiting one, shorter than the
+    centre tour); no orbiting start when the time left cannot hold one (a spent clock)."""
+    from dronemule.planning.search.ils import _centre_tour, _Ctx, _ring_starts, _State
+
+    p = _band(rings=4)
+    prm = SearchParams()
+    ctx = _Ctx(p, prm)
+    s = _State(ctx.K, ctx.K, ctx.start, ctx.end)
+    ctx.load_order(s, _centre_tour(ctx), 200)
+    ctx.repair(s)
+    ctx.initial_improve(s)
+    centre = s.length()
+    stop = MaxRuntime(1e-9)
+    stop.start()
+    assert _ring_starts(ctx, s, stop, prm, spent=0.01) == 0
+    assert s.length() == centre
+    stop = MaxRuntime(100.0)
+    stop.start()
+    assert _ring_starts(ctx, s, stop, prm, spent=1.0) == prm.ring_starts
+    assert ctx.feasible(s) and s.length() < centre
+    assert _reaches_all(p, s.P[1: s.m + 1])

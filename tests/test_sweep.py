@@ -218,7 +218,7 @@ def test_two_window_workers_give_the_tour_of_one(monkeypatch):
     orig = windows._ForkedSolver.solve_pair
 
     def spy(self, first, second):
-        forked.append(self.proc.pid)
+        forked.append(self.worker.proc.pid)
         return orig(self, first, second)
 
     monkeypatch.setattr(windows._ForkedSolver, "solve_pair", spy)
@@ -249,8 +249,8 @@ def test_a_dead_window_worker_leaves_the_windows_to_this_process(monkeypatch):
     L0 = s.length()
     solver = windows.window_solver(8, dataclasses.replace(prm, window_above=2**62), 2)
     assert isinstance(solver, windows._ForkedSolver)
-    solver.proc.kill()
-    solver.proc.join()
+    solver.worker.proc.kill()
+    solver.worker.proc.join()
     n = [0]
 
     def more():

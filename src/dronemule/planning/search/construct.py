@@ -115,3 +115,26 @@ def hilbert_order(centers: np.ndarray) -> np.ndarray:
     if n <= 1:
         return np.arange(n, dtype=np.int64)
     return np.argsort(hilbert_keys(centers), kind="stable").astype(np.int64)
+
+
+def ring_order(centers: np.ndarray, rings: int) -> np.ndarray:
+    """The disks in ``rings`` concentric layers around the centre of their bounding box (equal
+    counts, by distance), each layer by angle, in alternating directions: a start that orbits.
+
+    Bands of overlapping disks around a hole (Mennell's bubbles, concentric circles) are best
+    served in nested loops, a basin the centre tour's space-filling curve rarely leads to."""
+    n = centers.shape[0]
+    if n <= 1 or rings < 1:
+        return np.arange(n, dtype=np.int64)
+    mid = (centers.min(0) + centers.max(0)) / 2
+    d = np.hypot(centers[:, 0] - mid[0], centers[:, 1] - mid[1])
+    ang = np.arctan2(centers[:, 1] - mid[1], centers[:, 0] - mid[0])
+    rank = np.empty(n, np.int64)
+    rank[np.argsort(d, kind="stable")] = np.arange(n)
+    layer = rank * rings // n
+    parts = []
+    for k in range(rings):
+        idx = np.flatnonzero(layer == k)
+        idx = idx[np.argsort(ang[idx], kind="stable")]
+        parts.append(idx if k % 2 == 0 else idx[::-1])
+    return np.concatenate(parts).astype(np.int64)

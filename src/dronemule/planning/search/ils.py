@@ -13,7 +13,10 @@ Outline
 2. Start: a TSP tour of the disk centres (Hilbert curve, then the 2-opt + Or-opt of the TSP
    backend, :func:`..ordering.improve_order`), points moved to the
    exact reflection points (Gauss-Seidel), non-turning waypoints dropped, missed disks
-   inserted; and, if given, the caller's ``initial_order`` with its exact points.
+   inserted; and, if given, the caller's ``initial_order`` with its exact points. Beside it,
+   orbiting starts (:func:`.construct.ring_order`: 1 to ``ring_starts`` concentric layers,
+   each by angle), improved alike within ``ring_share`` of the time left; the shortest of
+   all starts goes on.
 3. Iterate: a pool of ``population`` trajectories (the first from step 2, the others from
    random-order cheapest insertion) advanced in turn. One iteration ruins part of the
    turning sequence (a string, a spatial cluster, random waypoints, or a random 2-opt),
@@ -39,9 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import multiprocessing
 import os
-import signal
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -57,11 +58,12 @@ from ..flight.ordering import improve_order, path_length_of_order
 from ..flight.points_exact import solve_points
 from . import crossover as xo
 from . import localsearch as ls
-from .construct import essential_disks, hilbert_order, knn_lists
+from .construct import essential_disks, hilbert_order, knn_lists, ring_order
 from .coverage import uncovered_disks
+from .forking import Forked, fork_allowed
 from .reduce import Reduction, overlap_degree, reduce_disks, unfold
 from .sweep import best_sweep, turning_only
-from .windows import fork_allowed, window_search
+from .windows import window_search
 
 
 @dataclass(frozen=True)
@@ -110,11 +112,23 @@ class SearchParams:
     # from the same start on its own random stream and the shorter tour is kept
     workers: int = 2
     full_improve_max: int = 20000  # the start tour's full local search up to this many disks
+    # starts that orbit (:func:`.construct.ring_order`, 1 to this many rings) beside the centre
+    # tour, the shortest after its local search kept, within this share of the time left
+    ring_starts: int = 8
+    ring_share: float = 0.1
     # pool diversity (distance = share of a tour's edges between turning disks the other lacks)
     xover_distance: bool = False  # pick the crossover donor with probability ~ its distance
     diverse_min: float = 0.0      # a trailing member closer than this to the best restarts ...
     diverse_every: int = 50       # ... (checked every this many of its iterations) ...
     elite_restart: bool = False   # ... and a stalled trailing one, from the best, kicked
+
+    def for_window(self) -> SearchParams:
+        """The knobs of one window's search (:mod:`.windows`): a short open path under an
+        iteration budget, so its own pool, no reduction, no orbiting starts, no diversity
+        machinery, and never windowed itself."""
+        return dataclasses.replace(self, reduce=False, population=self.window_population,
+                                   xover_distance=False, diverse_min=0.0, elite_restart=False,
+                                   ring_starts=0, window_above=2**62)
 
 
 @dataclass(frozen=True)
@@ -468,6 +482,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
             if interrupted:
                 raise KeyboardInterrupt
         if K > 0 and not reduced:
+            t_start = time.perf_counter()
             order = _centre_tour(ctx)
             best.m = 0
             ctx.load_order(best, order, params.sweeps * 4)
@@ -477,6 +492,8 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
             rounds = _rounds_left(stop, K, params)
             if rounds:
                 ctx.initial_improve(best, rounds)
+            if not long_tour:
+                _ring_starts(ctx, best, stop, params, time.perf_counter() - t_start)
             if init_wp is not None:
                 wp, o, _ = init_wp
                 # the same order in essential indices, as a second start
@@ -531,14 +548,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
 
             n_done = [0]
 
-            gained, n_win = window_search(ctx, best, more, seed,
-                                          dataclasses.replace(
-                                              params, reduce=False,
-                                              population=params.window_population,
-                                              xover_distance=False, diverse_min=0.0,
-                                              elite_restart=False,
-                                              # (a window is never windowed itself)
-                                              window_above=2**62),
+            gained, n_win = window_search(ctx, best, more, seed, params.for_window(),
                                           params.window_width, params.window_iterations,
                                           params.workers)
             polish = gained > 0.0 or not swept  # (a sweep's points are exact already)
@@ -741,22 +751,18 @@ def _twin_allowed(stop: StoppingCriterion, K: int, params: SearchParams) -> bool
     """A twin pool under a time limit (never under an iteration budget: those stay one
     deterministic stream), with ``workers`` >= 2, at least :data:`TWIN_MIN_SECONDS` left,
     :data:`TWIN_MIN_DISKS` essential disks and a process that may fork
-    (:func:`.windows.fork_allowed`)."""
+    (:func:`.forking.fork_allowed`)."""
     left = stop.remaining()
     return (params.workers >= 2 and K >= TWIN_MIN_DISKS and math.isfinite(left)
             and left >= TWIN_MIN_SECONDS and fork_allowed())
 
 
-class _Twin:
+class _Twin(Forked):
     """A forked process running ``target`` (it sends one message: the twin's best)."""
 
     def __init__(self, target: Callable[[Any], None]):
         """Fork now: the child inherits the search's state as it is."""
-        mp = multiprocessing.get_context("fork")
-        self.conn, child = mp.Pipe(duplex=False)
-        self.proc = mp.Process(target=target, args=(child,), daemon=True)
-        self.proc.start()
-        child.close()
+        super().__init__(target, duplex=False)
 
     def result(self, reserve: float) -> tuple | None:
         """The twin's (P, seq, m, iterations), waiting a little for it (the twin stops at
@@ -773,10 +779,7 @@ class _Twin:
 
     def stop(self) -> None:
         """End the twin (at once: its result is no longer wanted)."""
-        self.conn.close()
-        if self.proc.is_alive():
-            self.proc.terminate()
-        self.proc.join(timeout=1.0)
+        self.end()
 
 
 class _OrphanStop:
@@ -802,8 +805,7 @@ class _OrphanStop:
 def _twin_run(pool_loop: Callable[[], None], reseed: Callable[[int], None],
               state: Callable[[], tuple], parent: int, conn: Any = None) -> None:
     """The twin's body: its own stream, the pool loop, then its best tour to the parent
-    (Ctrl-C is the parent's)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    (nothing when it fails: the parent goes on with its own)."""
     try:
         reseed(parent)
         pool_loop()
@@ -812,8 +814,6 @@ def _twin_run(pool_loop: Callable[[], None], reseed: Callable[[int], None],
         conn.send((best.P[: m + 2].copy(), best.seq[: m + 2].copy(), m, it))
     except Exception:
         pass
-    finally:
-        conn.close()
 
 
 def _adopt(ctx: _Ctx, best: _State, got: tuple) -> float:
@@ -841,6 +841,32 @@ def _adopt(ctx: _Ctx, best: _State, got: tuple) -> float:
 #: seconds per essential disk of one round of the whole-tour local search (measured 2.8e-4 at
 #: 262k disks of the structured family on the 2-core machine)
 _IMPROVE_S = 3e-4
+
+def _ring_starts(ctx: _Ctx, best: _State, stop: StoppingCriterion, params: SearchParams,
+                 spent: float) -> int:
+    """Replace the start ``best`` by the shortest orbiting start (1, 2, ... rings) that beats
+    it after the same local search; as many as ``ring_share`` of the time left holds at the
+    ``spent`` seconds of the centre tour each (all of them without a clock). Returns how many
+    were built."""
+    K = ctx.K
+    left = stop.remaining()
+    n = params.ring_starts
+    if math.isfinite(left):
+        n = min(n, int(params.ring_share * left / max(spent, 1e-6)))
+    if K < 3 or n < 1:
+        return 0
+    alt = _State(K, K, ctx.start, ctx.end)
+    best_len = best.length() if ctx.feasible(best) else math.inf
+    for rings in range(1, n + 1):
+        alt.m = 0
+        ctx.load_order(alt, ring_order(ctx.ce, rings), params.sweeps * 4)
+        ctx.repair(alt)
+        ctx.initial_improve(alt, 8)
+        if ctx.feasible(alt) and alt.length() < best_len - ctx.eps:
+            best.copy_from(alt)
+            best_len = alt.length()
+    return n
+
 
 def _rounds_left(stop: StoppingCriterion, K: int, params: SearchParams) -> int:
     """Rounds of the whole-tour local search to spend on the start tour: 8, but on a very long

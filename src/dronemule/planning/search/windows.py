@@ -19,9 +19,6 @@ the schedule, the seeds and so the tour are the same with one worker or two.
 
 from __future__ import annotations
 
-import multiprocessing
-import signal
-import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -31,6 +28,7 @@ from numba import njit
 from ..core.geometry import polyline_length
 from ..core.problem import Problem
 from .coverage import collect_segment
+from .forking import Forked, fork_allowed
 from .localsearch import segments_serve
 
 
@@ -167,8 +165,7 @@ def _solve(sub: Problem, iterations: int, seed: int, params):
 
 
 def _serve(conn, iterations: int, params) -> None:
-    """The worker process: solve the windows sent until None (Ctrl-C is the parent's)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """The worker process: solve the windows sent until None or EOF."""
     while True:
         try:
             msg = conn.recv()
@@ -190,11 +187,8 @@ class _ForkedSolver(_LocalSolver):
     def __init__(self, iterations: int, params):
         """Fork the worker (it inherits the compiled kernels)."""
         super().__init__(iterations, params)
-        mp = multiprocessing.get_context("fork")
-        self.conn, child = mp.Pipe()
-        self.proc = mp.Process(target=_serve, args=(child, iterations, params), daemon=True)
-        self.proc.start()
-        child.close()
+        self.worker = Forked(_serve, (iterations, params))
+        self.conn = self.worker.conn
         self.alive = True
 
     def solve_pair(self, first: _Window, second: _Window) -> tuple:
@@ -220,24 +214,13 @@ class _ForkedSolver(_LocalSolver):
         return r1, r2
 
     def close(self) -> None:
-        """Stop the worker (at once if it does not stop by itself)."""
+        """Stop the worker (at once if it does not stop by itself within 2 s)."""
         try:
             if self.alive:
                 self.conn.send(None)
-            self.proc.join(timeout=2.0)
         except (OSError, ValueError):
             pass
-        if self.proc.is_alive():
-            self.proc.terminate()
-            self.proc.join(timeout=2.0)
-        self.conn.close()
-
-
-def fork_allowed() -> bool:
-    """Can the search fork a helper process here? POSIX fork and no other Python thread (a
-    fork copies only this thread: a lock another one holds would never be released)."""
-    return ("fork" in multiprocessing.get_all_start_methods()
-            and threading.active_count() == 1)
+        self.worker.end(grace=2.0)
 
 
 def window_solver(iterations: int, params, workers: int = 1) -> _LocalSolver:
