@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 import tempfile
@@ -51,7 +52,19 @@ def main() -> int:
     ap.add_argument("--limits", type=float, nargs=2, default=[60.0, 600.0])
     ap.add_argument("--jobs", type=int, default=2, help="child processes at a time")
     ap.add_argument("--out", type=Path, default=bo.ROOT / "docs" / "bench" / "draws.md")
+    ap.add_argument("--long-from", type=Path, default=None, metavar="TABLE.md",
+                    help="no long runs: their lengths from this table (one written by this "
+                         "script, same draws); the short runs only, against them")
     a = ap.parse_args()
+    recorded: dict[int, float] = {}
+    if a.long_from is not None:
+        for line in a.long_from.read_text().splitlines():
+            cells = [x.strip() for x in line.strip().strip("|").split("|")]
+            if len(cells) >= 3 and cells[0].isdigit():
+                recorded[int(cells[0])] = float(cells[2])
+        missing = [s for s in a.draws if s not in recorded]
+        if missing:
+            raise SystemExit(f"error: {a.long_from}: no long run of draw(s) {missing}")
     tmp = Path(tempfile.mkdtemp(prefix="draws"))
     insts = []
     for s in a.draws:
@@ -60,15 +73,23 @@ def main() -> int:
                         str(a.n), "--seed", str(s), "--output", str(inst)], check=True)
         insts.append(inst)
     short, long_ = a.limits
-    jobs = [(i, lim) for lim in (long_, short) for i in insts]   # the long runs first
+    # the long runs first
+    jobs = [(i, lim) for lim in ((short,) if recorded else (long_, short)) for i in insts]
     with ThreadPoolExecutor(max(1, a.jobs)) as pool:
         res = dict(zip(jobs, pool.map(lambda j: _one(j[0], j[1], tmp), jobs)))
+    for s, inst in zip(a.draws, insts):
+        if recorded:
+            res[(inst, long_)] = {"length": recorded[s], "wall": math.nan, "mb": 0.0,
+                                  "feasible": True}
     pc = bo.PAIR_CENTER["random"].get(a.n)
     lines = [f"## Dense uniform disks: {a.n:,} disks, {len(insts)} draws, "
              f"{short:g} s against {long_:g} s", "",
              f"`.venv/bin/python benchmarks/bench_draws.py --n {a.n} --draws "
-             f"{' '.join(map(str, a.draws))} --limits {short:g} {long_:g} --jobs {a.jobs}` "
-             "(the pair-center generator's random family, one draw per instance seed; "
+             f"{' '.join(map(str, a.draws))} --limits {short:g} {long_:g} --jobs {a.jobs}"
+             + (f" --long-from {a.long_from}" if recorded else "") + "` "
+             + (f"(the {long_:g} s lengths recorded in {a.long_from.name}, not re-run: "
+                "its long runs were checked when it was made; " if recorded else "(")
+             + "the pair-center generator's random family, one draw per instance seed; "
              f"{a.jobs} runs at a time on the shared 2-core machine; search seed 0). Gap = the "
              f"{short:g} s tour / the {long_:g} s tour of the same draw - 1"
              + (f"; pair-center's published length for draw 1's kind: {pc:.4g}" if pc else "")
@@ -80,8 +101,9 @@ def main() -> int:
         rs, rl = res[(inst, short)], res[(inst, long_)]
         g = 100 * (rs["length"] / rl["length"] - 1)
         worst = max(worst, g)
+        wall = "-" if math.isnan(rl["wall"]) else f"{rl['wall']:.0f}"   # (a recorded run)
         lines.append(f"| {s} | {rs['length']:.7g} | {rl['length']:.7g} | {g:+.2f} | "
-                     f"{rs['turns']} | {rl['wall']:.0f} | {max(rs['mb'], rl['mb']):.0f} | "
+                     f"{rs['turns']} | {wall} | {max(rs['mb'], rl['mb']):.0f} | "
                      f"{'yes' if rs['feasible'] and rl['feasible'] else 'NO'} |")
     lines += ["", f"Worst gap over the draws: {worst:+.2f}%."]
     print("\n".join(lines))
