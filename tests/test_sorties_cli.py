@@ -347,6 +347,12 @@ def test_a_ferry_flight_is_reported_and_exported_base_to_base(tmp_path, capsys):
     doc = json.loads((out / "plan.json").read_text())
     ferries = [s for s in doc["sorties"] if not s["sensors"]]
     assert len(ferries) == 1 and err.count("ferry (no sensor)") == 1
+    from dronemule.plotting.html import map_data
+
+    labels = [t["label"] for t in map_data(doc)["tracks"]]   # plan.html's tooltips
+    assert [x for x in labels if x.endswith("ferry (no sensor)")] == \
+        [f"UAV {ferries[0]['uav']}, sortie {ferries[0]['index']}, ferry (no sensor)"]
+    assert "ferry (no sensor)" in (out / "plan.html").read_text()
     f = ferries[0]
     assert f["schedule"] == [] and len(f["path"]) == 2 and sum(f["holds_s"]) == 0
     (la0, lo0), (la1, lo1) = f["path_latlon"]

@@ -194,7 +194,11 @@ def _tracks(doc: Mapping[str, Any], geographic: bool) -> list[dict[str, Any]]:
             uav = s.get("uav", 1)
             idx = s.get("index", j + 1)
             ids = s.get("sensors")
-            out.append({"label": f"UAV {uav}, sortie {idx}", "uav": str(uav), "xy": xy,
+            # a ferry flight (no sensor) moves the UAV between bases
+            ferry = isinstance(ids, Sequence) and not isinstance(ids, str) and not ids
+            out.append({"label": f"UAV {uav}, sortie {idx}" + (", ferry (no sensor)"
+                                                               if ferry else ""),
+                        "uav": str(uav), "xy": xy,
                         "ll": ll, "holds": s.get("holds_s"), "schedule": s.get("schedule"),
                         "ids": None if not isinstance(ids, Sequence) else
                         {str(v) for v in ids}, "own_segments": False,
