@@ -139,10 +139,10 @@ def test_orbiting_starts_keep_the_shortest_and_fit_the_time_left():
     centre = s.length()
     stop = MaxRuntime(1e-9)
     stop.start()
-    assert _ring_starts(ctx, s, stop, prm, spent=0.01) == 0
+    assert _ring_starts(ctx, s, stop, prm, 8, spent=0.01) == 0
     assert s.length() == centre
     stop = MaxRuntime(100.0)
     stop.start()
-    assert _ring_starts(ctx, s, stop, prm, spent=1.0) == prm.ring_starts
+    assert _ring_starts(ctx, s, stop, prm, 8, spent=1.0) == prm.ring_starts
     assert ctx.feasible(s) and s.length() < centre
     assert _reaches_all(p, s.P[1: s.m + 1])

@@ -37,10 +37,7 @@ class Forked:
     def __init__(self, target: Callable[..., None], args: tuple = (), duplex: bool = True):
         """Fork now (OSError when the system cannot)."""
         mp = multiprocessing.get_context("fork")
-        if duplex:
-            self.conn, child = mp.Pipe()
-        else:
-            self.conn, child = mp.Pipe(duplex=False)
+        self.conn, child = mp.Pipe(duplex=duplex)
         self.proc = mp.Process(target=_child, args=(target, child, args), daemon=True)
         self.proc.start()
         child.close()

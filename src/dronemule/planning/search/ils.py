@@ -265,6 +265,15 @@ class _Ctx:
             s.copy_from(t)
         self.improve(s, rounds, dlb=False)
 
+    def start_from(self, s: _State, order_ess: np.ndarray, rounds: int) -> None:
+        """s becomes a start tour: the path through ``order_ess`` at reflection points,
+        missed disks inserted, then ``rounds`` rounds of :meth:`initial_improve` (none: 0)."""
+        s.m = 0
+        self.load_order(s, order_ess, self.params.sweeps * 4)
+        self.repair(s)
+        if rounds:
+            self.initial_improve(s, rounds)
+
     def step(self, s: _State, seed: int, mode: int, strength: int, order_mode: int,
              safe: bool | None = None) -> tuple[bool, float]:
         """One ruin-and-recreate iteration on s; returns (feasible, length)."""
@@ -483,17 +492,12 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
                 raise KeyboardInterrupt
         if K > 0 and not reduced:
             t_start = time.perf_counter()
-            order = _centre_tour(ctx)
-            best.m = 0
-            ctx.load_order(best, order, params.sweeps * 4)
-            ctx.repair(best)
             # (a round of the whole-tour local search costs O(tour): on very long tours only
             # when the time left holds a few rounds; the windows improve it anyway)
             rounds = _rounds_left(stop, K, params)
-            if rounds:
-                ctx.initial_improve(best, rounds)
+            ctx.start_from(best, _centre_tour(ctx), rounds)
             if not long_tour:
-                _ring_starts(ctx, best, stop, params, time.perf_counter() - t_start)
+                _ring_starts(ctx, best, stop, params, rounds, time.perf_counter() - t_start)
             if init_wp is not None:
                 wp, o, _ = init_wp
                 # the same order in essential indices, as a second start
@@ -505,11 +509,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
                 oe = oe[keep][np.sort(first)]
                 alt = _State(K, K, ctx.start, ctx.end)
                 if oe.size:
-                    ctx.load_order(alt, oe, params.sweeps * 4)
-                    ctx.repair(alt)
-                    rounds = _rounds_left(stop, K, params)
-                    if rounds:
-                        ctx.initial_improve(alt, rounds)
+                    ctx.start_from(alt, oe, _rounds_left(stop, K, params))
                     if ctx.feasible(alt) and alt.length() < best.length():
                         best.copy_from(alt)
             if not ctx.feasible(best):
@@ -843,11 +843,11 @@ def _adopt(ctx: _Ctx, best: _State, got: tuple) -> float:
 _IMPROVE_S = 3e-4
 
 def _ring_starts(ctx: _Ctx, best: _State, stop: StoppingCriterion, params: SearchParams,
-                 spent: float) -> int:
+                 rounds: int, spent: float) -> int:
     """Replace the start ``best`` by the shortest orbiting start (1, 2, ... rings) that beats
-    it after the same local search; as many as ``ring_share`` of the time left holds at the
-    ``spent`` seconds of the centre tour each (all of them without a clock). Returns how many
-    were built."""
+    it after the same local search (``rounds`` rounds); as many as ``ring_share`` of the time
+    left holds at the ``spent`` seconds of the centre tour each (all of them without a clock).
+    Returns how many were built."""
     K = ctx.K
     left = stop.remaining()
     n = params.ring_starts
@@ -858,10 +858,7 @@ def _ring_starts(ctx: _Ctx, best: _State, stop: StoppingCriterion, params: Searc
     alt = _State(K, K, ctx.start, ctx.end)
     best_len = best.length() if ctx.feasible(best) else math.inf
     for rings in range(1, n + 1):
-        alt.m = 0
-        ctx.load_order(alt, ring_order(ctx.ce, rings), params.sweeps * 4)
-        ctx.repair(alt)
-        ctx.initial_improve(alt, 8)
+        ctx.start_from(alt, ring_order(ctx.ce, rings), rounds)
         if ctx.feasible(alt) and alt.length() < best_len - ctx.eps:
             best.copy_from(alt)
             best_len = alt.length()
