@@ -178,3 +178,33 @@ def test_reduced_starts_keep_their_local_search_below_windows(monkeypatch):
     # windows above 50 disks: the main search windows, the proxies' constructions must not
     search(p, MaxIterations(3), seed=2, params=dataclasses.replace(base, window_above=50))
     assert len(whole) == 2 and starts == whole
+
+
+def _reduced_start_length(p: Problem, params: SearchParams) -> float:
+    """The length of the best reduced start, built under a 60 s clock (all starts fit)."""
+    from dronemule.planning.core.stop import MaxRuntime
+
+    ctx = ils._Ctx(p, params)
+    best = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    stop = MaxRuntime(60.0)
+    stop.start()
+    _, interrupted, loaded, _ = ils._reduced_starts(p, ctx, best, stop, 4, params)
+    assert loaded and not interrupted and ctx.feasible(best)
+    path = np.vstack([p.start, best.P[1: best.m + 1], p.end])
+    assert _serves_all(path, ctx.ce, ctx.re)  # every essential disk, checked independently
+    return best.length()
+
+
+def test_reduced_starts_split_between_two_processes():
+    """Under a time limit with two workers the odd starts are a forked helper's: the same two
+    starts as in one process (start 1 is the shorter one here, so the helper's tour must have
+    come back)."""
+    if not ils.fork_allowed():
+        pytest.skip("this platform cannot fork")
+    p = _overlapping(900, 8)
+    one = dataclasses.replace(_gated_params(), reduce_starts=2, workers=1)
+    first = _reduced_start_length(p, dataclasses.replace(one, reduce_starts=1))
+    both = _reduced_start_length(p, one)
+    assert both < first - 1e-9 * first  # start 1 beats start 0 on this instance
+    split = _reduced_start_length(p, dataclasses.replace(one, workers=2))
+    assert split == pytest.approx(both, rel=1e-12)

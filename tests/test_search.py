@@ -380,3 +380,39 @@ def test_a_twin_whose_parent_is_killed_stops(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
+
+
+def test_warm_start_begins_from_the_callers_order():
+    """With ``warm_start`` the caller's order is the start (a window's own stretch): with no
+    iterations the tour is that order's, improved, never longer; the centre tour is not."""
+    p = _random_problem(160, 11, closed=False, box=60.0)
+    good = search(p, MaxIterations(400), seed=1)
+    _check(p, good)
+    warm = search(p, MaxIterations(0), seed=0, initial_order=good.order,
+                  params=SearchParams(warm_start=True))
+    _check(p, warm)
+    cold = search(p, MaxIterations(0), seed=0)
+    _check(p, cold)
+    assert warm.length <= good.length * (1 + 1e-9)
+    assert cold.length > good.length * (1 + 1e-3)  # so the warm start made the difference
+
+
+def test_window_search_starts_from_its_stretch():
+    """A window's start order is its stretch's own disks, in the stretch's order."""
+    from dronemule.planning.search import ils, windows
+
+    p = _random_problem(700, 3, closed=False, box=120.0)
+    prm = SearchParams()
+    ctx = ils._Ctx(p, prm)
+    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    ctx.start_from(s, ils._centre_tour(ctx), 2)
+    marks = windows._Marks(ctx.K)
+    seen = 0
+    for a in range(0, s.m - 40, 17):
+        w = windows._prepare(ctx, s, a, 40, marks)
+        if w is None or w.sub is None:
+            continue
+        stretch = [int(d) for d in s.seq[a + 1: w.b] if d in set(w.own.tolist())]
+        assert w.start is not None and w.own[w.start].tolist() == stretch
+        seen += len(stretch)
+    assert seen > 0

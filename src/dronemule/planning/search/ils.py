@@ -6,7 +6,8 @@ Outline
    Large, heavily overlapping instances (gate: more than ``reduce_min_disks`` essential disks
    whose centres lie on average in >= ``reduce_min_overlap`` other disks) are instead reduced
    to proxy disks (:mod:`.reduce`, several proxy radius ratios within ``reduce_share`` of the
-   time); each reduced start tour serves every original disk, is unfolded onto the original
+   time; under a time limit with ``workers`` >= 2 a forked helper builds every other one);
+   each reduced start tour serves every original disk, is unfolded onto the original
    disks and polished there, and the shortest is the start of step 3 (step 2 is skipped).
    Dense ones (centres in >= ``sweep_min_overlap`` other disks) start from a sweep instead
    (:mod:`.sweep`).
@@ -30,7 +31,8 @@ Outline
    trajectory uses late-acceptance hill climbing; a stalled trailing trajectory is replaced
    by a fresh construction, a stalled leading one restarts from its best with large kicks.
    Above ``window_above`` essential disks, and after a sweep, step 3 is replaced by window
-   re-optimisation (:mod:`.windows`): an iteration there is O(tour), a window O(window); with
+   re-optimisation (:mod:`.windows`, each window searched from its own stretch: an iteration
+   there is O(tour), a window O(window)); with
    ``workers`` >= 2 a forked worker searches every other window (the same tour). Below the
    windows and under a time limit, a twin pool in a forked process runs step 3 from the same
    start on its own random stream; the shorter of the two tours goes on (iteration budgets
@@ -121,6 +123,9 @@ class SearchParams:
     diverse_min: float = 0.0      # a trailing member closer than this to the best restarts ...
     diverse_every: int = 50       # ... (checked every this many of its iterations) ...
     elite_restart: bool = False   # ... and a stalled trailing one, from the best, kicked
+    # the caller's order replaces the centre tour as the start (a window's own stretch), with
+    # neither its exact-points incumbent nor a second start
+    warm_start: bool = False
 
     def for_window(self) -> SearchParams:
         """The knobs of one window's search (:mod:`.windows`): a short open path under an
@@ -128,7 +133,8 @@ class SearchParams:
         machinery, and never windowed itself."""
         return dataclasses.replace(self, reduce=False, population=self.window_population,
                                    xover_distance=False, diverse_min=0.0, elite_restart=False,
-                                   ring_starts=0, window_above=2**62)
+                                   ring_starts=0, window_above=2**62, warm_start=True,
+                                   dlb_above=0)
 
 
 @dataclass(frozen=True)
@@ -261,7 +267,9 @@ class _Ctx:
         (at most ``rounds`` rounds each)."""
         t = _State(s.P.shape[0] - 2, self.K, self.start, self.end)
         t.copy_from(s)
-        if self.improve(t, rounds, safe=False, dlb=False) and self.feasible(t):
+        # (a warm start is a good tour already: the free pass only when it shortens it)
+        if (self.improve(t, rounds, safe=False, dlb=False) and self.feasible(t)
+                and (not self.params.warm_start or t.length() < s.length())):
             s.copy_from(t)
         self.improve(s, rounds, dlb=False)
 
@@ -337,6 +345,17 @@ def _centre_tour(ctx: _Ctx) -> np.ndarray:
                 < path_length_of_order(ctx.ce, order, ctx.start, ctx.end)):
             order = rot
     return improve_order(ctx.ce, ctx.start, ctx.end, order).astype(np.int64)
+
+
+def _essential_order(ctx: _Ctx, order: Sequence[int] | np.ndarray) -> np.ndarray:
+    """The essential disks of ``order`` (indices of the problem's disks), in essential
+    indices, each at its first occurrence."""
+    inv = np.full(ctx.all_c.shape[0], -1, np.int64)
+    inv[ctx.E] = np.arange(ctx.K)
+    oe = inv[np.asarray(order, np.int64)]
+    oe = oe[oe >= 0]
+    _, first = np.unique(oe, return_index=True)
+    return oe[np.sort(first)]
 
 
 def _exact_polish(ctx: _Ctx, s: _State, sweeps: int) -> None:
@@ -475,8 +494,12 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
     try:
         # (when reduced, the caller's order is not re-solved here: ``solve`` keeps ``exact``
         # whenever it is shorter, and the set-up time goes to the reduced starts instead)
+        warm = None  # the start order in essential indices (``warm_start``)
         if not gated and initial_order is not None and len(initial_order):
-            init_wp = _initial_from_order(problem, ctx, initial_order)
+            if params.warm_start:
+                warm = _essential_order(ctx, initial_order)
+            else:
+                init_wp = _initial_from_order(problem, ctx, initial_order)
         if dense:
             reduced = swept = _sweep_start(ctx, best, stop, params, t0, progress)
             it += 1
@@ -495,18 +518,13 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
             # (a round of the whole-tour local search costs O(tour): on very long tours only
             # when the time left holds a few rounds; the windows improve it anyway)
             rounds = _rounds_left(stop, K, params)
-            ctx.start_from(best, _centre_tour(ctx), rounds)
+            ctx.start_from(best, warm if warm is not None and warm.size else _centre_tour(ctx),
+                           rounds)
             if not long_tour:
                 _ring_starts(ctx, best, stop, params, rounds, time.perf_counter() - t_start)
             if init_wp is not None:
-                wp, o, _ = init_wp
                 # the same order in essential indices, as a second start
-                inv = np.full(ctx.all_c.shape[0], -1, np.int64)
-                inv[ctx.E] = np.arange(K)
-                oe = inv[o]
-                keep = oe >= 0
-                _, first = np.unique(oe[keep], return_index=True)
-                oe = oe[keep][np.sort(first)]
+                oe = _essential_order(ctx, init_wp[1])
                 alt = _State(K, K, ctx.start, ctx.end)
                 if oe.size:
                     ctx.start_from(alt, oe, _rounds_left(stop, K, params))
@@ -816,11 +834,12 @@ def _twin_run(pool_loop: Callable[[], None], reseed: Callable[[int], None],
         pass
 
 
-def _adopt(ctx: _Ctx, best: _State, got: tuple) -> float:
-    """Load the twin's tour into best when it is shorter and serves every disk; returns the
-    length of best after."""
+def _adopt(ctx: _Ctx, best: _State, got: tuple, than: float | None = None) -> float:
+    """Load a helper's tour (the twin's, the odd reduced starts') into best when it is
+    shorter than ``than`` (default: best) and serves every disk; returns the length of best
+    after (``than`` when nothing was loaded)."""
     P, seq, m, _ = got
-    L0 = best.length()
+    L0 = best.length() if than is None else than
     if not (isinstance(m, int) and 0 <= m <= best.P.shape[0] - 2 and P.shape == (m + 2, 2)):
         return L0
     t = _State(best.P.shape[0] - 2, ctx.K, ctx.start, ctx.end)
@@ -835,7 +854,8 @@ def _adopt(ctx: _Ctx, best: _State, got: tuple) -> float:
     ls.set_pos(t.seq, m, t.pos)
     if t.length() < L0 - ctx.eps and ctx.feasible(t):
         best.copy_from(t)
-    return best.length()
+        return best.length()
+    return L0
 
 
 #: seconds per essential disk of one round of the whole-tour local search (measured 2.8e-4 at
@@ -920,6 +940,8 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
     there; the shortest goes into ``best``. Up to ``reduce_starts`` of them (when windows
     follow, ``window_reduce_starts``) within ``reduce_share`` of the time left (at least one;
     each calls ``stop`` once, so a MaxIterations budget gives the same starts every run).
+    Under a time limit with two workers (:func:`_twin_allowed`) a forked helper builds the
+    odd-numbered starts while this process builds the even ones: twice the starts per second.
 
     Returns (iterations, interrupted, loaded, a reduced tour kept for the case none loaded).
     """
@@ -930,36 +952,71 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
     sub_params = dataclasses.replace(params, reduce=False,
                                      window_above=max(params.window_above,
                                                       params.full_improve_max))
+    starts = params.reduce_starts
+    if ctx.K > params.window_above:
+        starts = min(starts, params.window_reduce_starts)
+    starts = max(1, starts)
     tmp = _State(ctx.K, ctx.K, ctx.start, ctx.end)
-    best_len = math.inf
-    its = 0
-    fallback = None
-    interrupted = False
-    try:
-        starts = params.reduce_starts
-        if ctx.K > params.window_above:
-            starts = min(starts, params.window_reduce_starts)
-        for k in range(max(1, starts)):
-            if k > 0 and (stop(best_len) or time.perf_counter() >= deadline):
+    got: dict[str, Any] = {"len": math.inf, "its": 0, "fallback": None, "longest": 0.0}
+
+    def build(ks: range) -> bool:
+        """Build the starts ks (the first always, the others while the time lasts) into
+        best; returns interrupted."""
+        for k in ks:
+            if k > ks.start and (stop(got["len"]) or time.perf_counter() >= deadline):
                 break
+            t = time.perf_counter()
             red = reduce_disks(ctx.ce, ctx.re, _start_ratio(params.reduce_ratio, k))
             sp = Problem(red.centers, red.radii, ctx.start, ctx.end, closed=problem.closed)
             # the construction of the search on the proxies only (its loop stops at once)
             sub = search(sp, _Share(stop, 0.0), seed=seed + k, params=sub_params)
-            its += sub.iterations + 1
-            interrupted = sub.interrupted
+            got["its"] += sub.iterations + 1
             if _load_unfolded(ctx, tmp, red, sub):
                 _exact_polish(ctx, tmp, params.final_sweeps)
-                if tmp.length() < best_len:
+                if tmp.length() < got["len"]:
                     best.copy_from(tmp)
-                    best_len = tmp.length()
-            elif fallback is None:
-                fallback = (red, sub)
-            if interrupted:
-                break
+                    got["len"] = tmp.length()
+            elif got["fallback"] is None:
+                got["fallback"] = (red, sub)
+            got["longest"] = max(got["longest"], time.perf_counter() - t)
+            if sub.interrupted:
+                return True
+        return False
+
+    def helper(conn: Any) -> None:
+        """The forked helper: the odd starts, then its best tour (or None) to the parent."""
+        build(range(1, starts, 2))
+        m = best.m
+        ok = math.isfinite(got["len"])
+        conn.send((best.P[: m + 2].copy(), best.seq[: m + 2].copy(), m, got["its"])
+                  if ok else None)
+
+    forked = None
+    if starts >= 2 and _twin_allowed(stop, ctx.K, params):
+        try:
+            forked = Forked(helper, duplex=False)
+        except OSError:
+            forked = None
+    interrupted = False
+    try:
+        interrupted = build(range(0, starts, 2) if forked is not None else range(starts))
+        if forked is not None and not interrupted:
+            # (it stops at the same deadline, at most one start later)
+            if forked.conn.poll(max(1.0, 2.0 * got["longest"])):
+                other = forked.conn.recv()
+                if isinstance(other, tuple):
+                    got["its"] += int(other[3])
+                    # (beat this process's best; any feasible tour when it has none)
+                    if _adopt(ctx, best, other, got["len"]) < got["len"]:
+                        got["len"] = best.length()
     except KeyboardInterrupt:
         interrupted = True
-    return its, interrupted, math.isfinite(best_len), fallback
+    except (EOFError, OSError):
+        pass
+    finally:
+        if forked is not None:
+            forked.end()
+    return got["its"], interrupted, math.isfinite(got["len"]), got["fallback"]
 
 
 def _sweep_start(ctx: _Ctx, s: _State, stop: StoppingCriterion, params: SearchParams,

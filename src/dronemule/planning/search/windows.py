@@ -5,7 +5,9 @@ scans), too slow to improve a tour of 10^5 waypoints. Here a stretch of ``width`
 waypoints becomes a small open instance of its own: from the waypoint before it to the one after
 it, over the disks only that stretch serves (disks whose own waypoint lies outside the stretch,
 or that the stretches beside it serve, are left out: the unchanged path serves them). The full
-search solves it for a few tenths of a second; a shorter stretch that serves all its disks (by
+search solves it for some tens of milliseconds, starting from the stretch as it is (its order
+replaces the centre tour, beside the pool's random constructions; ``SearchParams.for_window``
+names the window search's knobs); a shorter stretch that serves all its disks (by
 the search's strict predicate, checked here) replaces the old one. Windows move along the tour
 with a stride of half a width, so the cost is linear in the tour length and stops with the
 time limit.
@@ -62,6 +64,7 @@ class _Window:
     old_len: float
     sub: Problem | None = None
     seed: int = 0
+    start: np.ndarray | None = None  # the stretch's own order (indices into ``own``)
 
 
 class _Marks:
@@ -108,6 +111,10 @@ def _prepare(ctx, s, a: int, width: int, marks: _Marks,
     w = _Window(a, b, own, polyline_length(P[a: b + 1]))
     if own.size:
         w.sub = Problem(ctx.ce[own], ctx.re[own], P[a].copy(), P[b].copy(), closed=False)
+        # the window's search starts from the stretch as it is (its disks that are own)
+        at = np.searchsorted(own, s.seq[a + 1: b])
+        at = np.minimum(at, own.size - 1)
+        w.start = at[own[at] == s.seq[a + 1: b]]
     return w
 
 
@@ -142,7 +149,7 @@ class _LocalSolver:
     def solve(self, w: _Window):
         """(waypoints, order) of the window's open path (it has a sub-problem)."""
         assert w.sub is not None
-        return _solve(w.sub, self.iterations, w.seed, self.params)
+        return _solve(w.sub, self.iterations, w.seed, self.params, w.start)
 
     def solve_pair(self, first: _Window, second: _Window) -> tuple:
         """Both windows' results (both have a sub-problem)."""
@@ -152,13 +159,13 @@ class _LocalSolver:
         """Nothing to release."""
 
 
-def _solve(sub: Problem, iterations: int, seed: int, params):
-    """The route search on one window (a Ctrl-C it caught is raised again: it is the outer
-    search's)."""
+def _solve(sub: Problem, iterations: int, seed: int, params, start: np.ndarray | None = None):
+    """The route search on one window, from its own stretch's order ``start`` when given
+    (``params.warm_start``; a Ctrl-C it caught is raised again: it is the outer search's)."""
     from ..core.stop import MaxIterations
     from .ils import search
 
-    r = search(sub, MaxIterations(iterations), seed=seed, params=params)
+    r = search(sub, MaxIterations(iterations), seed=seed, initial_order=start, params=params)
     if r.interrupted:
         raise KeyboardInterrupt
     return r.waypoints, r.order
@@ -173,9 +180,10 @@ def _serve(conn, iterations: int, params) -> None:
             return
         if msg is None:
             return
-        c, r, a, b, seed = msg
+        c, r, a, b, seed, start = msg
         try:
-            wp, order = _solve(Problem(c, r, a, b, closed=False), iterations, seed, params)
+            wp, order = _solve(Problem(c, r, a, b, closed=False), iterations, seed, params,
+                               start)
             conn.send((np.asarray(wp, float), np.asarray(order, np.int64)))
         except Exception as e:  # the parent solves that window itself
             conn.send(repr(e))
@@ -199,7 +207,8 @@ class _ForkedSolver(_LocalSolver):
         assert sub is not None
         try:
             self.conn.send((np.asarray(sub.centers), np.asarray(sub.radii),
-                            np.asarray(sub.start), np.asarray(sub.end), second.seed))
+                            np.asarray(sub.start), np.asarray(sub.end), second.seed,
+                            second.start))
         except (OSError, ValueError):
             self.alive = False
             return super().solve_pair(first, second)
