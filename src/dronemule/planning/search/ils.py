@@ -959,17 +959,17 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
     tmp = _State(ctx.K, ctx.K, ctx.start, ctx.end)
     got: dict[str, Any] = {"len": math.inf, "its": 0, "fallback": None, "longest": 0.0}
 
-    def build(ks: range) -> bool:
-        """Build the starts ks (the first always, the others while the time lasts) into
-        best; returns interrupted."""
+    def build(ks: range, until: StoppingCriterion) -> bool:
+        """Build the starts ks (the first always, the others while ``until`` and the
+        deadline allow) into best; returns interrupted."""
         for k in ks:
-            if k > ks.start and (stop(got["len"]) or time.perf_counter() >= deadline):
+            if k > ks.start and (until(got["len"]) or time.perf_counter() >= deadline):
                 break
             t = time.perf_counter()
             red = reduce_disks(ctx.ce, ctx.re, _start_ratio(params.reduce_ratio, k))
             sp = Problem(red.centers, red.radii, ctx.start, ctx.end, closed=problem.closed)
             # the construction of the search on the proxies only (its loop stops at once)
-            sub = search(sp, _Share(stop, 0.0), seed=seed + k, params=sub_params)
+            sub = search(sp, _Share(until, 0.0), seed=seed + k, params=sub_params)
             got["its"] += sub.iterations + 1
             if _load_unfolded(ctx, tmp, red, sub):
                 _exact_polish(ctx, tmp, params.final_sweeps)
@@ -983,9 +983,10 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
                 return True
         return False
 
-    def helper(conn: Any) -> None:
-        """The forked helper: the odd starts, then its best tour (or None) to the parent."""
-        build(range(1, starts, 2))
+    def helper(conn: Any, parent: int) -> None:
+        """The forked helper: the odd starts (none more once the parent is gone), then its
+        best tour (or None) to the parent."""
+        build(range(1, starts, 2), _OrphanStop(stop, parent))
         m = best.m
         ok = math.isfinite(got["len"])
         conn.send((best.P[: m + 2].copy(), best.seq[: m + 2].copy(), m, got["its"])
@@ -994,15 +995,17 @@ def _reduced_starts(problem: Problem, ctx: _Ctx, best: _State, stop: StoppingCri
     forked = None
     if starts >= 2 and _twin_allowed(stop, ctx.K, params):
         try:
-            forked = Forked(helper, duplex=False)
+            forked = Forked(helper, (os.getpid(),), duplex=False)
         except OSError:
             forked = None
     interrupted = False
     try:
-        interrupted = build(range(0, starts, 2) if forked is not None else range(starts))
+        interrupted = build(range(0, starts, 2) if forked is not None else range(starts), stop)
         if forked is not None and not interrupted:
-            # (it stops at the same deadline, at most one start later)
-            if forked.conn.poll(max(1.0, 2.0 * got["longest"])):
+            # (it stops at the same deadline, at most one start later: wait that long, never
+            # past the time limit)
+            late = max(0.0, deadline - time.perf_counter()) + 2.0 * got["longest"]
+            if forked.conn.poll(max(0.5, min(late, stop.remaining()))):
                 other = forked.conn.recv()
                 if isinstance(other, tuple):
                     got["its"] += int(other[3])
