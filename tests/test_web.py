@@ -772,3 +772,38 @@ def test_serve_continue_a_plan_with_sorties(server, browser, tmp_path):
     assert [s["id"] for s in new["sensors"]] == \
         [s["id"] for s in doc["sensors"] if str(s["id"]) not in gone]
     assert [e for e in console_errors(d) if "tile.openstreetmap.org" not in e["message"]] == []
+
+
+def test_serve_continue_list_marks_a_ferry_flight(server, browser, tmp_path):
+    """A plan with a ferry flight (no sensor, base A to base B): its Continue checkbox says
+    so, the others do not."""
+    import math
+
+    lat0, lon0 = -38.1, 144.3
+    mlon = 111_320.0 * math.cos(math.radians(lat0))
+
+    def ll(x, y):
+        return lat0 + y / 111_000.0, lon0 + x / mlon
+
+    (w, n, b) = ll(-8000, 0), ll(20000, 9000), ll(20000, 0)
+    f = tmp_path / "s.csv"
+    f.write_text(f"id,lat,lon\nwest,{w[0]:.6f},{w[1]:.6f}\nnorth,{n[0]:.6f},{n[1]:.6f}\n")
+    d = browser
+    _page(d, server, f, range="1500", altitude="60", start=f"{lat0},{lon0}",
+          bases=f"{lat0},{lon0};{b[0]:.6f},{b[1]:.6f}", max_iterations="20")
+    d.find_element("id", "run").click()
+    wait_for(lambda: _status(d).startswith(("done", "stopped")) or
+             d.find_element("id", "error").text, 120, "the plan")
+    assert _status(d).startswith("done"), d.find_element("id", "error").text
+    href = d.find_element("css selector", "#downloads a[data-file='plan.json']") \
+        .get_attribute("href")
+    with _http() as h:
+        doc = h.get(href).json()
+    ferry = [f"u{s['uav']}s{s['index']}" for s in doc["sorties"] if not s["sensors"]]
+    assert len(ferry) == 1 and len(doc["sorties"]) >= 2
+    labels = {b.get_attribute("data-sortie"): b.find_element("xpath", "..").text.strip()
+              for b in d.find_elements("css selector", "#cont-sorties input[type='checkbox']")}
+    assert set(labels) == {f"u{s['uav']}s{s['index']}" for s in doc["sorties"]}
+    for name, text in labels.items():
+        assert text == (f"{name}, ferry (no sensor)" if name in ferry else name)
+    assert [e for e in console_errors(d) if "tile.openstreetmap.org" not in e["message"]] == []

@@ -289,8 +289,11 @@
   }
 
   function sortieNames(plan) {
-    if (!plan.sorties || !plan.sorties.length) { return ['u1s1']; }
-    return plan.sorties.map(function (s) { return 'u' + s.uav + 's' + s.index; });
+    if (!plan.sorties || !plan.sorties.length) { return [{name: 'u1s1', ferry: false}]; }
+    return plan.sorties.map(function (s) {
+      // a ferry flight moves the UAV between bases and collects nothing
+      return {name: 'u' + s.uav + 's' + s.index, ferry: !(s.sensors && s.sensors.length)};
+    });
   }
 
   function showContinue(kind, body) {
@@ -303,13 +306,14 @@
     if (!ok) { return; }
     $('cont-reached').value = '';
     $('cont-collected').value = '';
-    sortieNames(body.plan).forEach(function (name) {
+    sortieNames(body.plan).forEach(function (s) {
       var lab = el('label', 'check');
       var cb = el('input');
       cb.type = 'checkbox';
-      cb.dataset.sortie = name;
+      cb.dataset.sortie = s.name;
       lab.appendChild(cb);
-      lab.appendChild(document.createTextNode(' ' + name));
+      lab.appendChild(document.createTextNode(' ' + s.name +
+                                              (s.ferry ? ', ferry (no sensor)' : '')));
       list.appendChild(lab);
     });
   }
