@@ -281,3 +281,34 @@ def test_no_fork_while_another_thread_runs():
     finally:
         ev.set()
         t.join()
+
+
+def test_window_search_takes_up_the_other_kinds_of_pass_before_it_stops(monkeypatch):
+    """A pass that gains nothing hands over to the next kind (from the stretch, from the
+    window's own centre tour, both 1.5 widths wide); a kind that gained resets the count, and
+    the search stops once every kind in a row has gained nothing."""
+    gains = iter([5.0, 0.0,            # kind 0 gains, then a fruitless pass: kind 1
+                  0.0, 0.0,            # kind 1 nothing: kind 2
+                  2.0, 1.0, 0.0,       # kind 2 gains: the count starts again
+                  0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    seen = []
+
+    def fake_pass(ctx, s, out_of_time, solver, width, offset, first_seed, warm):
+        seen.append((width, warm, offset))
+        return next(gains), 1
+
+    from dronemule.planning.search import windows
+
+    monkeypatch.setattr(windows, "window_pass", fake_pass)
+    p = _dense(200, 1)
+    prm = dataclasses.replace(_dense_params(), workers=1).for_window()
+    ctx = ils._Ctx(p, prm)
+    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    total, count = window_search(ctx, s, lambda: True, 0, prm, 20, 5)
+    assert total == 8.0 and count == len(seen)
+    kinds = [(w, warm) for w, warm, _ in seen]
+    assert kinds == [(20, True)] * 2 + [(20, False)] * 2 + [(30, True)] * 3 + \
+        [(30, False)] * 2 + [(20, True)] * 2 + [(20, False)] * 2 + [(30, True)] * 2
+    assert [o for _, _, o in seen[:4]] == [0, 10, 0, 10]   # offsets alternate within a kind
+    assert windows.pass_kinds(20, False) == [(20, False), (30, False)]

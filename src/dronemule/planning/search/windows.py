@@ -244,9 +244,12 @@ def window_solver(iterations: int, params, workers: int = 1) -> _LocalSolver:
 
 
 def window_pass(ctx, s, out_of_time: Callable[[], bool], solver: _LocalSolver,
-                width: int = 40, offset: int = 0, first_seed: int = 0) -> tuple[float, int]:
+                width: int = 40, offset: int = 0, first_seed: int = 0,
+                warm: bool = True) -> tuple[float, int]:
     """One pass of windows over the tour in s (a ``_State`` of :mod:`.ils`), in place: two
-    cursors, from ``offset`` and from the middle, their windows prepared in pairs.
+    cursors, from ``offset`` and from the middle, their windows prepared in pairs; each
+    window's search starts from its stretch when ``warm`` (and the window parameters say
+    ``warm_start``), else from its own centre tour.
 
     Returns (length gained, windows solved); the k-th window solved is seeded
     ``first_seed + k``.
@@ -274,6 +277,8 @@ def window_pass(ctx, s, out_of_time: Callable[[], bool], solver: _LocalSolver,
         for w in pair:
             w.seed = first_seed + count
             count += 1
+            if not warm:
+                w.start = None
         if len(pair) == 2:
             found = solver.solve_pair(pair[0], pair[1])
         else:
@@ -316,13 +321,26 @@ def _splice(s, a: int, b: int, new_wp: np.ndarray, new_seq: np.ndarray) -> None:
     s.pos[s.seq[a + 1: m2 + 1]] = np.arange(a + 1, m2 + 1)
 
 
+def pass_kinds(width: int, warm: bool) -> list[tuple[int, bool]]:
+    """The kinds of window pass, in the order :func:`window_search` takes them up: (width,
+    from the stretch); without warm starts, the two widths only."""
+    wide = max(width + 1, (3 * width) // 2)
+    if not warm:
+        return [(width, False), (wide, False)]
+    return [(width, True), (width, False), (wide, True), (wide, False)]
+
+
 def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
                   width: int = 40, iterations: int = 50, workers: int = 1) -> tuple[float, int]:
     """Window passes (offsets alternating by half a width) while ``more()`` (asked once per
     window: an iteration of the outer search); returns (length gained, windows solved).
 
     Each window runs :func:`.ils.search` for ``iterations`` iterations (seeded per window, so
-    an iteration budget gives the same tour every run, with ``workers`` 1 or 2)."""
+    an iteration budget gives the same tour every run, with ``workers`` 1 or 2). When a pass
+    (from the second of a kind on) gains nothing, the next kind of pass takes over: windows
+    from their stretch, from their own centre tour, then both at 1.5 widths (a converged kind
+    is a local optimum of its own; the others still find gains there); the search ends only
+    when every kind in a row has gained nothing, or with ``more()``."""
     stopped = [False]
 
     def out_of_time() -> bool:
@@ -331,17 +349,28 @@ def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
 
     total = 0.0
     count = 0
-    k = 0
+    kinds = pass_kinds(width, bool(getattr(params, "warm_start", False)))
+    kind = 0
+    k = 0          # passes of this kind
+    kind_gain = 0.0
+    idle = 0       # kinds in a row that gained nothing
     solver = window_solver(iterations, params, workers)
     try:
         while not out_of_time():
-            g, n = window_pass(ctx, s, out_of_time, solver, width, (k % 2) * (width // 2),
-                               seed + count + 1)
+            w, warm = kinds[kind]
+            g, n = window_pass(ctx, s, out_of_time, solver, w, (k % 2) * (w // 2),
+                               seed + count + 1, warm)
             total += g
             count += n
             k += 1
+            kind_gain += g
             if g <= 1e-9 * max(1.0, s.length()) and k >= 2:
-                break
+                idle = idle + 1 if kind_gain <= 1e-9 * max(1.0, s.length()) else 0
+                if idle >= len(kinds):
+                    break
+                kind = (kind + 1) % len(kinds)
+                k = 0
+                kind_gain = 0.0
     finally:
         solver.close()
     return total, count
