@@ -322,12 +322,10 @@ def test_geographic_sorties_export_per_sortie_files(tmp_path, capsys):
         {(s["uav"], s["index"]) for s in doc["sorties"]}
 
 
-def test_a_ferry_flight_is_reported_and_exported_base_to_base(tmp_path, capsys):
-    """A sensor only a round trip from base B reaches, one UAV at base A that cannot end its
-    one sortie at B: the plan has a ferry A -> B (no sensor), marked in the report, and its
-    .plan / .waypoints (pymavlink) fly take-off at A, land at B; the KML stays valid."""
-    from pymavlink import mavwp
-
+def ferry_deployment(tmp_path: Path) -> tuple[Path, tuple[float, float], tuple[float, float]]:
+    """Two sensors (lat, lon CSV) that need a ferry flight with range 1,500 m from base A
+    (returned second) and base B (third): "west" 8 km west of A, "north" 9 km north of B,
+    B 20 km east of A."""
     lat0, lon0 = -38.1, 144.3
     mlon = 111_320.0 * math.cos(math.radians(lat0))
 
@@ -337,6 +335,16 @@ def test_a_ferry_flight_is_reported_and_exported_base_to_base(tmp_path, capsys):
     (w, n, b) = ll(-8000, 0), ll(20000, 9000), ll(20000, 0)
     sensors = tmp_path / "s.csv"
     sensors.write_text(f"id,lat,lon\nwest,{w[0]:.6f},{w[1]:.6f}\nnorth,{n[0]:.6f},{n[1]:.6f}\n")
+    return sensors, (lat0, lon0), b
+
+
+def test_a_ferry_flight_is_reported_and_exported_base_to_base(tmp_path, capsys):
+    """A sensor only a round trip from base B reaches, one UAV at base A that cannot end its
+    one sortie at B: the plan has a ferry A -> B (no sensor), marked in the report, and its
+    .plan / .waypoints (pymavlink) fly take-off at A, land at B; the KML stays valid."""
+    from pymavlink import mavwp
+
+    sensors, (lat0, lon0), b = ferry_deployment(tmp_path)
     bases = tmp_path / "b.csv"
     bases.write_text(f"name,lat,lon\nA,{lat0},{lon0}\nB,{b[0]:.6f},{b[1]:.6f}\n")
     out = tmp_path / "o"

@@ -777,17 +777,9 @@ def test_serve_continue_a_plan_with_sorties(server, browser, tmp_path):
 def test_serve_continue_list_marks_a_ferry_flight(server, browser, tmp_path):
     """A plan with a ferry flight (no sensor, base A to base B): its Continue checkbox says
     so, the others do not."""
-    import math
+    from test_sorties_cli import ferry_deployment
 
-    lat0, lon0 = -38.1, 144.3
-    mlon = 111_320.0 * math.cos(math.radians(lat0))
-
-    def ll(x, y):
-        return lat0 + y / 111_000.0, lon0 + x / mlon
-
-    (w, n, b) = ll(-8000, 0), ll(20000, 9000), ll(20000, 0)
-    f = tmp_path / "s.csv"
-    f.write_text(f"id,lat,lon\nwest,{w[0]:.6f},{w[1]:.6f}\nnorth,{n[0]:.6f},{n[1]:.6f}\n")
+    f, (lat0, lon0), b = ferry_deployment(tmp_path)
     d = browser
     _page(d, server, f, range="1500", altitude="60", start=f"{lat0},{lon0}",
           bases=f"{lat0},{lon0};{b[0]:.6f},{b[1]:.6f}", max_iterations="20")
