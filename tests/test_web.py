@@ -737,6 +737,19 @@ def test_serve_optimize_range_tab_draws_the_curve(server, browser, tmp_path):
     assert len(overlay_paths(d, "dm-track")) == 1
 
 
+def _finished_plan(d, button: str, done: str) -> dict:
+    """Click ``button``, wait until the status starts with ``done`` (or the job stops or
+    fails), and return the plan.json the page offers for download."""
+    d.find_element("id", button).click()
+    wait_for(lambda: _status(d).startswith((done, "stopped")) or
+             d.find_element("id", "error").text, 120, "the plan")
+    assert _status(d).startswith(done), d.find_element("id", "error").text
+    href = d.find_element("css selector", "#downloads a[data-file='plan.json']") \
+        .get_attribute("href")
+    with _http() as h:
+        return h.get(href).json()
+
+
 def test_serve_continue_a_plan_with_sorties(server, browser, tmp_path):
     """A finished plan with sorties shows the Continue section, one checkbox per sortie;
     ticking the first and continuing plans the sensors of the others."""
@@ -746,28 +759,14 @@ def test_serve_continue_a_plan_with_sorties(server, browser, tmp_path):
     d = browser
     _page(d, server, f, range="300", start="4000,4000", battery_j="140000",
           max_iterations="20")
-    d.find_element("id", "run").click()
-    wait_for(lambda: _status(d).startswith(("done", "stopped")) or
-             d.find_element("id", "error").text, 120, "the plan")
-    assert _status(d).startswith("done"), d.find_element("id", "error").text
-    href = d.find_element("css selector", "#downloads a[data-file='plan.json']") \
-        .get_attribute("href")
-    with _http() as h:
-        doc = h.get(href).json()
+    doc = _finished_plan(d, "run", "done")
     assert len(doc["sorties"]) >= 2
     assert d.find_element("id", "continue").is_displayed()
     boxes = d.find_elements("css selector", "#cont-sorties input[type='checkbox']")
     assert [b.get_attribute("data-sortie") for b in boxes] == \
         [f"u{s['uav']}s{s['index']}" for s in doc["sorties"]]
     boxes[0].click()
-    d.find_element("id", "cont-run").click()
-    wait_for(lambda: _status(d).startswith(("done: continued", "stopped")) or
-             d.find_element("id", "error").text, 120, "the continued plan")
-    assert _status(d).startswith("done: continued"), d.find_element("id", "error").text
-    href = d.find_element("css selector", "#downloads a[data-file='plan.json']") \
-        .get_attribute("href")
-    with _http() as h:
-        new = h.get(href).json()
+    new = _finished_plan(d, "cont-run", "done: continued")
     gone = {str(w["id"]) for w in doc["sorties"][0]["schedule"]}
     assert [s["id"] for s in new["sensors"]] == \
         [s["id"] for s in doc["sensors"] if str(s["id"]) not in gone]
@@ -783,14 +782,7 @@ def test_serve_continue_list_marks_a_ferry_flight(server, browser, tmp_path):
     d = browser
     _page(d, server, f, range="1500", altitude="60", start=f"{lat0},{lon0}",
           bases=f"{lat0},{lon0};{b[0]:.6f},{b[1]:.6f}", max_iterations="20")
-    d.find_element("id", "run").click()
-    wait_for(lambda: _status(d).startswith(("done", "stopped")) or
-             d.find_element("id", "error").text, 120, "the plan")
-    assert _status(d).startswith("done"), d.find_element("id", "error").text
-    href = d.find_element("css selector", "#downloads a[data-file='plan.json']") \
-        .get_attribute("href")
-    with _http() as h:
-        doc = h.get(href).json()
+    doc = _finished_plan(d, "run", "done")
     ferry = [f"u{s['uav']}s{s['index']}" for s in doc["sorties"] if not s["sensors"]]
     assert len(ferry) == 1 and len(doc["sorties"]) >= 2
     labels = {b.get_attribute("data-sortie"): b.find_element("xpath", "..").text.strip()

@@ -349,7 +349,7 @@ def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
 
     total = 0.0
     count = 0
-    kinds = pass_kinds(width, bool(getattr(params, "warm_start", False)))
+    kinds = pass_kinds(width, bool(params.warm_start))
     kind = 0
     k = 0          # passes of this kind
     kind_gain = 0.0
