@@ -38,9 +38,13 @@ def csv2000(tmp_path_factory):
 def test_cli_plan_2000_sensors_reaches_every_sensor(csv2000, tmp_path, capsys, method):
     f, pr = csv2000
     out = tmp_path / method
-    # one flight whatever the battery (the sorties of a big area are tested elsewhere)
+    # one flight whatever the battery (the sorties of a big area are tested elsewhere); best
+    # with the paper's instant uploads: its search for the least-energy holds runs up to 12
+    # searches of 2000 disks (its candidates are tested on small deployments; the schedule of
+    # 2000 sensors by the paper and exact runs here)
+    extra = ["--ideal-upload"] if method == "best" else []
     code = main(["plan", str(f), "--range", "400", "--start", "0,0", "--method", method,
-                 "--max-iterations", "3", "--battery-j", "1e12", "-q", "-o", str(out)])
+                 "--max-iterations", "3", "--battery-j", "1e12", "-q", "-o", str(out), *extra])
     _, err = capsys.readouterr()
     assert code == 0, err
     doc = json.loads((out / "plan.json").read_text())
