@@ -293,7 +293,7 @@ def test_window_search_takes_up_the_other_kinds_of_pass_before_it_stops(monkeypa
                   0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     seen = []
 
-    def fake_pass(ctx, s, out_of_time, solver, width, offset, first_seed, warm):
+    def fake_pass(ctx, s, out_of_time, solver, width, offset, first_seed, warm, *rest):
         seen.append((width, warm, offset))
         return next(gains), 1
 
@@ -312,3 +312,94 @@ def test_window_search_takes_up_the_other_kinds_of_pass_before_it_stops(monkeypa
         [(30, False)] * 2 + [(20, True)] * 2 + [(20, False)] * 2 + [(30, True)] * 2
     assert [o for _, _, o in seen[:4]] == [0, 10, 0, 10]   # offsets alternate within a kind
     assert windows.pass_kinds(20, False) == [(20, False), (30, False)]
+
+
+def test_stamps_say_which_stretches_changed_since_a_kind_searched_them():
+    """A stretch is dirty for a kind until that kind searched it; a splice that gains makes
+    the stretches holding its disks dirty for the other kinds, not for the one that made it;
+    one disk moved makes a stretch that holds it dirty again."""
+    from dronemule.planning.search.windows import _Stamps, _Window
+
+    p = _dense(200, 1)
+    prm = _dense_params()
+    ctx = ils._Ctx(p, prm)
+    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    assert s.m >= 30
+    st = _Stamps(ctx.K, 2)
+    assert st.dirty(s, 0, 10, 0) and st.dirty(s, 0, 10, 1)
+    st.searched(s, _Window(0, 10, np.zeros(0, np.int64), 0.0), 0, 0, False)
+    assert not st.dirty(s, 0, 10, 0) and not st.dirty(s, 2, 8, 0)
+    assert st.dirty(s, 0, 10, 1) and st.dirty(s, 5, 15, 0)   # (P[11..15] never searched)
+    st.searched(s, _Window(10, 20, np.zeros(0, np.int64), 0.0), 1, 0, True)
+    assert not st.dirty(s, 10, 20, 1)
+    assert st.dirty(s, 0, 10, 0)       # P[10]'s disk moved after kind 0 searched it
+    assert st.dirty(s, 10, 20, 0)
+
+
+def test_a_skipping_pass_searches_only_the_changed_stretches():
+    """After a pass in which no window gained, a skipping pass of the same kind solves no
+    window, one without skipping solves them all again, and a skipping pass of another kind
+    as many as the first; the tour stays as it was."""
+    from dronemule.planning.search import windows
+
+    p = _dense(400, 2)
+    prm = _dense_params()
+    ctx = ils._Ctx(p, prm)
+    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    L0 = s.length()
+
+    class Keep(windows._LocalSolver):
+        """Every window's answer is its own stretch (no gain)."""
+
+        def __init__(self):
+            super().__init__(0, prm)
+            self.calls = 0
+
+        def solve(self, w):
+            self.calls += 1
+            return s.P[w.a + 1: w.b].copy(), w.start
+
+    st = windows._Stamps(ctx.K, 2)
+    keep = Keep()
+    g, n = windows.window_pass(ctx, s, lambda: False, keep, 20, 0, 0, True, st, 0, True)
+    assert g == 0.0 and n == keep.calls > 5
+    g, n2 = windows.window_pass(ctx, s, lambda: False, keep, 20, 0, 0, True, st, 0, True)
+    assert n2 == 0
+    g, n3 = windows.window_pass(ctx, s, lambda: False, keep, 20, 0, 0, True, st, 0, False)
+    assert n3 >= n    # (a skipping pass passes over the windows its own ones searched)
+    g, n4 = windows.window_pass(ctx, s, lambda: False, keep, 20, 0, 0, True, st, 1, True)
+    assert n4 == n
+    assert s.length() == L0
+    assert _serves_all(s.P[: s.m + 2], ctx.ce, ctx.re)
+
+
+def test_window_search_takes_the_changed_stretches_first(monkeypatch):
+    """With ``dirty_first`` the skipping passes of the warm kinds come first, in turn, until
+    neither gains; then whole passes of every kind, as without it."""
+    gains = iter([5.0, 3.0, 0.0,       # narrow, skipping: gains twice, then nothing
+                  1.0, 0.0,            # wide, skipping
+                  0.0,                 # narrow: nothing (idle 1)
+                  0.0,                 # wide: nothing (idle 2): whole passes
+                  4.0, 0.0] + [0.0] * 20)
+    seen = []
+
+    def fake_pass(ctx, s, out_of_time, solver, width, offset, first_seed, warm, stamps=None,
+                  kind=0, skip=False):
+        seen.append((width, warm, skip))
+        return next(gains), 1
+
+    from dronemule.planning.search import windows
+
+    monkeypatch.setattr(windows, "window_pass", fake_pass)
+    p = _dense(200, 1)
+    prm = dataclasses.replace(_dense_params(), workers=1).for_window()
+    ctx = ils._Ctx(p, prm)
+    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    total, count = window_search(ctx, s, lambda: True, 0, prm, 20, 5, dirty_first=True)
+    assert total == 13.0 and count == len(seen)
+    assert seen[:7] == [(20, True, True)] * 3 + [(30, True, True)] * 2 + \
+        [(20, True, True), (30, True, True)]
+    assert seen[7:10] == [(20, True, False)] * 2 + [(20, False, False)]

@@ -109,6 +109,7 @@ class SearchParams:
     window_iterations: int = 40   # ... this many waypoints, each searched for this many iterations
     window_population: int = 4    # ... by a pool of this many trajectories
     window_above: int = 6000      # windows instead of whole-tour iterations above this many disks
+    window_dirty_first: bool = True  # ... first only the stretches changed since last searched
     # processes the search may use: a window pair's second window goes to a forked worker
     # (the same tour as with one); under a time limit, below the windows, a twin pool runs
     # from the same start on its own random stream and the shorter tour is kept
@@ -568,7 +569,7 @@ def search(problem: Problem, stop: StoppingCriterion, seed: int = 0,
 
             gained, n_win = window_search(ctx, best, more, seed, params.for_window(),
                                           params.window_width, params.window_iterations,
-                                          params.workers)
+                                          params.workers, params.window_dirty_first)
             polish = gained > 0.0 or not swept  # (a sweep's points are exact already)
             it += n_win
             best_len = best.length()

@@ -85,6 +85,37 @@ class _Marks:
                           self.out if collect else self.out[:0])
 
 
+class _Stamps:
+    """Which stretches changed since a window of each kind last searched them: per disk, the
+    window count of the last splice that placed it and, per kind, of the last search of it."""
+
+    def __init__(self, K: int, kinds: int):
+        """K disks, ``kinds`` kinds of pass."""
+        self.mod = np.zeros(max(K, 1), np.int64)
+        self.seen = np.full((kinds, max(K, 1)), -1, np.int64)
+        self.count = 0
+
+    def _disks(self, s, a: int, b: int) -> np.ndarray:
+        """The turning disks of P[a] .. P[b] (its ends included: they fix the stretch)."""
+        st = s.seq[a: b + 1]
+        return st[st >= 0]
+
+    def dirty(self, s, a: int, b: int, kind: int) -> bool:
+        """Has a disk of the stretch moved since this kind of window last searched any of
+        them (or was one never searched by it)?"""
+        st = self._disks(s, a, b)
+        return st.size == 0 or bool(self.mod[st].max() > self.seen[kind, st].min())
+
+    def searched(self, s, w: _Window, kind: int, added: int, gained: bool) -> None:
+        """Record the search of w (already spliced, ``added`` waypoints more when it
+        ``gained``)."""
+        self.count += 1
+        st = self._disks(s, w.a, w.b + added)
+        self.seen[kind, st] = self.count
+        if gained:
+            self.mod[st] = self.count
+
+
 def _prepare(ctx, s, a: int, width: int, marks: _Marks,
              taken: np.ndarray | None = None) -> _Window | None:
     """The window from waypoint a (None when its stretch serves too many disks to list):
@@ -245,11 +276,14 @@ def window_solver(iterations: int, params, workers: int = 1) -> _LocalSolver:
 
 def window_pass(ctx, s, out_of_time: Callable[[], bool], solver: _LocalSolver,
                 width: int = 40, offset: int = 0, first_seed: int = 0,
-                warm: bool = True) -> tuple[float, int]:
+                warm: bool = True, stamps: _Stamps | None = None, kind: int = 0,
+                skip: bool = False) -> tuple[float, int]:
     """One pass of windows over the tour in s (a ``_State`` of :mod:`.ils`), in place: two
     cursors, from ``offset`` and from the middle, their windows prepared in pairs; each
     window's search starts from its stretch when ``warm`` (and the window parameters say
-    ``warm_start``), else from its own centre tour.
+    ``warm_start``), else from its own centre tour. ``stamps`` records each search as of
+    ``kind``; with ``skip``, a cursor passes over the stretches unchanged since this kind
+    searched them.
 
     Returns (length gained, windows solved); the k-th window solved is seeded
     ``first_seed + k``.
@@ -262,7 +296,16 @@ def window_pass(ctx, s, out_of_time: Callable[[], bool], solver: _LocalSolver,
     # the second cursor only on tours long enough that two windows and their sides fit apart
     a2 = offset + s.m // 2 if s.m >= 8 * width + 4 else s.m + 1
     end1 = min(a2, s.m + 1)  # where the first cursor's part ends
+
+    def clean(a: int) -> bool:
+        return (skip and stamps is not None
+                and not stamps.dirty(s, a, min(a + width + 1, s.m + 1), kind))
+
     while not out_of_time():
+        while a1 + 2 <= min(end1, s.m) and clean(a1):
+            a1 += stride
+        while a2 + 2 <= s.m and clean(a2):
+            a2 += stride
         act1 = a1 + 2 <= min(end1, s.m)
         act2 = a2 + 2 <= s.m
         if not (act1 or act2):
@@ -289,9 +332,13 @@ def window_pass(ctx, s, out_of_time: Callable[[], bool], solver: _LocalSolver,
         if w2 is not None:
             g, d2 = _accept(ctx, s, w2, result.get(id(w2)))
             gained += g
+            if stamps is not None:
+                stamps.searched(s, w2, kind, d2, g > 0)
         if w1 is not None:
             g, d1 = _accept(ctx, s, w1, result.get(id(w1)))
             gained += g
+            if stamps is not None:
+                stamps.searched(s, w1, kind, d1, g > 0)
         if act1:
             a1 = max(a1 + 1, (a1 + w1.b + d1) // 2) if w1 is not None else a1 + stride
             end1 += d1
@@ -331,7 +378,8 @@ def pass_kinds(width: int, warm: bool) -> list[tuple[int, bool]]:
 
 
 def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
-                  width: int = 40, iterations: int = 50, workers: int = 1) -> tuple[float, int]:
+                  width: int = 40, iterations: int = 50, workers: int = 1,
+                  dirty_first: bool = False) -> tuple[float, int]:
     """Window passes (offsets alternating by half a width) while ``more()`` (asked once per
     window: an iteration of the outer search); returns (length gained, windows solved).
 
@@ -354,12 +402,33 @@ def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
     k = 0          # passes of this kind
     kind_gain = 0.0
     idle = 0       # kinds in a row that gained nothing
+    stamps = _Stamps(ctx.K, len(kinds))
+    # first the changed stretches only, of the warm kinds in turn, until neither has any
+    # that gains; then whole passes of every kind
+    first = [i for i, (_, warm) in enumerate(kinds) if warm] if dirty_first else []
     solver = window_solver(iterations, params, workers)
     try:
+        while first and not out_of_time():
+            w, warm = kinds[first[kind]]
+            g, n = window_pass(ctx, s, out_of_time, solver, w, (k % 2) * (w // 2),
+                               seed + count + 1, warm, stamps, first[kind], True)
+            total += g
+            count += n
+            k += 1
+            kind_gain += g
+            if g <= 1e-9 * max(1.0, s.length()):
+                idle = idle + 1 if kind_gain <= 1e-9 * max(1.0, s.length()) else 0
+                if idle >= len(first):
+                    break
+                kind = (kind + 1) % len(first)
+                k = 0
+                kind_gain = 0.0
+        kind = k = idle = 0
+        kind_gain = 0.0
         while not out_of_time():
             w, warm = kinds[kind]
             g, n = window_pass(ctx, s, out_of_time, solver, w, (k % 2) * (w // 2),
-                               seed + count + 1, warm)
+                               seed + count + 1, warm, stamps, kind)
             total += g
             count += n
             k += 1
