@@ -376,18 +376,19 @@ def test_a_skipping_pass_searches_only_the_changed_stretches():
 
 
 def test_window_search_takes_the_changed_stretches_first(monkeypatch):
-    """With ``dirty_first`` the skipping passes of the warm kinds come first, in turn, until
-    neither gains; then whole passes of every kind, as without it."""
-    gains = iter([5.0, 3.0, 0.0,       # narrow, skipping: gains twice, then nothing
-                  1.0, 0.0,            # wide, skipping
-                  0.0,                 # narrow: nothing (idle 1)
-                  0.0,                 # wide: nothing (idle 2): whole passes
-                  4.0, 0.0] + [0.0] * 20)
+    """With ``dirty_first``: passes over the changed stretches of the warm kinds, each untried
+    kind once, then the one of the larger last gain per window work; once neither gains, a
+    whole pass of the next kind and offset in turn, the changed stretches again after it
+    gained; the end after two whole passes of every kind in a row gained nothing."""
+    gains = iter([5.0, 3.0, 1.0, 0.0, 0.0,   # skipping: narrow, wide, narrow, wide, narrow
+                  2.0,                       # whole: narrow, offset 0, gains
+                  0.0, 0.0,                  # skipping again: nothing
+                  ] + [0.0] * 20)            # whole passes of every kind: nothing
     seen = []
 
     def fake_pass(ctx, s, out_of_time, solver, width, offset, first_seed, warm, stamps=None,
                   kind=0, skip=False):
-        seen.append((width, warm, skip))
+        seen.append((width, warm, skip, offset))
         return next(gains), 1
 
     from dronemule.planning.search import windows
@@ -399,7 +400,12 @@ def test_window_search_takes_the_changed_stretches_first(monkeypatch):
     s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
     assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
     total, count = window_search(ctx, s, lambda: True, 0, prm, 20, 5, dirty_first=True)
-    assert total == 13.0 and count == len(seen)
-    assert seen[:7] == [(20, True, True)] * 3 + [(30, True, True)] * 2 + \
-        [(20, True, True), (30, True, True)]
-    assert seen[7:10] == [(20, True, False)] * 2 + [(20, False, False)]
+    assert total == 11.0 and count == len(seen) == 16
+    N, W = (20, True), (30, True)
+    assert [(w, warm, skip) for w, warm, skip, _ in seen] == [
+        (*N, True), (*W, True), (*N, True), (*W, True), (*N, True),
+        (*N, False), (*N, True), (*W, True),
+        (*N, False), (20, False, False), (20, False, False), (*W, False), (*W, False),
+        (30, False, False), (30, False, False), (*N, False)]
+    assert [o for *_, o in seen[:5]] == [0, 0, 10, 15, 0]   # each kind's own alternation
+    assert [o for *_, o in seen[8:12]] == [10, 0, 10, 0]    # whole passes: offset in turn

@@ -384,62 +384,101 @@ def window_search(ctx, s, more: Callable[[], bool], seed: int, params,
     window: an iteration of the outer search); returns (length gained, windows solved).
 
     Each window runs :func:`.ils.search` for ``iterations`` iterations (seeded per window, so
-    an iteration budget gives the same tour every run, with ``workers`` 1 or 2). When a pass
-    (from the second of a kind on) gains nothing, the next kind of pass takes over: windows
-    from their stretch, from their own centre tour, then both at 1.5 widths (a converged kind
-    is a local optimum of its own; the others still find gains there); the search ends only
-    when every kind in a row has gained nothing, or with ``more()``."""
+    an iteration budget gives the same tour every run, with ``workers`` 1 or 2). The kinds of
+    pass (:func:`pass_kinds`): windows from their stretch, from their own centre tour, both
+    also 1.5 widths wide; a converged kind is a local optimum of its own, the others still
+    find gains there. With ``dirty_first`` (:func:`_changed_first`) passes over the stretches
+    changed since their kind last searched them come first; otherwise (:func:`_in_turn`) a
+    pass (from the second of a kind on) that gains nothing hands over to the next kind. The
+    search ends when every kind in a row has gained nothing, or with ``more()``."""
     stopped = [False]
 
     def out_of_time() -> bool:
         stopped[0] = stopped[0] or not more()
         return stopped[0]
 
-    total = 0.0
-    count = 0
     kinds = pass_kinds(width, bool(params.warm_start))
-    kind = 0
-    k = 0          # passes of this kind
-    kind_gain = 0.0
-    idle = 0       # kinds in a row that gained nothing
     stamps = _Stamps(ctx.K, len(kinds))
-    # first the changed stretches only, of the warm kinds in turn, until neither has any
-    # that gains; then whole passes of every kind
-    first = [i for i, (_, warm) in enumerate(kinds) if warm] if dirty_first else []
     solver = window_solver(iterations, params, workers)
+    counts = [0]
+
+    def run(kind: int, k: int, skip: bool) -> tuple[float, int]:
+        """The k-th pass of this kind (its offset alternates; clean stretches skipped when
+        ``skip``): (length gained, windows solved)."""
+        w, warm = kinds[kind]
+        g, n = window_pass(ctx, s, out_of_time, solver, w, (k % 2) * (w // 2),
+                           seed + counts[0] + 1, warm, stamps, kind, skip)
+        counts[0] += n
+        return g, n
+
     try:
-        while first and not out_of_time():
-            w, warm = kinds[first[kind]]
-            g, n = window_pass(ctx, s, out_of_time, solver, w, (k % 2) * (w // 2),
-                               seed + count + 1, warm, stamps, first[kind], True)
-            total += g
-            count += n
-            k += 1
-            kind_gain += g
-            if g <= 1e-9 * max(1.0, s.length()):
-                idle = idle + 1 if kind_gain <= 1e-9 * max(1.0, s.length()) else 0
-                if idle >= len(first):
-                    break
-                kind = (kind + 1) % len(first)
-                k = 0
-                kind_gain = 0.0
-        kind = k = idle = 0
-        kind_gain = 0.0
-        while not out_of_time():
-            w, warm = kinds[kind]
-            g, n = window_pass(ctx, s, out_of_time, solver, w, (k % 2) * (w // 2),
-                               seed + count + 1, warm, stamps, kind)
-            total += g
-            count += n
-            k += 1
-            kind_gain += g
-            if g <= 1e-9 * max(1.0, s.length()) and k >= 2:
-                idle = idle + 1 if kind_gain <= 1e-9 * max(1.0, s.length()) else 0
-                if idle >= len(kinds):
-                    break
-                kind = (kind + 1) % len(kinds)
-                k = 0
-                kind_gain = 0.0
+        if dirty_first:
+            total = _changed_first(kinds, run, out_of_time, s.length)
+        else:
+            total = _in_turn(kinds, run, out_of_time, s.length)
     finally:
         solver.close()
-    return total, count
+    return total, counts[0]
+
+
+_Run = Callable[[int, int, bool], tuple[float, int]]
+
+
+def _in_turn(kinds: list[tuple[int, bool]], run: _Run, out_of_time: Callable[[], bool],
+             length: Callable[[], float]) -> float:
+    """Whole passes, a kind at a time: a fruitless pass (from the second of its kind on)
+    hands over to the next kind; ends when every kind in a row gained nothing."""
+    total = 0.0
+    kind = k = idle = 0
+    kind_gain = 0.0
+    while not out_of_time():
+        g, _ = run(kind, k, False)
+        total += g
+        k += 1
+        kind_gain += g
+        tol = 1e-9 * max(1.0, length())
+        if g <= tol and k >= 2:
+            idle = idle + 1 if kind_gain <= tol else 0
+            if idle >= len(kinds):
+                break
+            kind = (kind + 1) % len(kinds)
+            k = 0
+            kind_gain = 0.0
+    return total
+
+
+def _changed_first(kinds: list[tuple[int, bool]], run: _Run, out_of_time: Callable[[], bool],
+                   length: Callable[[], float]) -> float:
+    """Passes over the changed stretches only, of the warm kinds (their windows start from
+    the stretch), the kind with the largest last gain per unit of window work first (gain /
+    windows / width^1.5: a window's search grows a little faster than its width); once no
+    such pass gains, one whole pass of the next kind and offset in turn (any kind, every
+    stretch: a converged stretch still yields now and then), then the changed ones again.
+    Ends when two whole passes of every kind in a row gained nothing."""
+    total = 0.0
+    warm = [i for i, (_, wm) in enumerate(kinds) if wm]
+    rate = {i: float("inf") for i in warm}   # untried: first
+    done = {i: 0 for i in range(len(kinds))}  # passes made of each kind
+    turn = idle = 0
+    while not out_of_time():
+        tol = 1e-9 * max(1.0, length())
+        live = [i for i in warm if rate[i] > 0.0]
+        if live:
+            i = max(live, key=lambda j: (rate[j], -j))
+            g, n = run(i, done[i], True)
+            done[i] += 1
+            rate[i] = g / max(1, n) / kinds[i][0] ** 1.5 if g > tol else 0.0
+        else:
+            i = (turn // 2) % len(kinds)
+            g, _ = run(i, turn % 2, False)
+            turn += 1
+            idle = 0 if g > tol else idle + 1
+            if idle >= 2 * len(kinds):
+                break
+        total += g
+        if g > tol:
+            # the stretches this pass changed are dirty for every kind: they look again
+            for j in warm:
+                if rate[j] == 0.0:
+                    rate[j] = 1e-300
+    return total
