@@ -223,7 +223,8 @@ def test_solve_budget_is_one_criterion():
     assert new.parameters["max_iterations"] == 7 and new.parameters["time_limit_s"] is None
     both = solve(pr, "best", stop=MultipleCriteria([MaxRuntime(30.0), MaxIterations(4)]))
     assert both.parameters["time_limit_s"] == 30.0 and both.parameters["max_iterations"] == 4
-    assert solve(pr).method == "best"  # the default method is the CLI's
+    # the default method is the CLI's (one iteration: the default budget is 10 s)
+    assert solve(pr, stop=MaxIterations(1)).method == "best"
 
 
 def test_solve_starts_the_criterion_before_the_set_up():

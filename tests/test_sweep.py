@@ -377,7 +377,7 @@ def test_a_skipping_pass_searches_only_the_changed_stretches():
 
 def test_window_search_takes_the_changed_stretches_first(monkeypatch):
     """With ``dirty_first``: passes over the changed stretches of the warm kinds, each untried
-    kind once, then the one of the larger last gain per window work; once neither gains, a
+    kind once, then the one of the larger last gain per window; once neither gains, a
     whole pass of the next kind and offset in turn, the changed stretches again after it
     gained; the end after two whole passes of every kind in a row gained nothing."""
     gains = iter([5.0, 3.0, 1.0, 0.0, 0.0,   # skipping: narrow, wide, narrow, wide, narrow

@@ -12,6 +12,11 @@ the search's strict predicate, checked here) replaces the old one. Windows move 
 with a stride of half a width, so the cost is linear in the tour length and stops with the
 time limit.
 
+Most of a converged tour's windows find nothing, and the ones that do lie where a splice
+changed the tour: :class:`_Stamps` keeps, per disk, when a splice last placed it and when each
+kind of window last searched it, so a pass may pass over the stretches unchanged since its
+kind searched them (:func:`_changed_first` schedules those passes first, then whole ones).
+
 A pass runs two cursors, one from the tour's start and one from its middle, and prepares
 their windows in pairs: two stretches far apart whose disks are kept apart (a disk the first
 window answers for is not the second's), so both can be searched at once. With
@@ -450,11 +455,11 @@ def _in_turn(kinds: list[tuple[int, bool]], run: _Run, out_of_time: Callable[[],
 def _changed_first(kinds: list[tuple[int, bool]], run: _Run, out_of_time: Callable[[], bool],
                    length: Callable[[], float]) -> float:
     """Passes over the changed stretches only, of the warm kinds (their windows start from
-    the stretch), the kind with the largest last gain per unit of window work first (gain /
-    windows / width^1.5: a window's search grows a little faster than its width); once no
-    such pass gains, one whole pass of the next kind and offset in turn (any kind, every
-    stretch: a converged stretch still yields now and then), then the changed ones again.
-    Ends when two whole passes of every kind in a row gained nothing."""
+    the stretch): each untried kind once, then the one whose last pass gained most per
+    window (measured on 16k disks: better than per unit of work, a wide window costing 1.8
+    narrow ones); once no such pass gains, one whole pass of the next kind and offset in
+    turn (any kind, every stretch: a converged stretch still yields now and then), then the
+    changed ones again. Ends when two whole passes of every kind in a row gained nothing."""
     total = 0.0
     warm = [i for i, (_, wm) in enumerate(kinds) if wm]
     rate = {i: float("inf") for i in warm}   # untried: first
@@ -467,7 +472,7 @@ def _changed_first(kinds: list[tuple[int, bool]], run: _Run, out_of_time: Callab
             i = max(live, key=lambda j: (rate[j], -j))
             g, n = run(i, done[i], True)
             done[i] += 1
-            rate[i] = g / max(1, n) / kinds[i][0] ** 1.5 if g > tol else 0.0
+            rate[i] = g / max(1, n) if g > tol else 0.0
         else:
             i = (turn // 2) % len(kinds)
             g, _ = run(i, turn % 2, False)
