@@ -41,6 +41,14 @@ def _serves_all(path, c, r) -> bool:
     return bool(np.all(_dist_to_path(np.asarray(path, float), c) <= r * (1 + 1e-9)))
 
 
+def _swept(p: Problem, prm: SearchParams):
+    """The search context of p and its sweep start."""
+    ctx = ils._Ctx(p, prm)
+    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
+    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    return ctx, s
+
+
 @pytest.mark.parametrize("axis", [0, 1])
 def test_sweep_cycle_is_a_permutation_in_strips(axis):
     rng = np.random.RandomState(axis)
@@ -136,9 +144,7 @@ def test_dense_search_takes_the_sweep_and_stays_feasible(monkeypatch):
 def test_window_search_shortens_a_sweep_and_keeps_it_feasible():
     p = _dense(900, 6)
     prm = _dense_params()
-    ctx = ils._Ctx(p, prm)
-    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
-    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    ctx, s = _swept(p, prm)
     L0 = s.length()
     n = [0]
 
@@ -302,9 +308,7 @@ def test_window_search_takes_up_the_other_kinds_of_pass_before_it_stops(monkeypa
     monkeypatch.setattr(windows, "window_pass", fake_pass)
     p = _dense(200, 1)
     prm = dataclasses.replace(_dense_params(), workers=1).for_window()
-    ctx = ils._Ctx(p, prm)
-    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
-    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    ctx, s = _swept(p, prm)
     total, count = window_search(ctx, s, lambda: True, 0, prm, 20, 5)
     assert total == 8.0 and count == len(seen)
     kinds = [(w, warm) for w, warm, _ in seen]
@@ -322,9 +326,7 @@ def test_stamps_say_which_stretches_changed_since_a_kind_searched_them():
 
     p = _dense(200, 1)
     prm = _dense_params()
-    ctx = ils._Ctx(p, prm)
-    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
-    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    ctx, s = _swept(p, prm)
     assert s.m >= 30
     st = _Stamps(ctx.K, 2)
     assert st.dirty(s, 0, 10, 0) and st.dirty(s, 0, 10, 1)
@@ -345,9 +347,7 @@ def test_a_skipping_pass_searches_only_the_changed_stretches():
 
     p = _dense(400, 2)
     prm = _dense_params()
-    ctx = ils._Ctx(p, prm)
-    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
-    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    ctx, s = _swept(p, prm)
     L0 = s.length()
 
     class Keep(windows._LocalSolver):
@@ -396,9 +396,7 @@ def test_window_search_takes_the_changed_stretches_first(monkeypatch):
     monkeypatch.setattr(windows, "window_pass", fake_pass)
     p = _dense(200, 1)
     prm = dataclasses.replace(_dense_params(), workers=1).for_window()
-    ctx = ils._Ctx(p, prm)
-    s = ils._State(ctx.K, ctx.K, ctx.start, ctx.end)
-    assert ils._sweep_start(ctx, s, MaxRuntime(60), prm)
+    ctx, s = _swept(p, prm)
     total, count = window_search(ctx, s, lambda: True, 0, prm, 20, 5, dirty_first=True)
     assert total == 11.0 and count == len(seen) == 16
     N, W = (20, True), (30, True)
