@@ -463,7 +463,7 @@ def _changed_first(kinds: list[tuple[int, bool]], run: _Run, out_of_time: Callab
     total = 0.0
     warm = [i for i, (_, wm) in enumerate(kinds) if wm]
     rate = {i: float("inf") for i in warm}   # untried: first
-    done = {i: 0 for i in range(len(kinds))}  # passes made of each kind
+    done = {i: 0 for i in warm}   # skipping passes made of each warm kind (their offsets)
     turn = idle = 0
     while not out_of_time():
         tol = 1e-9 * max(1.0, length())
